@@ -1,0 +1,386 @@
+//! Lip parameters ↔ muscle weights (paper Eq. 16, spec §8.6), and measuring lips on a mesh.
+
+use crate::landmarks::Landmarks;
+use crate::lips::{fit_points, sample_ts, LipShape};
+use crate::mesh::{LipTag, Mesh, Part};
+use crate::muscles::{MuscleId, MuscleWeights};
+use crate::rig::{FacePose, Rig};
+use crate::viseme::LipTarget;
+use glam::{DVec3, Vec3};
+use serde::{Deserialize, Serialize};
+use MuscleId::*;
+
+/// The mouth frame of §3.4: origin between the corners, x along the corner line, y up.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MouthFrame {
+    /// Midpoint of the mouth corners.
+    pub origin: DVec3,
+    /// Unit x (toward the subject's left corner).
+    pub x: DVec3,
+    /// Unit y (up).
+    pub y: DVec3,
+    /// Unit z (out of the face).
+    pub z: DVec3,
+    /// Neutral half-width w₀.
+    pub w0: f64,
+    /// Neutral lower-lip depth h₁₀.
+    pub h1: f64,
+    /// Neutral upper-lip height h₂₀.
+    pub h2: f64,
+    /// Neutral Cupid's-bow offset.
+    pub x_off: f64,
+    /// A point inside the head (between the ears), for orienting normals.
+    pub head_centre: DVec3,
+}
+
+impl MouthFrame {
+    /// From the landmarks.
+    pub fn from_landmarks(lm: &Landmarks) -> Self {
+        let cl = lm.get("mouth_corner_l");
+        let cr = lm.get("mouth_corner_r");
+        let origin = (cl + cr) * 0.5;
+        let x = (cl - cr).normalize();
+        let z = (DVec3::Z - x * x.z).normalize();
+        let y = z.cross(x);
+        let w0 = 0.5 * (cl - cr).length();
+        let f = |p: DVec3| ((p - origin).dot(x), (p - origin).dot(y));
+        let (pl, pr) = (f(lm.get("cupid_peak_l")), f(lm.get("cupid_peak_r")));
+        let h2 = (0.5 * (pl.1 + pr.1)).max(0.05 * w0);
+        let x_off = (0.5 * (pl.0.abs() + pr.0.abs())).clamp(0.02 * w0, 0.44 * w0);
+        let h1 = (-f(lm.get("lower_lip_bottom")).1).max(0.05 * w0);
+        let head_centre = (lm.get("ear_l") + lm.get("ear_r")) * 0.5;
+        Self {
+            origin,
+            x,
+            y,
+            z,
+            w0,
+            h1,
+            h2,
+            x_off,
+            head_centre,
+        }
+    }
+
+    /// Model-space point of frame coordinates (x, y) on the frame plane.
+    pub fn to_model(&self, x: f64, y: f64) -> DVec3 {
+        self.origin + self.x * x + self.y * y
+    }
+
+    /// Frame coordinates of a model point.
+    pub fn to_frame(&self, p: DVec3) -> (f64, f64, f64) {
+        let d = p - self.origin;
+        (d.dot(self.x), d.dot(self.y), d.dot(self.z))
+    }
+
+    /// The neutral lip shape the landmarks imply (δ unknown → 0.3).
+    pub fn rest_shape(&self) -> LipShape {
+        LipShape {
+            w: self.w0,
+            h1: self.h1,
+            h2: self.h2,
+            x_off: self.x_off,
+            delta: 0.3,
+            s: 0.0,
+        }
+    }
+}
+
+/// Gains S of §8.6, one per routed weight group, found by calibration.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct LipGains {
+    /// Widening: ZM.ω₀ = AD.ω₀.
+    pub w: f64,
+    /// Narrowing: OO.ω₀(=ω₄) and OO.ω₂.
+    pub w_narrow: f64,
+    /// Upper lip: LL.ω₀.
+    pub h2: f64,
+    /// Upper lip: OO.ω₁ = ω₃.
+    pub h2_oo: f64,
+    /// Mouth opening: OO.ω₂.
+    pub h1: f64,
+    /// Mouth opening: jaw.
+    pub h1_jaw: f64,
+    /// Lower lip raised: Mentalis.ω₄.
+    pub h1_mentalis: f64,
+    /// Cupid's bow: OO.ω₁ = ω₃.
+    pub x: f64,
+    /// Lower-lip flatness: Mentalis.ω₁..₃.
+    pub delta: f64,
+    /// Rows whose calibration failed and use defaults instead.
+    pub uncalibrated: Vec<String>,
+}
+
+impl Default for LipGains {
+    fn default() -> Self {
+        Self {
+            w: 4.0,
+            w_narrow: 4.0,
+            h2: 3.0,
+            h2_oo: 3.0,
+            h1: 4.0,
+            h1_jaw: 1.5,
+            h1_mentalis: 4.0,
+            x: 3.0,
+            delta: 1.0,
+            uncalibrated: Vec::new(),
+        }
+    }
+}
+
+/// Δp̂ = (Δŵ, Δĥ₁, Δĥ₂, Δx̂, Δδ) normalised against neutral (§8.6).
+pub type LipDelta = [f64; 5];
+
+/// Δp̂ between two measured shapes.
+pub fn lip_delta(now: &LipShape, rest: &LipShape) -> LipDelta {
+    let w0 = rest.w;
+    [
+        (now.w - w0) / w0,
+        (now.h1 - rest.h1) / w0,
+        (now.h2 - rest.h2) / w0,
+        (now.x_off - rest.x_off) / w0,
+        now.delta - rest.delta,
+    ]
+}
+
+/// Δp̂ for a normalised viseme target p̂ (§9.2) on this mouth.
+pub fn target_delta(t: &LipTarget, mouth: &MouthFrame) -> LipDelta {
+    let w0 = mouth.w0;
+    let p = t.0;
+    [
+        p[0] - 1.0,
+        (p[1] - 1.0) * mouth.h1 / w0,
+        (p[2] - 1.0) * mouth.h2 / w0,
+        (p[3] - 1.0) * mouth.x_off / w0,
+        p[4],
+    ]
+}
+
+/// Eq. 16 with the routing table of §8.6. Two groups drive h₂ (LL and OO) and two drive an
+/// opening h₁ (OO and the jaw); each was calibrated to give the whole change alone, so they
+/// share it (½ + ½ and 0.4 + 0.6). Returns increments and the jaw value.
+pub fn lip_weights(d: &LipDelta, g: &LipGains) -> (MuscleWeights, f64) {
+    let mut w = MuscleWeights::ZERO;
+    let mut jaw = 0.0;
+    let [dw, dh1, dh2, dx, dd] = *d;
+    if dw > 0.0 {
+        for m in [
+            ZygomaticMajorL,
+            ZygomaticMajorR,
+            AngularDepressorL,
+            AngularDepressorR,
+        ] {
+            w.get_mut(m)[0] += g.w * dw;
+        }
+    } else if dw < 0.0 {
+        let oo = w.get_mut(OrbicularisOris);
+        oo[0] += g.w_narrow * -dw;
+        oo[4] += g.w_narrow * -dw;
+        oo[2] += g.w_narrow * -dw;
+    }
+    for m in [LevatorLabiiL, LevatorLabiiR] {
+        w.get_mut(m)[0] += 0.5 * g.h2 * dh2;
+    }
+    {
+        let oo = w.get_mut(OrbicularisOris);
+        oo[1] += 0.5 * g.h2_oo * dh2 + g.x * dx;
+        oo[3] += 0.5 * g.h2_oo * dh2 + g.x * dx;
+    }
+    if dh1 > 0.0 {
+        w.get_mut(OrbicularisOris)[2] += 0.4 * g.h1 * dh1;
+        jaw = 0.6 * g.h1_jaw * dh1;
+    } else if dh1 < 0.0 {
+        w.get_mut(Mentalis)[4] += g.h1_mentalis * -dh1;
+    }
+    let me = w.get_mut(Mentalis);
+    for k in 1..=3 {
+        me[k] += g.delta * dd;
+    }
+    (w, jaw)
+}
+
+/// Sample fractions along the lip contours.
+const LOOP_SAMPLES: usize = 17;
+
+/// The outer-lip vertex loop: for each sample fraction, the nearest front skin vertex.
+pub fn lip_loop(
+    mesh: &Mesh,
+    mouth: &MouthFrame,
+    tags: &[LipTag],
+) -> (Vec<(f64, u32)>, Vec<(f64, u32)>) {
+    let rest = mouth.rest_shape();
+    let fr = sample_ts(1.0, LOOP_SAMPLES);
+    let pick = |upper: bool| -> Vec<(f64, u32)> {
+        fr.iter()
+            .filter_map(|&f| {
+                let (x, y) = if upper {
+                    rest.upper(f * rest.w)
+                } else {
+                    rest.lower(f * rest.w)
+                };
+                let want = if upper { LipTag::Upper } else { LipTag::Lower };
+                mesh.positions
+                    .iter()
+                    .enumerate()
+                    .filter(|(i, _)| {
+                        mesh.parts[*i] == Part::Skin && (tags[*i] == want || f.abs() > 0.95)
+                    })
+                    .map(|(i, p)| {
+                        let (px, py, pz) = mouth.to_frame(p.as_dvec3());
+                        (i, (px - x).powi(2) + (py - y).powi(2), pz)
+                    })
+                    .filter(|(_, _, pz)| *pz > -0.6 * mouth.w0)
+                    .min_by(|a, b| a.1.total_cmp(&b.1))
+                    .map(|(i, _, _)| (f, i as u32))
+            })
+            .collect()
+    };
+    (pick(true), pick(false))
+}
+
+/// Fit the lip model to the loop vertices of `positions` (frontal projection, §8.6).
+pub fn measure(rig: &Rig, positions: &[Vec3]) -> LipShape {
+    let m = &rig.mouth;
+    let pts = |l: &[(f64, u32)]| -> Vec<(f64, (f64, f64))> {
+        l.iter()
+            .map(|&(f, i)| {
+                let (x, y, _) = m.to_frame(positions[i as usize].as_dvec3());
+                (f, (x, y))
+            })
+            .collect()
+    };
+    let (u, l) = (&rig.lip_loop.0, &rig.lip_loop.1);
+    fit_points(&pts(u), &pts(l), &m.rest_shape(), (0.0, 0.0)).0
+}
+
+/// §8.6 calibration: each routed group at +0.5, measure Δp̂, S = 0.5/Δp̂.
+pub fn calibrate(rig: &Rig) -> LipGains {
+    let mut gains = LipGains::default();
+    if rig.lip_loop.0.len() < 5 || rig.lip_loop.1.len() < 5 {
+        gains.uncalibrated.push("all (no lip loop)".into());
+        return gains;
+    }
+    let mut disp = Vec::new();
+    let mut pos = Vec::new();
+    let rest = measure(rig, rig.rest());
+    let mut run = |pose: FacePose, k: usize| -> f64 {
+        rig.deform(&pose, &mut disp, &mut pos);
+        lip_delta(&measure(rig, &pos), &rest)[k]
+    };
+    let mk = |f: &dyn Fn(&mut MuscleWeights)| {
+        let mut w = MuscleWeights::ZERO;
+        f(&mut w);
+        FacePose {
+            muscles: w,
+            ..Default::default()
+        }
+    };
+    let rows: Vec<(&str, FacePose, usize, f64)> = vec![
+        (
+            "w",
+            mk(&|w| {
+                for m in [
+                    ZygomaticMajorL,
+                    ZygomaticMajorR,
+                    AngularDepressorL,
+                    AngularDepressorR,
+                ] {
+                    w.get_mut(m)[0] = 0.5;
+                }
+            }),
+            0,
+            1.0,
+        ),
+        (
+            "w_narrow",
+            mk(&|w| {
+                let o = w.get_mut(OrbicularisOris);
+                o[0] = 0.5;
+                o[4] = 0.5;
+                o[2] = 0.5;
+            }),
+            0,
+            -1.0,
+        ),
+        (
+            "h2",
+            mk(&|w| {
+                w.get_mut(LevatorLabiiL)[0] = 0.5;
+                w.get_mut(LevatorLabiiR)[0] = 0.5;
+            }),
+            2,
+            1.0,
+        ),
+        (
+            "h2_oo",
+            mk(&|w| {
+                let o = w.get_mut(OrbicularisOris);
+                o[1] = 0.5;
+                o[3] = 0.5;
+            }),
+            2,
+            1.0,
+        ),
+        ("h1", mk(&|w| w.get_mut(OrbicularisOris)[2] = 0.5), 1, 1.0),
+        (
+            "h1_jaw",
+            FacePose {
+                jaw: 0.5,
+                ..Default::default()
+            },
+            1,
+            1.0,
+        ),
+        (
+            "h1_mentalis",
+            mk(&|w| w.get_mut(Mentalis)[4] = 0.5),
+            1,
+            -1.0,
+        ),
+        (
+            "x",
+            mk(&|w| {
+                let o = w.get_mut(OrbicularisOris);
+                o[1] = 0.5;
+                o[3] = 0.5;
+            }),
+            3,
+            1.0,
+        ),
+        (
+            "delta",
+            mk(&|w| {
+                let me = w.get_mut(Mentalis);
+                me[1] = 0.5;
+                me[2] = 0.5;
+                me[3] = 0.5;
+            }),
+            4,
+            1.0,
+        ),
+    ];
+    for (name, pose, k, sign) in rows {
+        let d = run(pose, k) * sign;
+        let gain = if d > 1e-3 {
+            Some((0.5 / d).clamp(0.1, 40.0))
+        } else {
+            None
+        };
+        let slot = match name {
+            "w" => &mut gains.w,
+            "w_narrow" => &mut gains.w_narrow,
+            "h2" => &mut gains.h2,
+            "h2_oo" => &mut gains.h2_oo,
+            "h1" => &mut gains.h1,
+            "h1_jaw" => &mut gains.h1_jaw,
+            "h1_mentalis" => &mut gains.h1_mentalis,
+            "x" => &mut gains.x,
+            _ => &mut gains.delta,
+        };
+        match gain {
+            Some(g) => *slot = g,
+            None => gains.uncalibrated.push(name.to_string()),
+        }
+    }
+    gains
+}

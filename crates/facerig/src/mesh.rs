@@ -1,0 +1,132 @@
+//! Triangle meshes as the rig and the renderer see them.
+//!
+//! Model space (§0): right-handed, y up, the face looks down +z, the subject's left is +x.
+
+use glam::Vec3;
+
+/// What a vertex belongs to; muscles move only [`Part::Skin`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[repr(u8)]
+#[allow(missing_docs)]
+pub enum Part {
+    Skin = 0,
+    EyeL,
+    EyeR,
+    LidUpperL,
+    LidUpperR,
+    LidLowerL,
+    LidLowerR,
+    TeethUpper,
+    TeethLower,
+    Tongue,
+    Mouth,
+    Accessory,
+}
+
+/// Lip side of a skin vertex, for the muscle masks of §2.5.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LipTag {
+    /// Not on a lip.
+    None,
+    /// Upper lip (above the mouth line).
+    Upper,
+    /// Lower lip (below the mouth line).
+    Lower,
+}
+
+/// An indexed triangle mesh with per-vertex colour (linear RGB) and gloss.
+#[derive(Debug, Clone, Default)]
+pub struct Mesh {
+    /// Rest positions.
+    pub positions: Vec<Vec3>,
+    /// Smooth normals of the rest positions.
+    pub normals: Vec<Vec3>,
+    /// Linear-light RGB albedo.
+    pub colors: Vec<Vec3>,
+    /// Specular strength 0..1 (lips and eyes shine).
+    pub gloss: Vec<f32>,
+    /// Triangles, counter-clockwise seen from outside.
+    pub indices: Vec<u32>,
+    /// Part of each vertex.
+    pub parts: Vec<Part>,
+    /// Optional lip side per vertex from the generator (empty: the rig infers it).
+    pub lip_hint: Vec<LipTag>,
+}
+
+impl Mesh {
+    /// Number of triangles.
+    pub fn triangle_count(&self) -> usize {
+        self.indices.len() / 3
+    }
+
+    /// Append another mesh, offsetting its indices.
+    pub fn append(&mut self, other: &Mesh) {
+        let base = self.positions.len() as u32;
+        self.positions.extend_from_slice(&other.positions);
+        self.normals.extend_from_slice(&other.normals);
+        self.colors.extend_from_slice(&other.colors);
+        self.gloss.extend_from_slice(&other.gloss);
+        self.parts.extend_from_slice(&other.parts);
+        if !other.lip_hint.is_empty() || !self.lip_hint.is_empty() {
+            self.lip_hint.resize(base as usize, LipTag::None);
+            if other.lip_hint.is_empty() {
+                self.lip_hint.resize(self.positions.len(), LipTag::None);
+            } else {
+                self.lip_hint.extend_from_slice(&other.lip_hint);
+            }
+        }
+        self.indices.extend(other.indices.iter().map(|i| i + base));
+    }
+
+    /// Recompute smooth normals from the current positions.
+    pub fn recompute_normals(&mut self) {
+        compute_normals(&self.positions, &self.indices, &mut self.normals);
+    }
+
+    /// Axis-aligned bounds (min, max).
+    pub fn bounds(&self) -> (Vec3, Vec3) {
+        let mut lo = Vec3::splat(f32::INFINITY);
+        let mut hi = Vec3::splat(f32::NEG_INFINITY);
+        for p in &self.positions {
+            lo = lo.min(*p);
+            hi = hi.max(*p);
+        }
+        (lo, hi)
+    }
+
+    /// Check that buffers agree and indices are in range.
+    pub fn validate(&self) -> Result<(), String> {
+        let n = self.positions.len();
+        if self.normals.len() != n
+            || self.colors.len() != n
+            || self.gloss.len() != n
+            || self.parts.len() != n
+        {
+            return Err("vertex attribute lengths differ".into());
+        }
+        if self.indices.len() % 3 != 0 {
+            return Err("index count is not a multiple of 3".into());
+        }
+        if let Some(i) = self.indices.iter().find(|&&i| i as usize >= n) {
+            return Err(format!("index {i} out of range ({n} vertices)"));
+        }
+        Ok(())
+    }
+}
+
+/// Area-weighted smooth normals (recomputed after deformation, issue 2).
+pub fn compute_normals(positions: &[Vec3], indices: &[u32], out: &mut Vec<Vec3>) {
+    out.clear();
+    out.resize(positions.len(), Vec3::ZERO);
+    for t in indices.chunks_exact(3) {
+        let (a, b, c) = (t[0] as usize, t[1] as usize, t[2] as usize);
+        let n = (positions[b] - positions[a]).cross(positions[c] - positions[a]);
+        out[a] += n;
+        out[b] += n;
+        out[c] += n;
+    }
+    for n in out.iter_mut() {
+        let l = n.length();
+        *n = if l > 0.0 { *n / l } else { Vec3::Z };
+    }
+}

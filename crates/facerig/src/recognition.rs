@@ -1,0 +1,131 @@
+//! Expression recognition from tracked weights (paper Eqs. 12–13, spec §6.2).
+
+use crate::expression::Expression;
+use crate::muscles::{MuscleId, MuscleWeights};
+
+/// Largest main-contraction entry in the tables (§6.2).
+pub const W_MAX: f64 = 1.0;
+/// Softmax temperature (§6.2).
+pub const TAU: f64 = 0.02;
+
+/// Score of one class.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ClassScore {
+    /// The expression.
+    pub expression: Expression,
+    /// d(e): mean mismatch in [0, 1] (Eq. 12 as written).
+    pub mismatch: f64,
+    /// s(e) = 1 − d(e), the match percentage the paper meant.
+    pub similarity: f64,
+    /// P(e): softmax probability over the seven classes.
+    pub probability: f64,
+}
+
+/// Result: all seven classes and the label.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Recognition {
+    /// Scores in [`Expression::ALL`] order.
+    pub scores: Vec<ClassScore>,
+    /// argmax P.
+    pub label: Expression,
+}
+
+/// d(e) for one table against tracked increments; `tracked(k)` says whether muscle k is tracked.
+pub fn mismatch(
+    table: &MuscleWeights,
+    tracked: &MuscleWeights,
+    is_tracked: impl Fn(MuscleId) -> bool,
+) -> f64 {
+    let mut sum_m = 0.0;
+    let mut n = 0usize;
+    for m in MuscleId::ALL {
+        if !is_tracked(m) {
+            continue;
+        }
+        let c = table.get(m);
+        let t = tracked.get(m);
+        // Eq. 13, normalised by W_max and capped at 100 %.
+        let mk = 100.0
+            * c.iter()
+                .zip(t)
+                .map(|(a, b)| ((a - b).abs() / W_MAX).min(1.0))
+                .sum::<f64>()
+            / c.len() as f64;
+        sum_m += mk;
+        n += 1;
+    }
+    if n == 0 {
+        return 1.0;
+    }
+    sum_m / (100.0 * n as f64)
+}
+
+/// Classify tracked increments over neutral + the six (§6.2), all muscles tracked.
+pub fn recognise(tracked: &MuscleWeights) -> Recognition {
+    let d: Vec<f64> = Expression::ALL
+        .iter()
+        .map(|e| mismatch(&e.table().weights, tracked, |_| true))
+        .collect();
+    let dmin = d.iter().copied().fold(f64::INFINITY, f64::min);
+    let ex: Vec<f64> = d.iter().map(|x| (-(x - dmin) / TAU).exp()).collect();
+    let z: f64 = ex.iter().sum();
+    let scores: Vec<ClassScore> = Expression::ALL
+        .iter()
+        .zip(d.iter().zip(ex.iter()))
+        .map(|(e, (d, x))| ClassScore {
+            expression: *e,
+            mismatch: *d,
+            similarity: 1.0 - d,
+            probability: x / z,
+        })
+        .collect();
+    let label = scores
+        .iter()
+        .max_by(|a, b| a.probability.total_cmp(&b.probability))
+        .map(|s| s.expression)
+        .unwrap_or(Expression::Neutral);
+    Recognition { scores, label }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tv6_recognition_of_a_slightly_weaker_smile() {
+        let mut tracked = Expression::Happiness.table().weights;
+        tracked.get_mut(MuscleId::ZygomaticMajorL)[0] = 0.8;
+        tracked.get_mut(MuscleId::ZygomaticMajorR)[0] = 0.8;
+        let r = recognise(&tracked);
+        let expected = [
+            (Expression::Neutral, 0.07273, 0.0341),
+            (Expression::Happiness, 0.00606, 0.9552),
+            (Expression::Sadness, 0.14364, 0.0010),
+            (Expression::Surprise, 0.11576, 0.0040),
+            (Expression::Fear, 0.12030, 0.0032),
+            (Expression::Anger, 0.12848, 0.0021),
+            (Expression::Disgust, 0.15491, 0.0006),
+        ];
+        for (score, (e, d, p)) in r.scores.iter().zip(expected) {
+            assert_eq!(score.expression, e);
+            assert!(
+                (score.mismatch - d).abs() < 1e-5,
+                "{e}: d {} vs {d}",
+                score.mismatch
+            );
+            assert!(
+                (score.probability - p).abs() < 1e-4,
+                "{e}: P {} vs {p}",
+                score.probability
+            );
+        }
+        assert_eq!(r.label, Expression::Happiness);
+    }
+
+    #[test]
+    fn every_table_is_recognised_as_itself() {
+        for e in Expression::ALL {
+            assert_eq!(recognise(&e.table().weights).label, e);
+        }
+    }
+}

@@ -1,0 +1,64 @@
+//! sRGB transfer functions.
+
+/// sRGB-encoded byte → linear light.
+pub fn srgb8_to_linear(v: u8) -> f32 {
+    let c = v as f32 / 255.0;
+    if c <= 0.04045 {
+        c / 12.92
+    } else {
+        ((c + 0.055) / 1.055).powf(2.4)
+    }
+}
+
+fn encode(c: f32) -> f32 {
+    if c <= 0.0031308 {
+        12.92 * c
+    } else {
+        1.055 * c.powf(1.0 / 2.4) - 0.055
+    }
+}
+
+/// A 4096-entry encoding table: linear [0, 1] → sRGB byte.
+pub(crate) struct SrgbLut([u8; 4096]);
+
+impl SrgbLut {
+    pub(crate) fn new() -> Self {
+        let mut t = [0u8; 4096];
+        for (i, v) in t.iter_mut().enumerate() {
+            *v = (encode(i as f32 / 4095.0) * 255.0 + 0.5) as u8;
+        }
+        SrgbLut(t)
+    }
+
+    #[inline]
+    pub(crate) fn get(&self, c: f32) -> u8 {
+        let i = (c.clamp(0.0, 1.0) * 4095.0 + 0.5) as usize;
+        self.0[i.min(4095)]
+    }
+}
+
+/// Linear light → sRGB byte (exact, not the table).
+pub fn linear_to_srgb8(c: f32) -> u8 {
+    (encode(c.clamp(0.0, 1.0)) * 255.0 + 0.5) as u8
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn srgb_round_trips_every_byte() {
+        for v in 0..=255u8 {
+            assert_eq!(linear_to_srgb8(srgb8_to_linear(v)), v);
+        }
+    }
+
+    #[test]
+    fn the_table_agrees_with_the_formula_within_one_step() {
+        let lut = SrgbLut::new();
+        for i in 0..=1000 {
+            let c = i as f32 / 1000.0;
+            assert!((lut.get(c) as i32 - linear_to_srgb8(c) as i32).abs() <= 1);
+        }
+    }
+}

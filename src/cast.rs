@@ -1,0 +1,86 @@
+//! Where heads come from: the built-in cast, and the scanned head from the shared test data.
+
+use anyhow::{bail, Context};
+use facerig::characters;
+use facerig::{Landmarks, Mesh, Rig};
+use glam::Vec3;
+use std::path::PathBuf;
+
+/// A head ready to animate.
+pub struct Head {
+    /// Id used on the command line.
+    pub id: String,
+    /// Display name.
+    pub name: String,
+    /// The mesh at rest.
+    pub mesh: Mesh,
+    /// Its landmarks.
+    pub landmarks: Landmarks,
+    /// The rig placed on it.
+    pub rig: Rig,
+}
+
+/// The scanned head's id.
+pub const SCAN_ID: &str = "lee";
+const SCAN_LANDMARKS: &str = include_str!("../assets/heads/LeePerrySmith.landmarks.json");
+
+/// Where `shared/testdata` is: `$FACEGREET_TESTDATA`, or `../shared/testdata` from the
+/// working directory or from the source tree.
+pub fn testdata_dir() -> Option<PathBuf> {
+    let mut c = Vec::new();
+    if let Ok(p) = std::env::var("FACEGREET_TESTDATA") {
+        c.push(PathBuf::from(p));
+    }
+    c.push(PathBuf::from("../shared/testdata"));
+    c.push(PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/testdata"));
+    c.into_iter()
+        .find(|p| p.join("heads/LeePerrySmith.glb").exists())
+}
+
+/// (id, name, triangle count source) of every head available here.
+pub fn list() -> Vec<(String, String)> {
+    let mut v: Vec<(String, String)> = characters::cast()
+        .iter()
+        .map(|c| (c.id.to_string(), c.name.to_string()))
+        .collect();
+    if testdata_dir().is_some() {
+        v.push((
+            SCAN_ID.into(),
+            "Lee (scanned head, CC-BY 3.0 Lee Perry-Smith)".into(),
+        ));
+    }
+    v
+}
+
+/// Just the mesh and landmarks (no rig), for listing and export.
+pub fn load_mesh(id: &str) -> anyhow::Result<(String, Mesh, Landmarks)> {
+    if let Some(spec) = characters::find(id) {
+        let c = characters::generate(&spec);
+        return Ok((spec.name.to_string(), c.mesh, c.landmarks));
+    }
+    if id == SCAN_ID {
+        let dir = testdata_dir().context(
+            "the scanned head needs ../shared/testdata/heads/LeePerrySmith.glb (or set FACEGREET_TESTDATA)",
+        )?;
+        let skin = Vec3::new(0.80, 0.55, 0.43);
+        let mesh = crate::gltf_io::import(&dir.join("heads/LeePerrySmith.glb"), skin)?;
+        let lm = Landmarks::from_json(SCAN_LANDMARKS)?;
+        return Ok(("Lee".into(), mesh, lm));
+    }
+    let ids: Vec<String> = list().into_iter().map(|(i, _)| i).collect();
+    bail!("unknown character `{id}`; available: {}", ids.join(", "))
+}
+
+/// Load a head and place its rig.
+pub fn load(id: &str) -> anyhow::Result<Head> {
+    let (name, mesh, landmarks) = load_mesh(id)?;
+    let rig =
+        Rig::build(&mesh, &landmarks).with_context(|| format!("placing the rig on `{id}`"))?;
+    Ok(Head {
+        id: id.to_string(),
+        name,
+        mesh,
+        landmarks,
+        rig,
+    })
+}

@@ -1,0 +1,275 @@
+//! Command-line interface.
+
+use crate::cast;
+use crate::studio::{self, HeadMotion, Studio};
+use anyhow::{bail, Context};
+use clap::{Parser, Subcommand};
+use facerig::{Expression, ExpressionSpec, FacePose};
+use raster::{Frame, Shading};
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::str::FromStr;
+
+/// A frame size `WxH`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Resolution {
+    /// Width.
+    pub width: usize,
+    /// Height.
+    pub height: usize,
+}
+
+impl FromStr for Resolution {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        let (w, h) = s
+            .split_once(['x', 'X'])
+            .ok_or_else(|| format!("`{s}` is not WxH (e.g. 640x480)"))?;
+        let w: usize = w
+            .trim()
+            .parse()
+            .map_err(|_| format!("width `{w}` is not a number"))?;
+        let h: usize = h
+            .trim()
+            .parse()
+            .map_err(|_| format!("height `{h}` is not a number"))?;
+        if !(16..=4096).contains(&w) || !(16..=4096).contains(&h) {
+            return Err(format!("{w}x{h} is outside 16..4096 on a side"));
+        }
+        Ok(Resolution {
+            width: w,
+            height: h,
+        })
+    }
+}
+
+#[derive(Parser)]
+#[command(
+    name = "facegreet",
+    version,
+    about = "Greeting movies of a talking 3D face, rendered on the CPU"
+)]
+struct Cli {
+    #[command(subcommand)]
+    cmd: Cmd,
+}
+
+#[derive(Subcommand)]
+enum Cmd {
+    /// List the available characters: id, name, triangle count.
+    Characters,
+    /// Render one expression to a PNG.
+    Still {
+        /// Character id (see `facegreet characters`).
+        #[arg(long)]
+        character: String,
+        /// NAME[:INTENSITY]: neutral, happiness, sadness, surprise, fear, anger, disgust; 0..1.
+        #[arg(long, default_value = "neutral")]
+        expression: String,
+        /// Picture size.
+        #[arg(long, default_value = "640x480")]
+        size: Resolution,
+        /// Output PNG.
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// A labelled contact sheet of neutral and the six expressions.
+    Sheet {
+        /// Character id.
+        #[arg(long)]
+        character: String,
+        /// Output PNG.
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Export the character as glTF 2.0 binary.
+    Export {
+        /// Character id.
+        #[arg(long)]
+        character: String,
+        /// Output .glb.
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Benchmarks.
+    Bench {
+        #[command(subcommand)]
+        what: BenchCmd,
+    },
+}
+
+#[derive(Subcommand)]
+enum BenchCmd {
+    /// Render N frames of the head turning with expressions changing; prints one JSON line.
+    Render {
+        /// Character id.
+        #[arg(long)]
+        character: String,
+        /// Frame size.
+        #[arg(long, default_value = "640x480")]
+        size: Resolution,
+        /// Number of frames.
+        #[arg(long, default_value_t = 100)]
+        frames: usize,
+        /// Render threads.
+        #[arg(long, default_value_t = 1)]
+        threads: usize,
+        /// Samples per pixel (1 or 4).
+        #[arg(long, default_value_t = 4)]
+        samples: usize,
+        /// `studio` (the product's lighting) or `lambert` (depth + Lambert + ambient).
+        #[arg(long, default_value = "studio")]
+        shading: String,
+    },
+}
+
+/// Entry point: run, print errors plainly, exit non-zero on failure.
+pub fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match run(cli.cmd) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn parse_expression(s: &str) -> anyhow::Result<ExpressionSpec> {
+    ExpressionSpec::from_str(s).map_err(|e| anyhow::anyhow!("{e}"))
+}
+
+fn run(cmd: Cmd) -> anyhow::Result<()> {
+    match cmd {
+        Cmd::Characters => {
+            for (id, name) in cast::list() {
+                match cast::load_mesh(&id) {
+                    Ok((_, mesh, _)) => println!("{id}\t{name}\t{}", mesh.triangle_count()),
+                    Err(e) => println!("{id}\t{name}\tunavailable: {e:#}"),
+                }
+            }
+            Ok(())
+        }
+        Cmd::Still {
+            character,
+            expression,
+            size,
+            out,
+        } => {
+            let spec = parse_expression(&expression)?;
+            let head = cast::load(&character)?;
+            let threads = std::thread::available_parallelism()
+                .map(|n| n.get())
+                .unwrap_or(1);
+            let mut st = Studio::new(&head, size.width, size.height, 4, threads)?;
+            let frame = st.still(&studio::expression_pose(spec), HeadMotion::default())?;
+            crate::png_io::write(&frame, &out)?;
+            println!(
+                "wrote {} ({}x{}, {} {:.2})",
+                out.display(),
+                size.width,
+                size.height,
+                spec.expression,
+                spec.intensity
+            );
+            Ok(())
+        }
+        Cmd::Sheet { character, out } => {
+            let head = cast::load(&character)?;
+            let sheet = studio::contact_sheet(&head, 320, 300)?;
+            crate::png_io::write(&sheet, &out)?;
+            println!("wrote {} ({}x{})", out.display(), sheet.width, sheet.height);
+            Ok(())
+        }
+        Cmd::Export { character, out } => {
+            let (name, mesh, _) = cast::load_mesh(&character)?;
+            let bytes = crate::gltf_io::export_glb(&mesh, &name);
+            crate::png_io::write_atomic(&out, &bytes).context("writing the GLB")?;
+            println!(
+                "wrote {} ({} triangles, {} bytes)",
+                out.display(),
+                mesh.triangle_count(),
+                bytes.len()
+            );
+            Ok(())
+        }
+        Cmd::Bench {
+            what:
+                BenchCmd::Render {
+                    character,
+                    size,
+                    frames,
+                    threads,
+                    samples,
+                    shading,
+                },
+        } => bench_render(&character, size, frames, threads, samples, &shading),
+    }
+}
+
+fn bench_render(
+    id: &str,
+    size: Resolution,
+    frames: usize,
+    threads: usize,
+    samples: usize,
+    shading: &str,
+) -> anyhow::Result<()> {
+    if frames == 0 {
+        bail!("--frames must be at least 1");
+    }
+    let head = cast::load(id)?;
+    let mut st = Studio::new(&head, size.width, size.height, samples, threads)?;
+    match shading {
+        "studio" => {}
+        "lambert" => st.set_shading(Shading::Lambert {
+            dir: glam::Vec3::new(-0.4, 0.5, 0.77).normalize(),
+            ambient: 0.2,
+        }),
+        other => bail!("unknown shading `{other}` (studio or lambert)"),
+    }
+    let mut frame = Frame {
+        width: 0,
+        height: 0,
+        rgba: Vec::new(),
+    };
+    let (mut deform, mut raster) = (0.0, 0.0);
+    let start = std::time::Instant::now();
+    for i in 0..frames {
+        let t = i as f32 / frames.max(2) as f32;
+        // Cycle through the expressions, blending between neighbours.
+        let k = t * 6.0;
+        let (a, b) = (
+            Expression::ALL[1 + (k as usize % 6)],
+            Expression::ALL[1 + ((k as usize + 1) % 6)],
+        );
+        let f = (k.fract()) as f64;
+        let ta = a.table();
+        let tb = b.table();
+        let mut w = ta.weights.scaled(1.0 - f);
+        w.add_scaled(&tb.weights, f);
+        let pose = FacePose {
+            muscles: w,
+            jaw: ta.jaw * (1.0 - f) + tb.jaw * f,
+            blink: 0.0,
+            gaze: [0.0, 0.0],
+        };
+        deform += st.pose(&pose);
+        let t0 = std::time::Instant::now();
+        let motion = HeadMotion {
+            yaw: 0.5 * (t * std::f32::consts::TAU).sin(),
+            pitch: 0.05 * (t * 9.0).sin(),
+            roll: 0.0,
+        };
+        st.draw(motion, &mut frame)?;
+        raster += t0.elapsed().as_secs_f64();
+    }
+    let secs = start.elapsed().as_secs_f64();
+    println!(
+        "{{\"frames\":{frames},\"seconds\":{secs:.4},\"fps\":{:.2},\"deform_ms\":{:.4},\"raster_ms\":{:.4}}}",
+        frames as f64 / secs,
+        deform * 1000.0 / frames as f64,
+        raster * 1000.0 / frames as f64
+    );
+    Ok(())
+}

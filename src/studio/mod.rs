@@ -1,0 +1,216 @@
+//! Framing, lighting and drawing a head: stills, contact sheets and the render benchmark.
+
+use crate::cast::Head;
+use crate::font;
+use facerig::mesh::compute_normals;
+use facerig::{Expression, ExpressionSpec, FacePose};
+use glam::{Mat4, Vec3};
+use raster::{Background, Camera, Frame, Lights, MeshRef, Renderer, Shading};
+
+/// Head orientation (radians) applied about the neck.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct HeadMotion {
+    /// Turn left/right.
+    pub yaw: f32,
+    /// Nod.
+    pub pitch: f32,
+    /// Tilt.
+    pub roll: f32,
+}
+
+/// Reusable per-head drawing state.
+pub struct Studio<'a> {
+    head: &'a Head,
+    renderer: Renderer,
+    camera: Camera,
+    pivot: Vec3,
+    background: Background,
+    shading: Shading,
+    disp: Vec<Vec3>,
+    positions: Vec<Vec3>,
+    normals: Vec<Vec3>,
+}
+
+/// The default backdrop: a soft warm-to-cool vertical gradient (linear RGB).
+pub fn default_background() -> Background {
+    Background::Gradient(Vec3::new(0.30, 0.42, 0.62), Vec3::new(0.06, 0.08, 0.14))
+}
+
+impl<'a> Studio<'a> {
+    /// Frame the face from its landmarks for a `width`×`height` picture.
+    pub fn new(
+        head: &'a Head,
+        width: usize,
+        height: usize,
+        samples: usize,
+        threads: usize,
+    ) -> anyhow::Result<Self> {
+        let renderer = Renderer::new(width, height, samples, threads)?;
+        let lm = &head.landmarks;
+        let top = lm.get("hairline").as_vec3();
+        let bottom = lm.get("menton").as_vec3();
+        let nose = lm.get("nose_tip").as_vec3();
+        let ears = ((lm.get("ear_l") + lm.get("ear_r")) * 0.5).as_vec3();
+        let face_h = (top - bottom).length();
+        let centre = Vec3::new(nose.x, (top.y + bottom.y) * 0.5 + 0.1 * face_h, ears.z);
+        let fov = 26f32.to_radians();
+        // Fit ~1.9 face heights vertically.
+        let dist = 1.9 * face_h * 0.5 / (fov * 0.5).tan() + (nose.z - ears.z);
+        let eye = centre + Vec3::new(0.0, 0.05 * face_h, dist);
+        let aspect = width as f32 / height as f32;
+        let camera = Camera::look_at(eye, centre, fov, aspect, 0.1 * face_h, 20.0 * face_h);
+        let pivot = Vec3::new(ears.x, bottom.y, ears.z);
+        Ok(Self {
+            head,
+            renderer,
+            camera,
+            pivot,
+            background: default_background(),
+            shading: Shading::Studio(Lights::default()),
+            disp: Vec::new(),
+            positions: Vec::new(),
+            normals: Vec::new(),
+        })
+    }
+
+    /// Use Lambert + ambient shading (the benchmark workload).
+    pub fn set_shading(&mut self, s: Shading) {
+        self.shading = s;
+    }
+
+    /// Deform the mesh for a pose (positions and normals). Returns seconds spent deforming.
+    pub fn pose(&mut self, pose: &FacePose) -> f64 {
+        let t = std::time::Instant::now();
+        self.head
+            .rig
+            .deform(pose, &mut self.disp, &mut self.positions);
+        let d = t.elapsed().as_secs_f64();
+        compute_normals(&self.positions, &self.head.mesh.indices, &mut self.normals);
+        d
+    }
+
+    /// Draw the last posed mesh.
+    pub fn draw(&self, motion: HeadMotion, frame: &mut Frame) -> anyhow::Result<()> {
+        let m = &self.head.mesh;
+        let model = Mat4::from_translation(self.pivot)
+            * Mat4::from_euler(glam::EulerRot::YXZ, motion.yaw, motion.pitch, motion.roll)
+            * Mat4::from_translation(-self.pivot);
+        let mesh = MeshRef {
+            positions: &self.positions,
+            normals: &self.normals,
+            colors: &m.colors,
+            gloss: Some(&m.gloss),
+            uvs: None,
+            texture: None,
+            indices: &m.indices,
+            model,
+        };
+        self.renderer.render_into(
+            &self.camera,
+            &[mesh],
+            &self.shading,
+            &self.background,
+            frame,
+        )?;
+        Ok(())
+    }
+
+    /// Pose and draw in one go.
+    pub fn still(&mut self, pose: &FacePose, motion: HeadMotion) -> anyhow::Result<Frame> {
+        self.pose(pose);
+        let mut f = Frame {
+            width: 0,
+            height: 0,
+            rgba: Vec::new(),
+        };
+        self.draw(motion, &mut f)?;
+        Ok(f)
+    }
+}
+
+/// The pose of an expression at an intensity.
+pub fn expression_pose(spec: ExpressionSpec) -> FacePose {
+    let t = spec.expression.table();
+    FacePose {
+        muscles: t.weights.scaled(spec.intensity),
+        jaw: t.jaw * spec.intensity,
+        ..Default::default()
+    }
+}
+
+/// A labelled contact sheet: neutral and the six expressions (like the paper's Figure 8).
+pub fn contact_sheet(head: &Head, cell_w: usize, cell_h: usize) -> anyhow::Result<Frame> {
+    let cols = 4;
+    let rows = 2;
+    let label_h = 28;
+    let title_h = 36;
+    let (w, h) = (cols * cell_w, title_h + rows * (cell_h + label_h));
+    let mut sheet = Frame {
+        width: w,
+        height: h,
+        rgba: vec![0; w * h * 4],
+    };
+    for px in sheet.rgba.chunks_exact_mut(4) {
+        px.copy_from_slice(&[24, 26, 32, 255]);
+    }
+    let threads = std::thread::available_parallelism()
+        .map(|n| n.get())
+        .unwrap_or(1);
+    let mut studio = Studio::new(head, cell_w, cell_h, 4, threads)?;
+    let title = format!(
+        "{} - {} muscles, {} triangles",
+        head.name,
+        22,
+        head.mesh.triangle_count()
+    );
+    font::draw_text(&mut sheet, 10, 10, &title, 2, [235, 235, 240]);
+    for (k, e) in Expression::ALL.iter().enumerate() {
+        let frame = studio.still(
+            &expression_pose(ExpressionSpec {
+                expression: *e,
+                intensity: 1.0,
+            }),
+            HeadMotion::default(),
+        )?;
+        let (cx, cy) = (
+            (k % cols) * cell_w,
+            title_h + (k / cols) * (cell_h + label_h),
+        );
+        for y in 0..cell_h {
+            let src = &frame.rgba[y * cell_w * 4..(y + 1) * cell_w * 4];
+            let d = ((cy + y) * w + cx) * 4;
+            sheet.rgba[d..d + cell_w * 4].copy_from_slice(src);
+        }
+        let name = e.name();
+        let tx = cx + (cell_w.saturating_sub(font::text_width(name, 2))) / 2;
+        font::draw_text(&mut sheet, tx, cy + cell_h + 7, name, 2, [235, 235, 240]);
+    }
+    // Last cell: the recognition check — each table classified as itself.
+    let (cx, cy) = (3 * cell_w, title_h + cell_h + label_h);
+    font::draw_text(
+        &mut sheet,
+        cx + 12,
+        cy + 16,
+        "recognition (spec 6):",
+        1,
+        [200, 200, 210],
+    );
+    for (k, e) in Expression::ALL.iter().enumerate() {
+        let r = facerig::recognition::recognise(&e.table().weights);
+        let p = r
+            .scores
+            .iter()
+            .find(|s| s.expression == r.label)
+            .map_or(0.0, |s| s.probability);
+        let line = format!("{:<9} -> {} {:.0}%", e.name(), r.label.name(), p * 100.0);
+        font::draw_text(
+            &mut sheet,
+            cx + 12,
+            cy + 34 + k * 14,
+            &line,
+            1,
+            [200, 200, 210],
+        );
+    }
+    Ok(sheet)
+}
