@@ -54,8 +54,8 @@ impl<'a> Studio<'a> {
         let face_h = (top - bottom).length();
         let centre = Vec3::new(nose.x, (top.y + bottom.y) * 0.5 + 0.1 * face_h, ears.z);
         let fov = 26f32.to_radians();
-        // Fit ~1.9 face heights vertically.
-        let dist = 1.9 * face_h * 0.5 / (fov * 0.5).tan() + (nose.z - ears.z);
+        // Fit ~1.45 face heights vertically.
+        let dist = 1.45 * face_h * 0.5 / (fov * 0.5).tan() + (nose.z - ears.z);
         let eye = centre + Vec3::new(0.0, 0.05 * face_h, dist);
         let aspect = width as f32 / height as f32;
         let camera = Camera::look_at(eye, centre, fov, aspect, 0.1 * face_h, 20.0 * face_h);

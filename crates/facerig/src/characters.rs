@@ -215,7 +215,7 @@ fn features(x: f32, y: f32, sp: &CharacterSpec) -> f32 {
     dz += 0.55 * gauss(y - 4.3, 0.7) * smooth(6.0, 3.5, ax);
     // Eye sockets (eyes sit in them).
     let es = sp.eye;
-    dz -= 1.25 * gauss(ax - 3.05, 1.05 * es) * gauss(y - 2.35, 0.72 * es);
+    dz -= 1.7 * gauss(ax - 3.05, 1.0 * es) * gauss(y - 2.35, 0.78 * es);
     // Nose: bridge to tip, then back to the philtrum.
     let n = sp.nose;
     let prof = if y > 3.2 {
@@ -227,7 +227,7 @@ fn features(x: f32, y: f32, sp: &CharacterSpec) -> f32 {
         let k = ((y + 0.6) / -1.1).clamp(0.0, 1.0);
         n * 2.65 * (1.0 - k * k).max(0.0)
     };
-    let sig = 0.45 + 0.55 * smooth(3.0, -0.8, y) * n;
+    let sig = 0.55 + 0.65 * smooth(3.0, -0.8, y) * n;
     dz += prof * gauss(ax, sig);
     // Alar wings and nostril shadows.
     dz += 0.85 * n * gauss(ax - 1.25 * n, 0.5) * gauss(y + 0.95, 0.45);
@@ -407,7 +407,7 @@ fn build_head(sp: &CharacterSpec, grid_rows: usize, cols: usize) -> (Mesh, Grid,
             }
             // Nostrils.
             let nost = gauss(ax - 0.62 * sp.nose, 0.22) * gauss(y + 1.45, 0.16) * front;
-            col = col.lerp(skin * 0.25, nost);
+            col = col.lerp(skin * 0.45, 0.7 * nost);
             if hm > 0.0 {
                 let strand = 0.85 + 0.15 * ((phi * 40.0).sin() * (y * 3.0).cos());
                 let hc = match sp.style {
@@ -463,7 +463,7 @@ fn build_head(sp: &CharacterSpec, grid_rows: usize, cols: usize) -> (Mesh, Grid,
         for j in 0..cols {
             let i = r * cols + j;
             let p = m.positions[i];
-            if p.z > 3.0 && p.x.abs() < W0 * 1.3 && (p.y - MOUTH_Y).abs() < 2.6 {
+            if p.z > 3.0 && p.x.abs() < W0 * 0.98 && (p.y - MOUTH_Y).abs() < 2.6 {
                 m.lip_hint[i] = if r <= mouth_row {
                     LipTag::Upper
                 } else {
@@ -582,7 +582,7 @@ fn eyeball(centre: Vec3, r: f32, iris: Vec3, part: Part) -> Mesh {
             let b = (i * segs + j2) as u32;
             let c = ((i + 1) * segs + j) as u32;
             let d = ((i + 1) * segs + j2) as u32;
-            m.indices.extend_from_slice(&[a, b, c, b, d, c]);
+            m.indices.extend_from_slice(&[a, c, b, b, c, d]);
         }
     }
     m.normals = vec![Vec3::Z; m.positions.len()];
@@ -717,8 +717,9 @@ pub fn generate(sp: &CharacterSpec) -> Character {
     ] {
         let ex = 3.05 * side;
         let ey = 2.35;
-        let rim = front(ex, ey + 1.3 * sp.eye).z as f32;
-        let centre = Vec3::new(ex, ey, rim - er - 0.05);
+        // Cornea well in front of the socket floor, behind the brow.
+        let floor = front(ex, ey).z as f32;
+        let centre = Vec3::new(ex, ey, floor + 0.75 - er);
         mesh.append(&eyeball(centre, er, srgb_to_linear(sp.iris), part));
         mesh.append(&lid(centre, er * 1.07, 0.32, 1.45, 1.35, skin * 0.95, up));
         mesh.append(&lid(centre, er * 1.05, -1.45, -0.52, 1.35, skin * 0.95, lo));

@@ -14,8 +14,9 @@ use crate::surface::Surface;
 use glam::{DVec3, Mat3, Quat, Vec3};
 use MuscleId::*;
 
-/// κ of §2.5: Δω = +1 on the main point moves the insertion by κ·L.
-pub const KAPPA: f64 = 0.12;
+/// κ of §2.5: Δω = +1 on the main point moves the insertion by κ·L. The spec's 0.12 gave
+/// expressions too faint to name on our stylised heads; 0.18 reads clearly (see the sheets).
+pub const KAPPA: f64 = 0.18;
 /// τ_fat of §4.1.
 pub const TAU_FAT: f64 = 0.05;
 /// Jaw rotation at jaw = 1 (degrees).
@@ -343,7 +344,8 @@ impl Rig {
             }
         }
         if pose.jaw != 0.0 {
-            let ang = -(pose.jaw.clamp(-0.2, 1.2) as f32) * JAW_MAX_DEG.to_radians();
+            // Positive rotation about +x swings the chin down and back (y' = y·cosθ − z·sinθ).
+            let ang = (pose.jaw.clamp(-0.2, 1.2) as f32) * JAW_MAX_DEG.to_radians();
             for &(i, wj) in &self.jaw_weights {
                 let p = out[i as usize];
                 let rot = Mat3::from_rotation_x(ang * wj);
@@ -491,7 +493,7 @@ fn jaw_setup(
                     let below = if tags[i] == LipTag::Lower {
                         1.0
                     } else {
-                        smoothstep(0.15 * w0, -0.5 * w0, y)
+                        smoothstep(0.5 * w0, -1.3 * w0, y)
                     };
                     // In front of the ear, fading toward it.
                     let front = smoothstep(pivot.z - 0.1 * w0, pivot.z + 1.2 * w0, q.z);
