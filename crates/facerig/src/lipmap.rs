@@ -361,6 +361,9 @@ pub fn calibrate(rig: &Rig) -> LipGains {
     ];
     for (name, pose, k, sign) in rows {
         let d = run(pose, k) * sign;
+        if std::env::var("FACERIG_DEBUG").is_ok() {
+            eprintln!("lip calibration {name}: {d}");
+        }
         let gain = if d > 1e-3 {
             Some((0.5 / d).clamp(0.1, 40.0))
         } else {

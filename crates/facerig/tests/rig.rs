@@ -1,0 +1,157 @@
+//! The rig placed on the built-in cast behaves like faces do.
+
+use facerig::characters::{cast, generate};
+use facerig::{Expression, FacePose, MuscleId, MuscleWeights, Rig};
+use glam::Vec3;
+use proptest::prelude::*;
+use std::sync::OnceLock;
+
+fn ada() -> &'static (facerig::characters::Character, Rig) {
+    static C: OnceLock<(facerig::characters::Character, Rig)> = OnceLock::new();
+    C.get_or_init(|| {
+        let c = generate(&cast()[0]);
+        let rig = Rig::build(&c.mesh, &c.landmarks).expect("rig places itself");
+        (c, rig)
+    })
+}
+
+fn deform(rig: &Rig, pose: &FacePose) -> Vec<Vec3> {
+    let (mut d, mut out) = (Vec::new(), Vec::new());
+    rig.deform(pose, &mut d, &mut out);
+    out
+}
+
+fn nearest(rig: &Rig, p: glam::DVec3) -> usize {
+    let p = p.as_vec3();
+    let tags = rig.lip_tags();
+    (0..rig.rest().len())
+        .filter(|&i| tags[i] != facerig::LipTag::None || (rig.rest()[i] - p).length() < 5.0)
+        .min_by(|&a, &b| {
+            (rig.rest()[a] - p)
+                .length()
+                .total_cmp(&(rig.rest()[b] - p).length())
+        })
+        .unwrap()
+}
+
+fn pose_of(e: Expression) -> FacePose {
+    let t = e.table();
+    FacePose {
+        muscles: t.weights,
+        jaw: t.jaw,
+        ..Default::default()
+    }
+}
+
+#[test]
+fn the_rig_places_itself_on_every_built_in_character() {
+    for sp in cast() {
+        let c = generate(&sp);
+        let rig = Rig::build(&c.mesh, &c.landmarks).unwrap();
+        for (m, muscle) in rig.linear_muscles() {
+            assert!(
+                !muscle.zone.is_empty(),
+                "{}: {} has no vertices in its zone",
+                sp.id,
+                m.abbr()
+            );
+            assert!(muscle.gain.is_finite() && muscle.gain > 0.0);
+        }
+        assert!(rig.sphincter().vertex_count() > 50, "{}", sp.id);
+        // The rows that carry speech must calibrate; the sphincter's lateral rows and δ are
+        // weakly identifiable on these meshes and fall back to defaults (see the issue note).
+        for row in ["w", "h2", "h1_jaw", "h1_mentalis"] {
+            assert!(
+                !rig.lip_gains.uncalibrated.iter().any(|r| r == row),
+                "{}: {row} uncalibrated",
+                sp.id
+            );
+        }
+    }
+}
+
+#[test]
+fn a_zero_pose_leaves_the_mesh_bit_identical() {
+    let (c, rig) = ada();
+    assert_eq!(deform(rig, &FacePose::default()), c.mesh.positions);
+}
+
+#[test]
+fn happiness_lifts_the_mouth_corners_and_sadness_lowers_them() {
+    let (c, rig) = ada();
+    let corner = nearest(rig, c.landmarks.get("mouth_corner_l"));
+    let rest_y = rig.rest()[corner].y;
+    let happy = deform(rig, &pose_of(Expression::Happiness))[corner].y;
+    let sad = deform(rig, &pose_of(Expression::Sadness))[corner].y;
+    assert!(happy > rest_y + 0.2, "corner rose {}", happy - rest_y);
+    assert!(sad < rest_y - 0.1, "corner fell {}", rest_y - sad);
+}
+
+#[test]
+fn surprise_raises_the_brows_and_opens_the_mouth() {
+    let (c, rig) = ada();
+    let brow = nearest(rig, c.landmarks.get("brow_mid_l"));
+    let lower = nearest(rig, c.landmarks.get("lower_lip_bottom"));
+    let p = deform(rig, &pose_of(Expression::Surprise));
+    assert!(p[brow].y > rig.rest()[brow].y + 0.2);
+    assert!(
+        p[lower].y < rig.rest()[lower].y - 0.5,
+        "lower lip dropped {}",
+        rig.rest()[lower].y - p[lower].y
+    );
+}
+
+#[test]
+fn anger_pulls_the_inner_brows_down() {
+    let (c, rig) = ada();
+    let brow = nearest(rig, c.landmarks.get("brow_inner_l"));
+    let p = deform(rig, &pose_of(Expression::Anger));
+    assert!(p[brow].y < rig.rest()[brow].y - 0.05);
+}
+
+#[test]
+fn lip_measurement_follows_the_mouth_opening() {
+    let (_, rig) = ada();
+    let rest = facerig::lipmap::measure(rig, rig.rest());
+    let open = facerig::lipmap::measure(
+        rig,
+        &deform(
+            rig,
+            &FacePose {
+                jaw: 0.8,
+                ..Default::default()
+            },
+        ),
+    );
+    assert!(open.h1 > rest.h1 * 1.3, "h1 {} → {}", rest.h1, open.h1);
+}
+
+#[test]
+fn a_blink_closes_the_upper_lid() {
+    let (c, rig) = ada();
+    assert!(rig.can_blink());
+    let lid: Vec<usize> = (0..c.mesh.parts.len())
+        .filter(|&i| c.mesh.parts[i] == facerig::Part::LidUpperL)
+        .collect();
+    let p = deform(
+        rig,
+        &FacePose {
+            blink: 1.0,
+            ..Default::default()
+        },
+    );
+    let mean = |v: &[Vec3]| lid.iter().map(|&i| v[i].y).sum::<f32>() / lid.len() as f32;
+    assert!(mean(&p) < mean(rig.rest()) - 0.3);
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(16))]
+    #[test]
+    fn the_same_pose_always_gives_the_same_mesh(k in 0usize..22, cp in 0usize..3, v in -1.0f64..2.0) {
+        let (_, rig) = ada();
+        let mut w = MuscleWeights::ZERO;
+        w.get_mut(MuscleId::ALL[k])[cp] = v;
+        let pose = FacePose { muscles: w, ..Default::default() };
+        prop_assert_eq!(deform(rig, &pose), deform(rig, &pose));
+    }
+}
