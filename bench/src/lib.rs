@@ -1,1 +1,78 @@
+//! Shared set-up for the peer benchmarks: load a GLB and describe the camera path, so that our
+//! rasterizer, euc and llvmpipe (bench/llvmpipe.py) draw exactly the same frames.
 
+use glam::{Mat4, Vec3};
+
+/// A triangle mesh as loaded from the GLB.
+pub struct BenchMesh {
+    /// Positions.
+    pub positions: Vec<Vec3>,
+    /// Normals.
+    pub normals: Vec<Vec3>,
+    /// Linear colours (COLOR_0, or grey).
+    pub colors: Vec<Vec3>,
+    /// Indices.
+    pub indices: Vec<u32>,
+}
+
+/// Load the first mesh of a GLB with its node transform.
+pub fn load(path: &str) -> BenchMesh {
+    let (doc, bufs, _) = gltf::import(path).unwrap_or_else(|e| panic!("cannot load {path}: {e}"));
+    let node = doc
+        .nodes()
+        .find(|n| n.mesh().is_some())
+        .expect("a mesh node");
+    let world = Mat4::from_cols_array_2d(&node.transform().matrix());
+    let mut m = BenchMesh {
+        positions: vec![],
+        normals: vec![],
+        colors: vec![],
+        indices: vec![],
+    };
+    for prim in node.mesh().expect("mesh").primitives() {
+        let r = prim.reader(|b| bufs.get(b.index()).map(|d| &d.0[..]));
+        let base = m.positions.len() as u32;
+        m.positions.extend(
+            r.read_positions()
+                .expect("positions")
+                .map(|p| world.transform_point3(Vec3::from(p))),
+        );
+        m.normals
+            .extend(r.read_normals().expect("normals").map(Vec3::from));
+        let n = m.positions.len() - m.colors.len();
+        match r.read_colors(0) {
+            Some(c) => m.colors.extend(c.into_rgb_f32().map(Vec3::from)),
+            None => m.colors.extend(std::iter::repeat_n(Vec3::splat(0.7), n)),
+        }
+        m.indices.extend(
+            r.read_indices()
+                .expect("indices")
+                .into_u32()
+                .map(|i| i + base),
+        );
+    }
+    m
+}
+
+/// The light of the Lambert + ambient workload.
+pub const LIGHT: [f32; 3] = [-0.4, 0.5, 0.77];
+/// Ambient term.
+pub const AMBIENT: f32 = 0.2;
+
+/// Camera for frame `i` of `n`: the model turns ±0.5 rad about y in front of a fixed camera
+/// that frames its bounding box. Returns (model, view, projection).
+pub fn camera(m: &BenchMesh, i: usize, n: usize, aspect: f32) -> (Mat4, Mat4, Mat4) {
+    let (mut lo, mut hi) = (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN));
+    for p in &m.positions {
+        lo = lo.min(*p);
+        hi = hi.max(*p);
+    }
+    let c = (lo + hi) * 0.5;
+    let r = (hi - lo).length() * 0.5;
+    let yaw = 0.5 * (i as f32 / n.max(1) as f32 * std::f32::consts::TAU).sin();
+    let model = Mat4::from_translation(c) * Mat4::from_rotation_y(yaw) * Mat4::from_translation(-c);
+    let eye = c + Vec3::new(0.0, 0.0, 2.6 * r);
+    let view = Mat4::look_at_rh(eye, c, Vec3::Y);
+    let proj = Mat4::perspective_rh_gl(0.8, aspect, 0.1 * r, 10.0 * r);
+    (model, view, proj)
+}

@@ -192,22 +192,20 @@ pub fn lip_weights(d: &LipDelta, g: &LipGains) -> (MuscleWeights, f64) {
     } else if dh1 < 0.0 {
         w.get_mut(Mentalis)[4] += g.h1_mentalis * -dh1;
     }
-    let me = w.get_mut(Mentalis);
-    for k in 1..=3 {
-        me[k] += g.delta * dd;
+    for v in &mut w.get_mut(Mentalis)[1..=3] {
+        *v += g.delta * dd;
     }
     (w, jaw)
 }
+
+/// Loop vertices: (abscissa fraction, vertex) for the upper then the lower contour.
+pub type LipLoop = (Vec<(f64, u32)>, Vec<(f64, u32)>);
 
 /// Sample fractions along the lip contours.
 const LOOP_SAMPLES: usize = 17;
 
 /// The outer-lip vertex loop: for each sample fraction, the nearest front skin vertex.
-pub fn lip_loop(
-    mesh: &Mesh,
-    mouth: &MouthFrame,
-    tags: &[LipTag],
-) -> (Vec<(f64, u32)>, Vec<(f64, u32)>) {
+pub fn lip_loop(mesh: &Mesh, mouth: &MouthFrame, tags: &[LipTag]) -> LipLoop {
     let rest = mouth.rest_shape();
     let fr = sample_ts(1.0, LOOP_SAMPLES);
     let pick = |upper: bool| -> Vec<(f64, u32)> {

@@ -104,7 +104,7 @@ impl Mesh {
         {
             return Err("vertex attribute lengths differ".into());
         }
-        if self.indices.len() % 3 != 0 {
+        if !self.indices.len().is_multiple_of(3) {
             return Err("index count is not a multiple of 3".into());
         }
         if let Some(i) = self.indices.iter().find(|&&i| i as usize >= n) {

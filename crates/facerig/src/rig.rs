@@ -73,7 +73,7 @@ pub struct Rig {
     /// Lip-parameter → weight gains (§8.6).
     pub lip_gains: LipGains,
     /// Vertex loop of the outer lip contour (upper then lower) used for lip measurements.
-    pub lip_loop: (Vec<(f64, u32)>, Vec<(f64, u32)>),
+    pub lip_loop: crate::lipmap::LipLoop,
 }
 
 /// α and d₁/L per muscle (§2.7).

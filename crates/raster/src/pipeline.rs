@@ -568,11 +568,15 @@ impl Ctx<'_> {
         sc.depth.resize(n, f32::INFINITY);
         sc.color.reserve(n);
         for r in 0..rows {
-            for x in 0..self.w {
-                let bg = self.background(x, y0 + r);
-                for _ in 0..ns {
-                    sc.color.push(bg);
+            if let Background::Image(_) = self.background {
+                for x in 0..self.w {
+                    let bg = self.background(x, y0 + r);
+                    sc.color.extend(std::iter::repeat_n(bg, ns));
                 }
+            } else {
+                // Solid and gradient backgrounds are constant along a row.
+                let bg = self.background(0, y0 + r);
+                sc.color.extend(std::iter::repeat_n(bg, self.w * ns));
             }
         }
         for &ti in bin {
@@ -584,6 +588,15 @@ impl Ctx<'_> {
             }
         }
         // Resolve and encode.
+        if ns == 1 {
+            for (c, px) in sc.color.iter().zip(out.chunks_exact_mut(4)) {
+                px[0] = self.lut.get(c.x);
+                px[1] = self.lut.get(c.y);
+                px[2] = self.lut.get(c.z);
+                px[3] = 255;
+            }
+            return;
+        }
         let inv = 1.0 / ns as f32;
         for (i, px) in out.chunks_exact_mut(4).enumerate() {
             let mut c = Vec3::ZERO;
