@@ -54,10 +54,13 @@ def perspective(fovy, aspect, n, f):
     return m
 
 
-def camera(pos, i, n):
+def framing(pos):
+    """Bounding-box centre and radius, computed once (as Framing::new in bench/src/lib.rs)."""
     lo, hi = pos.min(0), pos.max(0)
-    c = (lo + hi) / 2
-    r = np.linalg.norm(hi - lo) / 2
+    return (lo + hi) / 2, np.linalg.norm(hi - lo) / 2
+
+
+def camera(c, r, i, n):
     yaw = 0.5 * math.sin(i / max(n, 1) * 2 * math.pi)
     cy, sy = math.cos(yaw), math.sin(yaw)
     rot = np.identity(4, dtype=np.float32)
@@ -93,11 +96,13 @@ def main():
     prog["light"].value = tuple(LIGHT)
     prog["ambient"].value = AMBIENT
 
+    c, r = framing(pos)
+
     def run(n):
         covered = 0
         t = time.perf_counter()
         for i in range(n):
-            model, view, proj = camera(pos, i, n)
+            model, view, proj = camera(c, r, i, n)
             prog["mvp"].write((proj @ view @ model).T.astype("f4").tobytes())
             prog["model"].write(model.T.astype("f4").tobytes())
             fbo.clear(0, 0, 0, 1, depth=1.0)

@@ -37,7 +37,7 @@ pub fn testdata_dir() -> Option<PathBuf> {
         .find(|p| p.join("heads/LeePerrySmith.glb").exists())
 }
 
-/// (id, name, triangle count source) of every head available here.
+/// (id, display name) of every head available here.
 pub fn list() -> Vec<(String, String)> {
     let mut v: Vec<(String, String)> = characters::cast()
         .iter()

@@ -158,10 +158,7 @@ fn run(cmd: Cmd) -> anyhow::Result<()> {
         } => {
             let spec = parse_expression(&expression)?;
             let head = cast::load(&character)?;
-            let threads = std::thread::available_parallelism()
-                .map(|n| n.get())
-                .unwrap_or(1);
-            let mut st = Studio::new(&head, size.width, size.height, 4, threads)?;
+            let mut st = Studio::new(&head, size.width, size.height, 4, studio::default_threads())?;
             let frame = st.still(&studio::expression_pose(spec), HeadMotion::default())?;
             crate::png_io::write(&frame, &out)?;
             println!(
@@ -184,7 +181,7 @@ fn run(cmd: Cmd) -> anyhow::Result<()> {
         Cmd::Export { character, out } => {
             let (name, mesh, _) = cast::load_mesh(&character)?;
             let bytes = crate::gltf_io::export_glb(&mesh, &name);
-            crate::png_io::write_atomic(&out, &bytes).context("writing the GLB")?;
+            crate::atomic::write(&out, &bytes).context("writing the GLB")?;
             println!(
                 "wrote {} ({} triangles, {} bytes)",
                 out.display(),

@@ -3,6 +3,7 @@
 //! This crate is the edge: the command line and (later) the web service. The pure core lives
 //! in `crates/` (`facerig` for the face, `raster` for pixels).
 
+pub mod atomic;
 pub mod cast;
 pub mod cli;
 pub mod font;

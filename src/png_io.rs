@@ -1,8 +1,7 @@
-//! PNG files for frames, written atomically (temp file, then rename).
+//! PNG files for frames, written atomically (see [`crate::atomic`]).
 
 use anyhow::Context;
 use raster::Frame;
-use std::io::BufWriter;
 use std::path::Path;
 
 /// Encode a frame as RGBA PNG bytes.
@@ -22,31 +21,7 @@ pub fn encode(frame: &Frame) -> anyhow::Result<Vec<u8>> {
 /// Write a PNG atomically so a half-written file never appears under the name.
 pub fn write(frame: &Frame, path: &Path) -> anyhow::Result<()> {
     let bytes = encode(frame)?;
-    write_atomic(path, &bytes)
-}
-
-/// Write bytes to `path` via a sibling temp file and a rename.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
-    let dir = path
-        .parent()
-        .filter(|p| !p.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    let name = path
-        .file_name()
-        .context("output path has no file name")?
-        .to_string_lossy()
-        .to_string();
-    let tmp = dir.join(format!(".{name}.tmp{}", std::process::id()));
-    {
-        let f = std::fs::File::create(&tmp)
-            .with_context(|| format!("cannot create {}", tmp.display()))?;
-        let mut w = BufWriter::new(f);
-        std::io::Write::write_all(&mut w, bytes)?;
-        let f = w.into_inner().map_err(|e| e.into_error())?;
-        f.sync_all()?;
-    }
-    std::fs::rename(&tmp, path).with_context(|| format!("cannot write {}", path.display()))?;
-    Ok(())
+    crate::atomic::write(path, &bytes)
 }
 
 /// Read a PNG as an RGBA8 frame.

@@ -10,10 +10,20 @@ fn facegreet(args: &[&str]) -> std::process::Output {
         .expect("run facegreet")
 }
 
+/// Run and require success, showing stderr if it failed.
+fn facegreet_ok(args: &[&str]) -> std::process::Output {
+    let out = facegreet(args);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
 #[test]
 fn characters_lists_the_cast_with_triangle_counts() {
-    let out = facegreet(&["characters"]);
-    assert!(out.status.success());
+    let out = facegreet_ok(&["characters"]);
     let text = String::from_utf8_lossy(&out.stdout);
     for id in ["ada", "kofi", "mei"] {
         let line = text
@@ -62,7 +72,7 @@ fn an_unknown_character_names_the_available_ones() {
 fn still_writes_a_png_of_the_requested_size() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("k.png");
-    let out = facegreet(&[
+    facegreet_ok(&[
         "still",
         "--character",
         "kofi",
@@ -73,11 +83,6 @@ fn still_writes_a_png_of_the_requested_size() {
         "--out",
         path.to_str().unwrap(),
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
     let f = facegreet::png_io::read(&path).unwrap();
     assert_eq!((f.width, f.height), (200, 150));
     // The face is there: the centre differs from the corner background.
@@ -89,18 +94,13 @@ fn still_writes_a_png_of_the_requested_size() {
 fn export_writes_a_glb_that_loads_back_with_the_same_triangles() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("mei.glb");
-    let out = facegreet(&[
+    facegreet_ok(&[
         "export",
         "--character",
         "mei",
         "--out",
         path.to_str().unwrap(),
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
     let m = facegreet::gltf_io::import(&path, glam::Vec3::ONE).unwrap();
     let (_, orig, _) = facegreet::cast::load_mesh("mei").unwrap();
     assert_eq!(m.triangle_count(), orig.triangle_count());
@@ -109,7 +109,7 @@ fn export_writes_a_glb_that_loads_back_with_the_same_triangles() {
 
 #[test]
 fn bench_render_prints_one_json_line() {
-    let out = facegreet(&[
+    let out = facegreet_ok(&[
         "bench",
         "render",
         "--character",
@@ -121,11 +121,6 @@ fn bench_render_prints_one_json_line() {
         "--threads",
         "2",
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["frames"], 3);
     for k in ["seconds", "fps", "deform_ms", "raster_ms"] {
@@ -141,18 +136,13 @@ fn the_contact_sheet_of_the_scanned_head_renders_when_the_test_data_is_present()
     }
     let dir = tempfile::tempdir().unwrap();
     let path: PathBuf = dir.path().join("lee.png");
-    let out = facegreet(&[
+    facegreet_ok(&[
         "sheet",
         "--character",
         "lee",
         "--out",
         path.to_str().unwrap(),
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
     let head = facegreet::cast::load("lee").unwrap();
     for (m, muscle) in head.rig.linear_muscles() {
         assert!(

@@ -2,7 +2,7 @@
 //! Lambert + ambient, no anti-aliasing. Prints one JSON line per renderer.
 //! Usage: `bash bench/run.sh` (exports the head, runs this and bench/llvmpipe.py).
 
-use facegreet_bench::{camera, load, BenchMesh, AMBIENT, LIGHT};
+use facegreet_bench::{load, BenchMesh, Framing, AMBIENT, LIGHT};
 use glam::Vec3;
 use std::time::Instant;
 
@@ -22,9 +22,10 @@ fn ours(m: &BenchMesh, frames: usize) -> (f64, usize) {
         rgba: vec![],
     };
     let mut covered = 0;
+    let framing = Framing::new(m);
     let t = Instant::now();
     for i in 0..frames {
-        let (model, view, proj) = camera(m, i, frames, W as f32 / H as f32);
+        let (model, view, proj) = framing.camera(i, frames, W as f32 / H as f32);
         let cam = raster::Camera {
             view,
             proj,
@@ -91,9 +92,10 @@ fn euc_run(m: &BenchMesh, frames: usize) -> (f64, usize) {
     let mut color = Buffer2d::new([W, H], 0u32);
     let mut depth = Buffer2d::new([W, H], 1.0f32);
     let mut covered = 0;
+    let framing = Framing::new(m);
     let t = Instant::now();
     for i in 0..frames {
-        let (model, view, proj) = camera(m, i, frames, W as f32 / H as f32);
+        let (model, view, proj) = framing.camera(i, frames, W as f32 / H as f32);
         color.clear(0);
         depth.clear(1.0);
         let p = EucHead {

@@ -59,20 +59,36 @@ pub const LIGHT: [f32; 3] = [-0.4, 0.5, 0.77];
 /// Ambient term.
 pub const AMBIENT: f32 = 0.2;
 
-/// Camera for frame `i` of `n`: the model turns ±0.5 rad about y in front of a fixed camera
-/// that frames its bounding box. Returns (model, view, projection).
-pub fn camera(m: &BenchMesh, i: usize, n: usize, aspect: f32) -> (Mat4, Mat4, Mat4) {
-    let (mut lo, mut hi) = (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN));
-    for p in &m.positions {
-        lo = lo.min(*p);
-        hi = hi.max(*p);
+/// Where the camera frames a mesh: its bounding-box centre and radius, computed once.
+pub struct Framing {
+    centre: Vec3,
+    radius: f32,
+}
+
+impl Framing {
+    /// Frame `m`'s bounding box.
+    pub fn new(m: &BenchMesh) -> Self {
+        let (mut lo, mut hi) = (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN));
+        for p in &m.positions {
+            lo = lo.min(*p);
+            hi = hi.max(*p);
+        }
+        Self {
+            centre: (lo + hi) * 0.5,
+            radius: (hi - lo).length() * 0.5,
+        }
     }
-    let c = (lo + hi) * 0.5;
-    let r = (hi - lo).length() * 0.5;
-    let yaw = 0.5 * (i as f32 / n.max(1) as f32 * std::f32::consts::TAU).sin();
-    let model = Mat4::from_translation(c) * Mat4::from_rotation_y(yaw) * Mat4::from_translation(-c);
-    let eye = c + Vec3::new(0.0, 0.0, 2.6 * r);
-    let view = Mat4::look_at_rh(eye, c, Vec3::Y);
-    let proj = Mat4::perspective_rh_gl(0.8, aspect, 0.1 * r, 10.0 * r);
-    (model, view, proj)
+
+    /// Camera for frame `i` of `n`: the model turns ±0.5 rad about y in front of a fixed
+    /// camera. Returns (model, view, projection).
+    pub fn camera(&self, i: usize, n: usize, aspect: f32) -> (Mat4, Mat4, Mat4) {
+        let (c, r) = (self.centre, self.radius);
+        let yaw = 0.5 * (i as f32 / n.max(1) as f32 * std::f32::consts::TAU).sin();
+        let model =
+            Mat4::from_translation(c) * Mat4::from_rotation_y(yaw) * Mat4::from_translation(-c);
+        let eye = c + Vec3::new(0.0, 0.0, 2.6 * r);
+        let view = Mat4::look_at_rh(eye, c, Vec3::Y);
+        let proj = Mat4::perspective_rh_gl(0.8, aspect, 0.1 * r, 10.0 * r);
+        (model, view, proj)
+    }
 }

@@ -128,6 +128,13 @@ impl<'a> Studio<'a> {
     }
 }
 
+/// One render thread per core.
+pub fn default_threads() -> usize {
+    std::thread::available_parallelism()
+        .map(|n| n.get())
+        .unwrap_or(1)
+}
+
 /// The pose of an expression at an intensity.
 pub fn expression_pose(spec: ExpressionSpec) -> FacePose {
     let t = spec.expression.table();
@@ -153,10 +160,7 @@ pub fn contact_sheet(head: &Head, cell_w: usize, cell_h: usize) -> anyhow::Resul
     for px in sheet.rgba.chunks_exact_mut(4) {
         px.copy_from_slice(&[24, 26, 32, 255]);
     }
-    let threads = std::thread::available_parallelism()
-        .map(|n| n.get())
-        .unwrap_or(1);
-    let mut studio = Studio::new(head, cell_w, cell_h, 4, threads)?;
+    let mut studio = Studio::new(head, cell_w, cell_h, 4, default_threads())?;
     let title = format!(
         "{} - {} muscles, {} triangles",
         head.name,

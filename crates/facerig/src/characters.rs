@@ -14,11 +14,6 @@ use glam::{DVec3, Vec3};
 use std::collections::BTreeMap;
 use std::f32::consts::PI;
 
-/// Upper-lid rotation that closes the eye (degrees).
-pub const LID_CLOSE_DEG: f32 = 50.0;
-/// Lower-lid rotation that closes the eye (degrees).
-pub const LOWER_LID_CLOSE_DEG: f32 = 6.0;
-
 /// Hair or headwear.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum HairStyle {
@@ -263,12 +258,6 @@ fn features(x: f32, y: f32, sp: &CharacterSpec) -> f32 {
     dz
 }
 
-struct Grid {
-    rows: usize,
-    cols: usize,
-    mouth_row: usize,
-}
-
 /// Row parameters t, densest across the face, with the mouth row duplicated.
 fn row_params(n: usize) -> (Vec<f32>, usize) {
     // Integrate a density that is 3.2× higher between brow and chin.
@@ -304,7 +293,7 @@ fn col_phi(j: usize, cols: usize) -> f32 {
     PI * (a * s + (1.0 - a) * s * s * s)
 }
 
-fn hair_mask(sp: &CharacterSpec, x: f32, y: f32, z: f32, phi: f32) -> f32 {
+fn hair_mask(sp: &CharacterSpec, x: f32, y: f32, phi: f32) -> f32 {
     let c = phi.cos();
     let side = phi.sin().abs();
     match sp.style {
@@ -327,7 +316,7 @@ fn hair_mask(sp: &CharacterSpec, x: f32, y: f32, z: f32, phi: f32) -> f32 {
             let m = smooth(line - 0.2, line + 0.2, y);
             // Keep the face clear.
             let face = 1.0 - smooth(0.55, 0.75, c) * smooth(5.2, 4.8, y);
-            m * face.clamp(0.0, 1.0) * smooth(-9.3, -8.6, y) * if z > -20.0 { 1.0 } else { 0.0 }
+            m * face.clamp(0.0, 1.0) * smooth(-9.3, -8.6, y)
         }
         HairStyle::Beanie => {
             let line = 6.3 - 0.6 * side;
@@ -336,7 +325,7 @@ fn hair_mask(sp: &CharacterSpec, x: f32, y: f32, z: f32, phi: f32) -> f32 {
     }
 }
 
-fn build_head(sp: &CharacterSpec, grid_rows: usize, cols: usize) -> (Mesh, Grid, Vec<f32>) {
+fn build_head(sp: &CharacterSpec, grid_rows: usize, cols: usize) -> Mesh {
     let (ts, mouth_row) = row_params(grid_rows);
     let rows = ts.len();
     let skin = srgb_to_linear(sp.skin);
@@ -345,7 +334,6 @@ fn build_head(sp: &CharacterSpec, grid_rows: usize, cols: usize) -> (Mesh, Grid,
     let cloth = srgb_to_linear(sp.cloth);
     let ls = lip_shape(sp);
     let mut m = Mesh::default();
-    let mut hair_amt = Vec::new();
     for (r, &t) in ts.iter().enumerate() {
         let (y0, w, f, b) = profile(t, sp);
         for j in 0..cols {
@@ -362,7 +350,7 @@ fn build_head(sp: &CharacterSpec, grid_rows: usize, cols: usize) -> (Mesh, Grid,
             let mut p = Vec3::new(x, y, z);
             // Hair or hat: thickness outward, colour.
             let hm = if y > -12.0 {
-                hair_mask(sp, x, y, z, phi)
+                hair_mask(sp, x, y, phi)
             } else {
                 0.0
             };
@@ -430,7 +418,6 @@ fn build_head(sp: &CharacterSpec, grid_rows: usize, cols: usize) -> (Mesh, Grid,
                 col = cloth;
                 gloss = 0.02;
             }
-            hair_amt.push(hm);
             m.positions.push(p);
             m.colors.push(col);
             m.gloss.push(gloss);
@@ -474,15 +461,7 @@ fn build_head(sp: &CharacterSpec, grid_rows: usize, cols: usize) -> (Mesh, Grid,
     }
     let n = m.positions.len();
     m.normals = vec![Vec3::Z; n];
-    (
-        m,
-        Grid {
-            rows,
-            cols,
-            mouth_row,
-        },
-        hair_amt,
-    )
+    m
 }
 
 /// A UV sphere-like ellipsoid; `inward` flips the winding (for the mouth cavity).
@@ -590,6 +569,7 @@ fn eyeball(centre: Vec3, r: f32, iris: Vec3, part: Part) -> Mesh {
 }
 
 /// A spherical lid cap between elevations `e0` < `e1` (radians), front azimuths ±`az`.
+/// The lid caps are sized so that [`crate::rig::LID_CLOSE_DEG`] closes the eye.
 fn lid(centre: Vec3, r: f32, e0: f32, e1: f32, az: f32, color: Vec3, part: Part) -> Mesh {
     let (ne, na) = (8, 18);
     let mut m = Mesh::default();
@@ -697,16 +677,11 @@ fn ear(centre: Vec3, side: f32, skin: Vec3) -> Mesh {
 
 /// Generate a character (deterministic).
 pub fn generate(sp: &CharacterSpec) -> Character {
-    let (mut mesh, grid, _) = build_head(sp, 128, 124);
+    let mut mesh = build_head(sp, 128, 124);
     let skin = srgb_to_linear(sp.skin);
-    let head_n = mesh.positions.len();
-    let head_idx = mesh.indices.clone();
-    let surf = Surface::new(&mesh.positions, &head_idx, |_| true);
-    let front = |x: f32, y: f32| -> DVec3 {
-        surf.project_z(x as f64, y as f64)
-            .map(|(p, _)| p)
-            .unwrap_or(DVec3::new(x as f64, y as f64, 8.0))
-    };
+    // The bare head surface, before eyes and mouth parts are appended.
+    let surf = Surface::new(&mesh.positions, &mesh.indices, |_| true);
+    let front = |x: f32, y: f32| surf.snap_front(DVec3::new(x as f64, y as f64, 8.0)).0;
     // Mouth front z at the midline.
     let zm = front(0.0, MOUTH_Y + 0.05).z as f32;
     // Eyes in the sockets; front of the cornea a little behind the brow.
@@ -781,7 +756,6 @@ pub fn generate(sp: &CharacterSpec) -> Character {
     }
     mesh.lip_hint.resize(mesh.positions.len(), LipTag::None);
     mesh.recompute_normals();
-    let _ = (grid.rows, grid.cols, grid.mouth_row, head_n);
     let landmarks = landmarks_for(sp, &surf);
     Character {
         spec: sp.clone(),
@@ -795,10 +769,7 @@ fn landmarks_for(sp: &CharacterSpec, surf: &Surface) -> Landmarks {
     let my = MOUTH_Y as f64;
     let mut pts: BTreeMap<String, [f64; 3]> = BTreeMap::new();
     let mut front = |name: &str, x: f64, y: f64| {
-        let p = surf
-            .project_z(x, y)
-            .map(|(p, _)| p)
-            .unwrap_or(DVec3::new(x, y, 8.0));
+        let p = surf.snap_front(DVec3::new(x, y, 8.0)).0;
         pts.insert(name.to_string(), p.to_array());
     };
     for (s, sx) in [("l", 1.0), ("r", -1.0)] {

@@ -258,25 +258,22 @@ pub fn calibrate(rig: &Rig) -> LipGains {
         gains.uncalibrated.push("all (no lip loop)".into());
         return gains;
     }
-    let mut disp = Vec::new();
-    let mut pos = Vec::new();
     let rest = measure(rig, rig.rest());
-    let mut run = |pose: FacePose, k: usize| -> f64 {
-        rig.deform(&pose, &mut disp, &mut pos);
-        lip_delta(&measure(rig, &pos), &rest)[k]
-    };
-    let mk = |f: &dyn Fn(&mut MuscleWeights)| {
+    let pose = |set: fn(&mut MuscleWeights)| {
         let mut w = MuscleWeights::ZERO;
-        f(&mut w);
+        set(&mut w);
         FacePose {
             muscles: w,
             ..Default::default()
         }
     };
-    let rows: Vec<(&str, FacePose, usize, f64)> = vec![
+    type Slot = fn(&mut LipGains) -> &mut f64;
+    type Row = (&'static str, Slot, usize, f64);
+    // Each calibration pose is deformed and fitted once; a pose may feed several rows
+    // (OO ω₁ = ω₃ drives both h₂ and x_off). Row: (name, gain, Δp̂ index, expected sign).
+    let groups: Vec<(FacePose, Vec<Row>)> = vec![
         (
-            "w",
-            mk(&|w| {
+            pose(|w| {
                 for m in [
                     ZygomaticMajorL,
                     ZygomaticMajorR,
@@ -286,101 +283,70 @@ pub fn calibrate(rig: &Rig) -> LipGains {
                     w.get_mut(m)[0] = 0.5;
                 }
             }),
-            0,
-            1.0,
+            vec![("w", |g| &mut g.w, 0, 1.0)],
         ),
         (
-            "w_narrow",
-            mk(&|w| {
+            pose(|w| {
                 let o = w.get_mut(OrbicularisOris);
                 o[0] = 0.5;
                 o[4] = 0.5;
                 o[2] = 0.5;
             }),
-            0,
-            -1.0,
+            vec![("w_narrow", |g| &mut g.w_narrow, 0, -1.0)],
         ),
         (
-            "h2",
-            mk(&|w| {
+            pose(|w| {
                 w.get_mut(LevatorLabiiL)[0] = 0.5;
                 w.get_mut(LevatorLabiiR)[0] = 0.5;
             }),
-            2,
-            1.0,
+            vec![("h2", |g| &mut g.h2, 2, 1.0)],
         ),
         (
-            "h2_oo",
-            mk(&|w| {
+            pose(|w| {
                 let o = w.get_mut(OrbicularisOris);
                 o[1] = 0.5;
                 o[3] = 0.5;
             }),
-            2,
-            1.0,
+            vec![
+                ("h2_oo", |g| &mut g.h2_oo, 2, 1.0),
+                ("x", |g| &mut g.x, 3, 1.0),
+            ],
         ),
-        ("h1", mk(&|w| w.get_mut(OrbicularisOris)[2] = 0.5), 1, 1.0),
         (
-            "h1_jaw",
+            pose(|w| w.get_mut(OrbicularisOris)[2] = 0.5),
+            vec![("h1", |g| &mut g.h1, 1, 1.0)],
+        ),
+        (
             FacePose {
                 jaw: 0.5,
                 ..Default::default()
             },
-            1,
-            1.0,
+            vec![("h1_jaw", |g| &mut g.h1_jaw, 1, 1.0)],
         ),
         (
-            "h1_mentalis",
-            mk(&|w| w.get_mut(Mentalis)[4] = 0.5),
-            1,
-            -1.0,
+            pose(|w| w.get_mut(Mentalis)[4] = 0.5),
+            vec![("h1_mentalis", |g| &mut g.h1_mentalis, 1, -1.0)],
         ),
         (
-            "x",
-            mk(&|w| {
-                let o = w.get_mut(OrbicularisOris);
-                o[1] = 0.5;
-                o[3] = 0.5;
+            pose(|w| {
+                for v in &mut w.get_mut(Mentalis)[1..=3] {
+                    *v = 0.5;
+                }
             }),
-            3,
-            1.0,
-        ),
-        (
-            "delta",
-            mk(&|w| {
-                let me = w.get_mut(Mentalis);
-                me[1] = 0.5;
-                me[2] = 0.5;
-                me[3] = 0.5;
-            }),
-            4,
-            1.0,
+            vec![("delta", |g| &mut g.delta, 4, 1.0)],
         ),
     ];
-    for (name, pose, k, sign) in rows {
-        let d = run(pose, k) * sign;
-        if std::env::var("FACERIG_DEBUG").is_ok() {
-            eprintln!("lip calibration {name}: {d}");
-        }
-        let gain = if d > 1e-3 {
-            Some((0.5 / d).clamp(0.1, 40.0))
-        } else {
-            None
-        };
-        let slot = match name {
-            "w" => &mut gains.w,
-            "w_narrow" => &mut gains.w_narrow,
-            "h2" => &mut gains.h2,
-            "h2_oo" => &mut gains.h2_oo,
-            "h1" => &mut gains.h1,
-            "h1_jaw" => &mut gains.h1_jaw,
-            "h1_mentalis" => &mut gains.h1_mentalis,
-            "x" => &mut gains.x,
-            _ => &mut gains.delta,
-        };
-        match gain {
-            Some(g) => *slot = g,
-            None => gains.uncalibrated.push(name.to_string()),
+    let (mut disp, mut pos) = (Vec::new(), Vec::new());
+    for (p, rows) in groups {
+        rig.deform(&p, &mut disp, &mut pos);
+        let delta = lip_delta(&measure(rig, &pos), &rest);
+        for (name, slot, k, sign) in rows {
+            let d = delta[k] * sign;
+            if d > 1e-3 {
+                *slot(&mut gains) = (0.5 / d).clamp(0.1, 40.0);
+            } else {
+                gains.uncalibrated.push(name.to_string());
+            }
         }
     }
     gains

@@ -19,6 +19,10 @@ use MuscleId::*;
 pub const KAPPA: f64 = 0.18;
 /// τ_fat of §4.1.
 pub const TAU_FAT: f64 = 0.05;
+/// Upper-lid rotation at blink = 1 (degrees); the generated lids close at this angle.
+pub const LID_CLOSE_DEG: f32 = 50.0;
+/// Lower-lid rotation at blink = 1 (degrees).
+pub const LOWER_LID_CLOSE_DEG: f32 = 6.0;
 /// Jaw rotation at jaw = 1 (degrees).
 pub const JAW_MAX_DEG: f32 = 16.0;
 
@@ -177,7 +181,7 @@ fn raw_points(m: MuscleId, lm: &Landmarks) -> (Vec<DVec3>, bool) {
             (vec![p0, p2], false)
         }
         ZygomaticMajorL | ZygomaticMajorR => {
-            let p2 = lerp(corner, corner + (corner - lm.get("mouth_line")) * 0.1, 1.0);
+            let p2 = corner + (corner - lm.get("mouth_line")) * 0.1;
             (vec![g("zygion"), p2], true)
         }
         AngularDepressorL | AngularDepressorR => {
@@ -367,9 +371,8 @@ impl Rig {
         }
         if pose.blink != 0.0 {
             let b = pose.blink.clamp(0.0, 1.0) as f32;
-            let up = Mat3::from_rotation_x(b * crate::characters::LID_CLOSE_DEG.to_radians());
-            let lo =
-                Mat3::from_rotation_x(-b * crate::characters::LOWER_LID_CLOSE_DEG.to_radians());
+            let up = Mat3::from_rotation_x(b * LID_CLOSE_DEG.to_radians());
+            let lo = Mat3::from_rotation_x(-b * LOWER_LID_CLOSE_DEG.to_radians());
             for e in &self.eyes {
                 for &i in &e.upper_lid {
                     out[i as usize] = e.centre + up * (out[i as usize] - e.centre);
@@ -542,11 +545,4 @@ fn eye_setup(mesh: &Mesh) -> Vec<EyeRig> {
         });
     }
     out
-}
-
-impl Surface {
-    /// Whether no triangle was kept.
-    pub fn is_empty(&self) -> bool {
-        self.tri_count() == 0
-    }
 }

@@ -179,12 +179,7 @@ impl Sphincter {
     /// disp[v] += K_s·Σ_c D₂,c(v)·Δe⁽ᶜ⁾_{j*(v)} (§3.3). `inc` has 5 entries.
     pub fn accumulate(&self, inc: &[f64], disp: &mut [Vec3]) {
         for g in 0..GROUPS {
-            let active = if g == 0 {
-                inc[0] != 0.0 || inc.get(4).is_some_and(|&d| d != 0.0)
-            } else {
-                inc[g] != 0.0
-            };
-            if !active {
+            if Self::group_increments(g, inc).iter().all(|&d| d == 0.0) {
                 continue;
             }
             let motion = self.knot_motion(g, inc);

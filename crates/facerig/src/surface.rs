@@ -107,4 +107,9 @@ impl Surface {
     pub fn tri_count(&self) -> usize {
         self.tris.len()
     }
+
+    /// Whether no triangle was kept.
+    pub fn is_empty(&self) -> bool {
+        self.tris.is_empty()
+    }
 }

@@ -22,6 +22,12 @@ fn encode(c: f32) -> f32 {
 pub(crate) struct SrgbLut([u8; 4096]);
 
 impl SrgbLut {
+    /// The table, built once per process (4096 `powf`s are not per-frame work).
+    pub(crate) fn shared() -> &'static SrgbLut {
+        static LUT: std::sync::OnceLock<SrgbLut> = std::sync::OnceLock::new();
+        LUT.get_or_init(SrgbLut::new)
+    }
+
     pub(crate) fn new() -> Self {
         let mut t = [0u8; 4096];
         for (i, v) in t.iter_mut().enumerate() {

@@ -337,7 +337,7 @@ impl Renderer {
             shading,
             background,
             eye: camera.eye,
-            lut: SrgbLut::new(),
+            lut: SrgbLut::shared(),
         };
         let row_bytes = self.width * 4;
         if self.threads <= 1 {
@@ -512,7 +512,7 @@ struct Ctx<'a> {
     shading: &'a Shading,
     background: &'a Background,
     eye: Vec3,
-    lut: SrgbLut,
+    lut: &'static SrgbLut,
 }
 
 /// Edge function setup: E(X, Y) = A·X + B·Y + C ≥ 0 inside (after the top-left bias).

@@ -221,32 +221,14 @@ fn a_cube_cut_by_the_near_plane_is_clipped_not_dropped() {
 #[test]
 fn the_image_does_not_depend_on_the_thread_count() {
     let s = Shading::Studio(Lights::default());
-    let one = draw(
-        &cube(),
-        &view(),
-        &Renderer::new(128, 100, 4, 1).unwrap(),
-        &s,
-        Some(&checker()),
-        Mat4::IDENTITY,
-    );
-    let two = draw(
-        &cube(),
-        &view(),
-        &Renderer::new(128, 100, 4, 2).unwrap(),
-        &s,
-        Some(&checker()),
-        Mat4::IDENTITY,
-    );
-    let many = draw(
-        &cube(),
-        &view(),
-        &Renderer::new(128, 100, 4, 7).unwrap(),
-        &s,
-        Some(&checker()),
-        Mat4::IDENTITY,
-    );
-    assert_eq!(one, two);
-    assert_eq!(one, many);
+    let tex = checker();
+    let with = |threads| {
+        let r = Renderer::new(128, 100, 4, threads).unwrap();
+        draw(&cube(), &view(), &r, &s, Some(&tex), Mat4::IDENTITY)
+    };
+    let one = with(1);
+    assert_eq!(one, with(2));
+    assert_eq!(one, with(7));
 }
 
 #[test]
