@@ -2,7 +2,7 @@
 
 use crate::color::SrgbLut;
 use crate::texture::Texture;
-use glam::{Mat3, Mat4, Vec2, Vec3, Vec4};
+use glam::{Mat3, Mat4, Vec2, Vec3, Vec3A, Vec4};
 use std::sync::Mutex;
 
 /// Sub-pixel precision: 8 bits.
@@ -168,8 +168,9 @@ pub struct RenderStats {
     pub drawn: usize,
 }
 
-/// Frame settings.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+/// Frame settings, and working buffers kept between frames (a frame's worth of vertices,
+/// triangles and strip buffers is several MB: allocating it afresh cost ~1 ms a frame).
+#[derive(Debug)]
 pub struct Renderer {
     width: usize,
     height: usize,
@@ -177,6 +178,26 @@ pub struct Renderer {
     threads: usize,
     /// Whether back faces are removed.
     pub cull_back: bool,
+    buffers: Mutex<Buffers>,
+}
+
+impl Clone for Renderer {
+    fn clone(&self) -> Self {
+        Self {
+            buffers: Mutex::default(),
+            ..*self
+        }
+    }
+}
+
+#[derive(Debug, Default)]
+struct Buffers {
+    vary: Vec<Varying>,
+    clip: Vec<Vec4>,
+    scr: Vec<Scr>,
+    tris: Vec<Tri>,
+    bins: Vec<Vec<u32>>,
+    strips: Vec<Scratch>,
 }
 
 /// A triangle ready for rasterization.
@@ -198,11 +219,79 @@ struct Tri {
 /// Post-vertex-stage attributes.
 #[derive(Debug, Clone, Copy, Default)]
 struct Varying {
-    pos: Vec3,
-    normal: Vec3,
-    color: Vec3,
+    // 16-byte SIMD vectors: interpolation and dot products are one instruction each.
+    pos: Vec3A,
+    normal: Vec3A,
+    color: Vec3A,
     gloss: f32,
     uv: Vec2,
+}
+
+/// `x^e` for a cosine `x` and a specular exponent `e ≥ 16`, as `exp2(e·ln x·log2 e)` with short
+/// polynomials: libm's `powf` was a fifth of a studio frame.
+#[inline]
+fn fast_pow(x: f32, e: f32) -> f32 {
+    // Below 0.6 the lobe is invisible (0.6^16 < 3e-4, and weights are ≤ 0.6).
+    if x <= 0.6 {
+        return 0.0;
+    }
+    // ln x by its series about 1 (|x−1| ≤ 0.4; four terms: error < 3e-3 at 0.6, ~0 near 1,
+    // where the highlight is).
+    let d = x - 1.0;
+    let ln = d * (1.0 - d * (0.5 - d * (1.0 / 3.0 - d * 0.25)));
+    let y = (e * ln * std::f32::consts::LOG2_E).max(-126.0);
+    let mut i = y as i32;
+    if i as f32 > y {
+        i -= 1;
+    }
+    let f = y - i as f32;
+    let p = 1.0
+        + f * (std::f32::consts::LN_2 + f * (0.240_226_5 + f * (0.055_504_1 + f * 0.009_618_1)));
+    f32::from_bits(((i + 127) as u32) << 23) * p
+}
+
+/// `v / |v|` (or zero) with an inverse square root by bit trick and two Newton steps (relative
+/// error < 5e-6: a highlight with exponent 128 moves by < 0.1 %), cheaper than sqrt + divide.
+#[inline]
+fn unit(v: Vec3A) -> Vec3A {
+    let l2 = v.dot(v);
+    if l2 <= 1e-30 {
+        return Vec3A::ZERO;
+    }
+    let mut y = f32::from_bits(0x5f37_59df - (l2.to_bits() >> 1));
+    y *= 1.5 - 0.5 * l2 * y * y;
+    y *= 1.5 - 0.5 * l2 * y * y;
+    v * y
+}
+
+/// A vertex projected to the screen (only valid in front of the near plane).
+#[derive(Debug, Clone, Copy, Default)]
+struct Scr {
+    x: i64,
+    y: i64,
+    z: f32,
+    inv_w: f32,
+}
+
+/// Round to 1/256 px (half away from zero) without a libm call on baseline x86-64.
+#[inline]
+fn to_fixed(v: f32) -> i64 {
+    let f = v * SUB as f32;
+    (if f >= 0.0 { f + 0.5 } else { f - 0.5 }) as i64
+}
+
+#[inline]
+fn project(c: Vec4, wf: f32, hf: f32) -> Scr {
+    let iw = 1.0 / c.w;
+    // NDC → pixels, y down; clamp to a guard band so fixed point cannot overflow.
+    let sx = ((c.x * iw * 0.5 + 0.5) * wf).clamp(-1.0e6, 1.0e6);
+    let sy = ((0.5 - c.y * iw * 0.5) * hf).clamp(-1.0e6, 1.0e6);
+    Scr {
+        x: to_fixed(sx),
+        y: to_fixed(sy),
+        z: c.z * iw,
+        inv_w: iw,
+    }
 }
 
 impl Renderer {
@@ -225,6 +314,7 @@ impl Renderer {
             samples,
             threads: threads.max(1),
             cull_back: true,
+            buffers: Mutex::default(),
         })
     }
 
@@ -267,9 +357,22 @@ impl Renderer {
         frame.width = self.width;
         frame.height = self.height;
         frame.rgba.resize(self.width * self.height * 4, 0);
-        let mut vary: Vec<Varying> = Vec::new();
-        let mut clip: Vec<Vec4> = Vec::new();
-        let mut tris: Vec<Tri> = Vec::new();
+        // A renderer used from two threads at once gives the second fresh buffers.
+        let mut guard = self.buffers.try_lock().ok();
+        let mut local = Buffers::default();
+        let Buffers {
+            vary,
+            clip,
+            scr,
+            tris,
+            bins,
+            strips: scratch,
+        } = guard.as_deref_mut().unwrap_or(&mut local);
+        vary.clear();
+        clip.clear();
+        scr.clear();
+        tris.clear();
+        let (wf, hf) = (self.width as f32, self.height as f32);
         let mut stats = RenderStats::default();
         let textured = meshes.iter().any(|m| m.texture.is_some());
         let mut tex_of: Vec<Option<&Texture>> = Vec::new();
@@ -293,24 +396,81 @@ impl Renderer {
             if let Some(&bad) = m.indices.iter().find(|&&i| i as usize >= n) {
                 return Err(RenderError::BadIndex(bad, n));
             }
-            let base = vary.len() as u32;
+            let base = vary.len();
             let vp = camera.proj * camera.view * m.model;
             let nm = Mat3::from_mat4(m.model).inverse().transpose();
-            vary.reserve(n);
-            clip.reserve(n);
-            for i in 0..n {
-                let p = m.positions[i];
-                clip.push(vp * p.extend(1.0));
-                vary.push(Varying {
-                    pos: m.model.transform_point3(p),
-                    normal: nm * m.normals[i],
-                    color: m.colors[i],
-                    gloss: m.gloss.map_or(0.0, |g| g[i]),
-                    uv: m.uvs.map_or(Vec2::ZERO, |u| u[i]),
+            clip.resize(base + n, Vec4::ZERO);
+            scr.resize(base + n, Scr::default());
+            vary.resize(base + n, Varying::default());
+            // Vertex stage, split across threads (each vertex is independent).
+            let chunk = n.div_ceil(self.threads).max(1024);
+            let vertex = |first: usize, c: &mut [Vec4], s: &mut [Scr], v: &mut [Varying]| {
+                for k in 0..c.len() {
+                    let i = first + k;
+                    let p = m.positions[i];
+                    let cp = vp * p.extend(1.0);
+                    c[k] = cp;
+                    // Each vertex is shared by ~6 triangles: project it once here.
+                    s[k] = if cp.z + cp.w > 0.0 {
+                        project(cp, wf, hf)
+                    } else {
+                        Scr::default()
+                    };
+                    v[k] = Varying {
+                        pos: m.model.transform_point3(p).into(),
+                        normal: (nm * m.normals[i]).into(),
+                        color: m.colors[i].into(),
+                        gloss: m.gloss.map_or(0.0, |g| g[i]),
+                        uv: m.uvs.map_or(Vec2::ZERO, |u| u[i]),
+                    };
+                }
+            };
+            let parts = clip[base..]
+                .chunks_mut(chunk)
+                .zip(scr[base..].chunks_mut(chunk))
+                .zip(vary[base..].chunks_mut(chunk))
+                .enumerate();
+            if n <= chunk {
+                for (k, ((c, s), v)) in parts {
+                    vertex(k * chunk, c, s, v);
+                }
+            } else {
+                std::thread::scope(|sc| {
+                    for (k, ((c, s), v)) in parts {
+                        let vertex = &vertex;
+                        sc.spawn(move || vertex(k * chunk, c, s, v));
+                    }
                 });
             }
+            // Triangle setup, split the same way; the rare triangles that cross the near
+            // plane are clipped afterwards, in order, so the result does not depend on threads.
             let first_tri = tris.len();
-            self.setup(m.indices, base, &mut clip, &mut vary, &mut tris, &mut stats);
+            let tchunk = (m.indices.len() / 3).div_ceil(self.threads).max(2048) * 3;
+            let base = base as u32;
+            let results: Vec<(Vec<Tri>, Vec<[u32; 3]>, RenderStats)> = if m.indices.len() <= tchunk
+            {
+                vec![self.setup(m.indices, base, clip, scr)]
+            } else {
+                let (clip, scr) = (&*clip, &*scr);
+                std::thread::scope(|sc| {
+                    let hs: Vec<_> = m
+                        .indices
+                        .chunks(tchunk)
+                        .map(|ix| sc.spawn(move || self.setup(ix, base, clip, scr)))
+                        .collect();
+                    hs.into_iter()
+                        .map(|h| h.join().unwrap_or_else(|e| std::panic::resume_unwind(e)))
+                        .collect()
+                })
+            };
+            let mut pending = Vec::new();
+            for (t, p, st) in results {
+                tris.extend(t);
+                pending.extend(p);
+                stats.submitted += st.submitted;
+                stats.culled += st.culled;
+            }
+            self.clip_near(&pending, clip, scr, vary, tris, &mut stats);
             if textured {
                 tex_of.resize(first_tri, None);
                 tex_of.resize(tris.len(), m.texture);
@@ -319,7 +479,10 @@ impl Renderer {
         stats.drawn = tris.len();
         // Bin triangles by strip.
         let strips = self.height.div_ceil(STRIP);
-        let mut bins: Vec<Vec<u32>> = vec![Vec::new(); strips];
+        bins.resize(strips, Vec::new());
+        for b in bins.iter_mut() {
+            b.clear();
+        }
         for (i, t) in tris.iter().enumerate() {
             let s0 = t.miny as usize / STRIP;
             let s1 = t.maxy as usize / STRIP;
@@ -331,34 +494,45 @@ impl Renderer {
             w: self.width,
             h: self.height,
             samples: self.samples,
-            tris: &tris,
-            vary: &vary,
+            tris,
+            vary,
             tex_of: &tex_of,
-            shading,
+            lights: match shading {
+                Shading::Studio(l) => Some(l.into()),
+                Shading::Lambert { .. } => None,
+            },
+            dir: match shading {
+                Shading::Lambert { dir, .. } => (*dir).into(),
+                Shading::Studio(_) => Vec3A::ZERO,
+            },
+            ambient: match shading {
+                Shading::Lambert { ambient, .. } => *ambient,
+                Shading::Studio(_) => 0.0,
+            },
             background,
-            eye: camera.eye,
+            eye: camera.eye.into(),
             lut: SrgbLut::shared(),
         };
         let row_bytes = self.width * 4;
-        if self.threads <= 1 {
-            let mut scratch = Scratch::default();
+        let workers = self.threads.min(strips);
+        scratch.resize_with(workers, Scratch::default);
+        let bins = &*bins;
+        if workers <= 1 {
             for (s, chunk) in frame.rgba.chunks_mut(row_bytes * STRIP).enumerate() {
-                ctx.strip(s, &bins[s], chunk, &mut scratch);
+                ctx.strip(s, &bins[s], chunk, &mut scratch[0]);
             }
         } else {
             let jobs = Mutex::new(frame.rgba.chunks_mut(row_bytes * STRIP).enumerate());
+            let (ctx, jobs) = (&ctx, &jobs);
             std::thread::scope(|sc| {
-                for _ in 0..self.threads.min(strips) {
-                    sc.spawn(|| {
-                        let mut scratch = Scratch::default();
-                        loop {
-                            let job = match jobs.lock() {
-                                Ok(mut it) => it.next(),
-                                Err(_) => None,
-                            };
-                            let Some((s, chunk)) = job else { break };
-                            ctx.strip(s, &bins[s], chunk, &mut scratch);
-                        }
+                for scratch in scratch.iter_mut() {
+                    sc.spawn(move || loop {
+                        let job = match jobs.lock() {
+                            Ok(mut it) => it.next(),
+                            Err(_) => None,
+                        };
+                        let Some((s, chunk)) = job else { break };
+                        ctx.strip(s, &bins[s], chunk, scratch);
                     });
                 }
             });
@@ -366,17 +540,18 @@ impl Renderer {
         Ok(stats)
     }
 
-    /// Clip against the near plane, project, cull, and emit screen-space triangles.
+    /// Cull and emit screen-space triangles; those crossing the near plane are returned for
+    /// `clip_near`.
     fn setup(
         &self,
         indices: &[u32],
         base: u32,
-        clip: &mut Vec<Vec4>,
-        vary: &mut Vec<Varying>,
-        out: &mut Vec<Tri>,
-        stats: &mut RenderStats,
-    ) {
-        let (wf, hf) = (self.width as f32, self.height as f32);
+        clip: &[Vec4],
+        scr: &[Scr],
+    ) -> (Vec<Tri>, Vec<[u32; 3]>, RenderStats) {
+        let mut out = Vec::with_capacity(indices.len() / 6);
+        let mut pending = Vec::new();
+        let mut stats = RenderStats::default();
         for t in indices.chunks_exact(3) {
             stats.submitted += 1;
             let v = [t[0] + base, t[1] + base, t[2] + base];
@@ -401,10 +576,26 @@ impl Renderer {
                 continue;
             }
             if inside.iter().all(|&b| b) {
-                self.emit(v, clip, wf, hf, out, stats);
-                continue;
+                self.emit(v, scr, &mut out, &mut stats);
+            } else {
+                pending.push(v);
             }
-            // Sutherland–Hodgman against z = −w, new vertices appended to the arrays.
+        }
+        (out, pending, stats)
+    }
+
+    /// Sutherland–Hodgman against z = −w; new vertices are appended to the arrays.
+    fn clip_near(
+        &self,
+        pending: &[[u32; 3]],
+        clip: &mut Vec<Vec4>,
+        scr: &mut Vec<Scr>,
+        vary: &mut Vec<Varying>,
+        out: &mut Vec<Tri>,
+        stats: &mut RenderStats,
+    ) {
+        let (wf, hf) = (self.width as f32, self.height as f32);
+        for &v in pending {
             let mut poly: Vec<u32> = Vec::with_capacity(4);
             for k in 0..3 {
                 let (a, b) = (v[k], v[(k + 1) % 3]);
@@ -417,7 +608,9 @@ impl Renderer {
                     let s = da / (da - db);
                     let va = vary[a as usize];
                     let vb = vary[b as usize];
-                    clip.push(ca.lerp(cb, s));
+                    let c = ca.lerp(cb, s);
+                    clip.push(c);
+                    scr.push(project(c, wf, hf));
                     vary.push(Varying {
                         pos: va.pos.lerp(vb.pos, s),
                         normal: va.normal.lerp(vb.normal, s),
@@ -430,35 +623,17 @@ impl Renderer {
             }
             for k in 1..poly.len().saturating_sub(1) {
                 stats.clipped += 1;
-                self.emit([poly[0], poly[k], poly[k + 1]], clip, wf, hf, out, stats);
+                self.emit([poly[0], poly[k], poly[k + 1]], scr, out, stats);
             }
         }
     }
 
-    fn emit(
-        &self,
-        v: [u32; 3],
-        clip: &[Vec4],
-        wf: f32,
-        hf: f32,
-        out: &mut Vec<Tri>,
-        stats: &mut RenderStats,
-    ) {
-        let mut x = [0i64; 3];
-        let mut y = [0i64; 3];
-        let mut z = [0f32; 3];
-        let mut inv_w = [0f32; 3];
-        for k in 0..3 {
-            let c = clip[v[k] as usize];
-            let iw = 1.0 / c.w;
-            // NDC → pixels, y down; clamp to a guard band so fixed point cannot overflow.
-            let sx = ((c.x * iw * 0.5 + 0.5) * wf).clamp(-1.0e6, 1.0e6);
-            let sy = ((0.5 - c.y * iw * 0.5) * hf).clamp(-1.0e6, 1.0e6);
-            x[k] = (sx * SUB as f32).round() as i64;
-            y[k] = (sy * SUB as f32).round() as i64;
-            z[k] = c.z * iw;
-            inv_w[k] = iw;
-        }
+    fn emit(&self, v: [u32; 3], scr: &[Scr], out: &mut Vec<Tri>, stats: &mut RenderStats) {
+        let q = v.map(|i| scr[i as usize]);
+        let x = q.map(|s| s.x);
+        let y = q.map(|s| s.y);
+        let z = q.map(|s| s.z);
+        let inv_w = q.map(|s| s.inv_w);
         // Twice the signed area; with y down, counter-clockwise front faces are negative.
         let area = (x[1] - x[0]) * (y[2] - y[0]) - (x[2] - x[0]) * (y[1] - y[0]);
         if area == 0 || (self.cull_back && area > 0) {
@@ -496,10 +671,37 @@ impl Renderer {
     }
 }
 
-#[derive(Default)]
+#[derive(Debug, Default)]
 struct Scratch {
-    color: Vec<Vec3>,
     depth: Vec<f32>,
+    /// Triangle visible at each sample, or `NONE`.
+    id: Vec<u32>,
+    /// Screen barycentrics (b0, b1) at each pixel centre (1× only).
+    bary: Vec<[f32; 2]>,
+}
+
+/// No triangle: the background shows.
+const NONE: u32 = u32::MAX;
+
+/// Barycentrics at the centre of pixel (`px`, `py`), clamped into the triangle (centroid-like,
+/// so a triangle that covers only an edge sample is not extrapolated).
+fn centre_bary(e: &[Edge; 3], px: usize, py: usize) -> [f32; 3] {
+    let (sx, sy) = (px as i64 * SUB + CENTRE.0, py as i64 * SUB + CENTRE.1);
+    let b = e.map(|e| e.at(sx, sy).max(0) as f32);
+    let s = b[0] + b[1] + b[2];
+    if s > 0.0 {
+        [b[0] / s, b[1] / s, b[2] / s]
+    } else {
+        [1.0 / 3.0; 3]
+    }
+}
+
+/// The columns and rows of one strip that have buffers.
+struct Win {
+    x0: usize,
+    bw: usize,
+    y0: usize,
+    rows: usize,
 }
 
 struct Ctx<'a> {
@@ -509,9 +711,12 @@ struct Ctx<'a> {
     tris: &'a [Tri],
     vary: &'a [Varying],
     tex_of: &'a [Option<&'a Texture>],
-    shading: &'a Shading,
+    /// Studio lights, or none for Lambert + ambient.
+    lights: Option<LightsA>,
+    dir: Vec3A,
+    ambient: f32,
     background: &'a Background,
-    eye: Vec3,
+    eye: Vec3A,
     lut: &'static SrgbLut,
 }
 
@@ -558,56 +763,139 @@ impl Ctx<'_> {
         }
     }
 
+    /// Background bytes for row `y` (solid and gradient backgrounds are constant along a row).
+    fn row_background(&self, y: usize, out_row: &mut [u8]) {
+        let enc = |c: Vec3| [self.lut.get(c.x), self.lut.get(c.y), self.lut.get(c.z), 255];
+        if let Background::Image(_) = self.background {
+            for (x, px) in out_row.chunks_exact_mut(4).enumerate() {
+                px.copy_from_slice(&enc(self.background(x, y)));
+            }
+        } else {
+            let px = enc(self.background(0, y));
+            for d in out_row.chunks_exact_mut(4) {
+                d.copy_from_slice(&px);
+            }
+        }
+    }
+
     fn strip(&self, s: usize, bin: &[u32], out: &mut [u8], sc: &mut Scratch) {
         let y0 = s * STRIP;
-        let rows = out.len() / (self.w * 4);
-        let ns = self.samples;
-        let n = self.w * rows * ns;
-        sc.color.clear();
-        sc.depth.clear();
-        sc.depth.resize(n, f32::INFINITY);
-        sc.color.reserve(n);
-        for r in 0..rows {
-            if let Background::Image(_) = self.background {
-                for x in 0..self.w {
-                    let bg = self.background(x, y0 + r);
-                    sc.color.extend(std::iter::repeat_n(bg, ns));
-                }
-            } else {
-                // Solid and gradient backgrounds are constant along a row.
-                let bg = self.background(0, y0 + r);
-                sc.color.extend(std::iter::repeat_n(bg, self.w * ns));
-            }
+        let row_bytes = self.w * 4;
+        let rows = out.len() / row_bytes;
+        for (r, row) in out.chunks_exact_mut(row_bytes).enumerate() {
+            self.row_background(y0 + r, row);
         }
+        if bin.is_empty() {
+            return;
+        }
+        // Only the columns some triangle of this strip can touch need buffers and a resolve.
+        let (mut x0, mut x1) = (i32::MAX, i32::MIN);
         for &ti in bin {
             let t = &self.tris[ti as usize];
-            if ns == 1 {
-                self.raster1(t, ti as usize, y0, rows, sc);
-            } else {
-                self.raster4(t, ti as usize, y0, rows, sc);
-            }
+            x0 = x0.min(t.minx);
+            x1 = x1.max(t.maxx);
         }
-        // Resolve and encode.
+        let win = Win {
+            x0: x0 as usize,
+            bw: (x1 - x0 + 1) as usize,
+            y0,
+            rows,
+        };
+        let ns = self.samples;
+        let n = win.bw * rows * ns;
+        sc.depth.clear();
+        sc.depth.resize(n, f32::INFINITY);
+        sc.id.clear();
+        sc.id.resize(n, NONE);
+        // Visibility first, shading after: every visible (pixel, triangle) pair is shaded
+        // exactly once, however much the mesh overdraws itself.
         if ns == 1 {
-            for (c, px) in sc.color.iter().zip(out.chunks_exact_mut(4)) {
-                px[0] = self.lut.get(c.x);
-                px[1] = self.lut.get(c.y);
-                px[2] = self.lut.get(c.z);
-                px[3] = 255;
+            sc.bary.resize(n, [0.0; 2]);
+            for &ti in bin {
+                self.raster1(&self.tris[ti as usize], ti, &win, sc);
+            }
+            for r in 0..rows {
+                for x in 0..win.bw {
+                    let i = r * win.bw + x;
+                    let id = sc.id[i];
+                    if id == NONE {
+                        continue;
+                    }
+                    let [b0, b1] = sc.bary[i];
+                    let c = self.shade(
+                        &self.tris[id as usize],
+                        id as usize,
+                        [b0, b1, 1.0 - b0 - b1],
+                    );
+                    let o = r * row_bytes + (win.x0 + x) * 4;
+                    out[o] = self.lut.get(c.x);
+                    out[o + 1] = self.lut.get(c.y);
+                    out[o + 2] = self.lut.get(c.z);
+                }
             }
             return;
         }
-        let inv = 1.0 / ns as f32;
-        for (i, px) in out.chunks_exact_mut(4).enumerate() {
-            let mut c = Vec3::ZERO;
-            for k in 0..ns {
-                c += sc.color[i * ns + k];
+        for &ti in bin {
+            self.raster4(&self.tris[ti as usize], ti, &win, sc);
+        }
+        let mut cache = (NONE, [Edge { a: 0, b: 0, c: 0 }; 3]);
+        for r in 0..rows {
+            let py = y0 + r;
+            for x in 0..win.bw {
+                let i = (r * win.bw + x) * 4;
+                let ids: [u32; 4] = [sc.id[i], sc.id[i + 1], sc.id[i + 2], sc.id[i + 3]];
+                if ids == [NONE; 4] {
+                    continue;
+                }
+                let px = win.x0 + x;
+                // Distinct triangles under the four samples, most samples first.
+                let mut groups = [(NONE, 0u8); 4];
+                let mut ng = 0;
+                for id in ids {
+                    match groups[..ng].iter_mut().find(|g| g.0 == id) {
+                        Some(g) => g.1 += 1,
+                        None => {
+                            groups[ng] = (id, 1);
+                            ng += 1;
+                        }
+                    }
+                }
+                groups[..ng].sort_by_key(|g| std::cmp::Reverse(g.1));
+                // Neighbours on one smooth surface (sharing a vertex) shade alike: one shade
+                // serves them. Occlusion edges (no shared vertex) are shaded on both sides.
+                let mut done: [(u32, Vec3); 4] = [(NONE, Vec3::ZERO); 4];
+                let mut nd = 0;
+                let mut acc = Vec3::ZERO;
+                for &(id, count) in &groups[..ng] {
+                    let c = if id == NONE {
+                        self.background(px, py)
+                    } else {
+                        let t = &self.tris[id as usize];
+                        let near = done[..nd].iter().find(|(j, _)| {
+                            let u = &self.tris[*j as usize].v;
+                            t.v.iter().any(|v| u.contains(v))
+                        });
+                        match near {
+                            Some(&(_, c)) => c,
+                            None => {
+                                if cache.0 != id {
+                                    cache = (id, Self::edges(t));
+                                }
+                                let c = self.shade(t, id as usize, centre_bary(&cache.1, px, py));
+                                done[nd] = (id, c);
+                                nd += 1;
+                                c
+                            }
+                        }
+                    };
+                    acc += c * count as f32;
+                }
+                let c = acc * 0.25;
+                let o = r * row_bytes + px * 4;
+                out[o] = self.lut.get(c.x);
+                out[o + 1] = self.lut.get(c.y);
+                out[o + 2] = self.lut.get(c.z);
             }
-            c *= inv;
-            px[0] = self.lut.get(c.x);
-            px[1] = self.lut.get(c.y);
-            px[2] = self.lut.get(c.z);
-            px[3] = 255;
         }
     }
 
@@ -619,37 +907,36 @@ impl Ctx<'_> {
         ]
     }
 
-    /// One sample per pixel (the fast path, also the benchmark path).
-    fn raster1(&self, t: &Tri, ti: usize, y0: usize, rows: usize, sc: &mut Scratch) {
+    /// One sample per pixel at the centre (the benchmark path).
+    fn raster1(&self, t: &Tri, ti: u32, win: &Win, sc: &mut Scratch) {
         let e = Self::edges(t);
         let area = (e[0].at(t.x[0], t.y[0])) as f32;
         if area <= 0.0 {
             return;
         }
         let inv_area = 1.0 / area;
-        let ys = (t.miny as usize).max(y0);
-        let ye = (t.maxy as usize).min(y0 + rows - 1);
+        let ys = (t.miny as usize).max(win.y0);
+        let ye = (t.maxy as usize).min(win.y0 + win.rows - 1);
         let xs = t.minx as i64;
+        let (d0, d1, d2) = (e[0].a * SUB, e[1].a * SUB, e[2].a * SUB);
         for py in ys..=ye {
             let sy = py as i64 * SUB + CENTRE.1;
             let sx = xs * SUB + CENTRE.0;
             let mut w0 = e[0].at(sx, sy);
             let mut w1 = e[1].at(sx, sy);
             let mut w2 = e[2].at(sx, sy);
-            let (d0, d1, d2) = (e[0].a * SUB, e[1].a * SUB, e[2].a * SUB);
-            let row = (py - y0) * self.w;
-            for px in t.minx..=t.maxx {
+            let drow = (py - win.y0) * win.bw;
+            for px in t.minx as usize..=t.maxx as usize {
                 if (w0 | w1 | w2) >= 0 {
-                    let b = [
-                        w0 as f32 * inv_area,
-                        w1 as f32 * inv_area,
-                        w2 as f32 * inv_area,
-                    ];
-                    let z = b[0] * t.z[0] + b[1] * t.z[1] + b[2] * t.z[2];
-                    let idx = row + px as usize;
-                    if z < sc.depth[idx] && z >= -1.0 {
-                        sc.depth[idx] = z;
-                        sc.color[idx] = self.shade(t, ti, b);
+                    let b0 = w0 as f32 * inv_area;
+                    let b1 = w1 as f32 * inv_area;
+                    let b2 = w2 as f32 * inv_area;
+                    let z = b0 * t.z[0] + b1 * t.z[1] + b2 * t.z[2];
+                    let di = drow + px - win.x0;
+                    if z < sc.depth[di] && z >= -1.0 {
+                        sc.depth[di] = z;
+                        sc.id[di] = ti;
+                        sc.bary[di] = [b0, b1];
                     }
                 }
                 w0 += d0;
@@ -659,61 +946,55 @@ impl Ctx<'_> {
         }
     }
 
-    /// Four samples per pixel; shading once per pixel at the centre (MSAA).
-    fn raster4(&self, t: &Tri, ti: usize, y0: usize, rows: usize, sc: &mut Scratch) {
+    /// Four samples per pixel (rotated grid); shading happens at the resolve (MSAA).
+    fn raster4(&self, t: &Tri, ti: u32, win: &Win, sc: &mut Scratch) {
         let e = Self::edges(t);
         let area = (e[0].at(t.x[0], t.y[0])) as f32;
         if area <= 0.0 {
             return;
         }
         let inv_area = 1.0 / area;
-        let ys = (t.miny as usize).max(y0);
-        let ye = (t.maxy as usize).min(y0 + rows - 1);
+        let ys = (t.miny as usize).max(win.y0);
+        let ye = (t.maxy as usize).min(win.y0 + win.rows - 1);
+        // Edge values at each sample, relative to the pixel corner (incremental evaluation).
+        let off = |ox: i64, oy: i64| [0, 1, 2].map(|k| e[k].a * ox + e[k].b * oy);
+        let soff = MSAA4.map(|(ox, oy)| off(ox, oy));
+        let step = [e[0].a * SUB, e[1].a * SUB, e[2].a * SUB];
+        let hi = [0, 1, 2].map(|j| soff.iter().map(|o| o[j]).max().unwrap_or(0));
+        let lo = [0, 1, 2].map(|j| soff.iter().map(|o| o[j]).min().unwrap_or(0));
+        let zoff = soff.map(|o| {
+            (o[0] as f32 * t.z[0] + o[1] as f32 * t.z[1] + o[2] as f32 * t.z[2]) * inv_area
+        });
         for py in ys..=ye {
-            let row = (py - y0) * self.w;
-            for px in t.minx..=t.maxx {
-                let bx = px as i64 * SUB;
-                let by = py as i64 * SUB;
-                let mut covered = [false; 4];
-                let mut zs = [0f32; 4];
-                let mut any = false;
-                for (k, &(ox, oy)) in MSAA4.iter().enumerate() {
-                    let (sx, sy) = (bx + ox, by + oy);
-                    let w = [e[0].at(sx, sy), e[1].at(sx, sy), e[2].at(sx, sy)];
-                    if (w[0] | w[1] | w[2]) >= 0 {
-                        let b = [
-                            w[0] as f32 * inv_area,
-                            w[1] as f32 * inv_area,
-                            w[2] as f32 * inv_area,
-                        ];
-                        let z = b[0] * t.z[0] + b[1] * t.z[1] + b[2] * t.z[2];
-                        let si = (row + px as usize) * 4 + k;
-                        if z < sc.depth[si] && z >= -1.0 {
-                            covered[k] = true;
-                            zs[k] = z;
-                            any = true;
-                        }
-                    }
-                }
-                if !any {
+            let row = (py - win.y0) * win.bw;
+            let by = py as i64 * SUB;
+            let bx = t.minx as i64 * SUB;
+            let mut w = [e[0].at(bx, by), e[1].at(bx, by), e[2].at(bx, by)];
+            for px in t.minx as usize..=t.maxx as usize {
+                let base = w;
+                w = [w[0] + step[0], w[1] + step[1], w[2] + step[2]];
+                // Whole-pixel tests first: no sample inside, or all four inside.
+                if (0..3).any(|j| base[j] + hi[j] < 0) {
                     continue;
                 }
-                // Shade at the pixel centre, clamped into the triangle (centroid-like).
-                let (sx, sy) = (bx + CENTRE.0, by + CENTRE.1);
-                let w = [e[0].at(sx, sy), e[1].at(sx, sy), e[2].at(sx, sy)];
-                let mut b = [w[0].max(0) as f32, w[1].max(0) as f32, w[2].max(0) as f32];
-                let s = b[0] + b[1] + b[2];
-                if s > 0.0 {
-                    b = [b[0] / s, b[1] / s, b[2] / s];
-                } else {
-                    b = [1.0 / 3.0; 3];
-                }
-                let c = self.shade(t, ti, b);
+                let all_in = (0..3).all(|j| base[j] + lo[j] >= 0);
+                // Depth is affine on screen: once per pixel, then a constant offset per sample.
+                let zp =
+                    (base[0] as f32 * t.z[0] + base[1] as f32 * t.z[1] + base[2] as f32 * t.z[2])
+                        * inv_area;
+                let pi = (row + px - win.x0) * 4;
                 for k in 0..4 {
-                    if covered[k] {
-                        let si = (row + px as usize) * 4 + k;
-                        sc.depth[si] = zs[k];
-                        sc.color[si] = c;
+                    let ws = [
+                        base[0] + soff[k][0],
+                        base[1] + soff[k][1],
+                        base[2] + soff[k][2],
+                    ];
+                    if all_in || (ws[0] | ws[1] | ws[2]) >= 0 {
+                        let z = zp + zoff[k];
+                        if z < sc.depth[pi + k] && z >= -1.0 {
+                            sc.depth[pi + k] = z;
+                            sc.id[pi + k] = ti;
+                        }
                     }
                 }
             }
@@ -729,43 +1010,110 @@ impl Ctx<'_> {
         let va = &self.vary[t.v[0] as usize];
         let vb = &self.vary[t.v[1] as usize];
         let vc = &self.vary[t.v[2] as usize];
-        let n = (va.normal * p[0] + vb.normal * p[1] + vc.normal * p[2]).normalize_or_zero();
+        let n = unit(va.normal * p[0] + vb.normal * p[1] + vc.normal * p[2]);
         let mut albedo = va.color * p[0] + vb.color * p[1] + vc.color * p[2];
         if let Some(Some(tex)) = self.tex_of.get(ti) {
             let uv = va.uv * p[0] + vb.uv * p[1] + vc.uv * p[2];
-            albedo *= tex.sample(uv);
+            albedo *= Vec3A::from(tex.sample(uv));
         }
-        match self.shading {
-            Shading::Lambert { dir, ambient } => albedo * (ambient + n.dot(*dir).max(0.0)),
-            Shading::Studio(l) => {
+        let c = match &self.lights {
+            None => albedo * (self.ambient + n.dot(self.dir).max(0.0)),
+            Some(l) => {
                 let pos = va.pos * p[0] + vb.pos * p[1] + vc.pos * p[2];
                 let gloss = va.gloss * p[0] + vb.gloss * p[1] + vc.gloss * p[2];
-                let v = (self.eye - pos).normalize_or_zero();
-                let n = if n.dot(v) < 0.0 {
-                    n - v * (2.0 * n.dot(v)) * 0.5
-                } else {
-                    n
-                }
-                .normalize_or_zero();
+                let v = unit(self.eye - pos);
+                let ndv = n.dot(v);
+                let n = if ndv < 0.0 { unit(n - v * ndv) } else { n };
                 // Wrapped diffuse softens the terminator like skin scattering.
-                let wrap = |ndl: f32| ((ndl + 0.25) / 1.25).max(0.0);
-                let hemi = l.ground.lerp(l.sky, 0.5 + 0.5 * n.y);
-                let mut diffuse = hemi;
-                diffuse += l.key.color * wrap(n.dot(l.key.dir));
-                diffuse += l.fill.color * wrap(n.dot(l.fill.dir));
-                let fres = (1.0 - n.dot(v).max(0.0)).powi(3);
-                diffuse += l.rim.color * (n.dot(l.rim.dir).max(0.0) * 0.6 + fres * 0.5) * 0.5;
+                let wrap = |ndl: f32| ((ndl + 0.25) * 0.8).max(0.0);
+                let mut diffuse = l.ground.lerp(l.sky, 0.5 + 0.5 * n.y);
+                diffuse += l.key * wrap(n.dot(l.key_dir));
+                diffuse += l.fill * wrap(n.dot(l.fill_dir));
+                let fr = 1.0 - n.dot(v).max(0.0);
+                let fres = fr * fr * fr;
+                diffuse += l.rim * ((n.dot(l.rim_dir).max(0.0) * 0.6 + fres * 0.5) * 0.5);
                 let mut c = albedo * diffuse;
                 if gloss > 0.0 {
-                    let h = (l.key.dir + v).normalize_or_zero();
+                    let h = unit(l.key_dir + v);
                     let ex = 16.0 + 112.0 * gloss;
-                    let spec = n.dot(h).max(0.0).powf(ex) * (0.06 + 0.5 * gloss * gloss);
-                    let h2 = (l.fill.dir + v).normalize_or_zero();
-                    let spec2 = n.dot(h2).max(0.0).powf(ex) * 0.2 * gloss * gloss;
-                    c += l.key.color * spec + l.fill.color * spec2;
+                    let spec = fast_pow(n.dot(h), ex) * (0.06 + 0.5 * gloss * gloss);
+                    c += l.key * spec;
+                    // The fill's highlight only shows on glossy parts (lips, eyes).
+                    if gloss > 0.25 {
+                        let h2 = unit(l.fill_dir + v);
+                        c += l.fill * (fast_pow(n.dot(h2), ex) * 0.2 * gloss * gloss);
+                    }
                 }
                 c
             }
+        };
+        c.into()
+    }
+}
+
+/// Studio lights in SIMD layout.
+struct LightsA {
+    key: Vec3A,
+    key_dir: Vec3A,
+    fill: Vec3A,
+    fill_dir: Vec3A,
+    rim: Vec3A,
+    rim_dir: Vec3A,
+    sky: Vec3A,
+    ground: Vec3A,
+}
+
+impl From<&Lights> for LightsA {
+    fn from(l: &Lights) -> Self {
+        Self {
+            key: l.key.color.into(),
+            key_dir: l.key.dir.into(),
+            fill: l.fill.color.into(),
+            fill_dir: l.fill.dir.into(),
+            rim: l.rim.color.into(),
+            rim_dir: l.rim.dir.into(),
+            sky: l.sky.into(),
+            ground: l.ground.into(),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fast_pow_tracks_powf_over_the_specular_range() {
+        for i in 0..=1000 {
+            let x = i as f32 / 1000.0;
+            for e in [16.0f32, 40.5, 128.0] {
+                let (a, b) = (fast_pow(x, e), x.powf(e));
+                // Absolute error is what shows: the lobe is scaled by ≤ 0.6 then quantised.
+                assert!((a - b).abs() <= 1e-3 + 2e-3 * b, "x={x} e={e}: {a} vs {b}");
+            }
+        }
+        assert_eq!(fast_pow(-0.5, 16.0), 0.0);
+        assert!((fast_pow(1.0, 64.0) - 1.0).abs() < 1e-5);
+    }
+
+    #[test]
+    fn unit_matches_normalize() {
+        for v in [
+            Vec3A::new(3.0, 4.0, 0.0),
+            Vec3A::new(1e-3, -2e-3, 5e-4),
+            Vec3A::splat(70.0),
+        ] {
+            assert!((unit(v) - v.normalize()).length() < 1e-5, "{v}");
+        }
+        assert_eq!(unit(Vec3A::ZERO), Vec3A::ZERO);
+    }
+
+    #[test]
+    fn to_fixed_rounds_half_away_from_zero() {
+        assert_eq!(to_fixed(1.0), 256);
+        assert_eq!(to_fixed(-1.0), -256);
+        assert_eq!(to_fixed(0.5 / 256.0), 1);
+        assert_eq!(to_fixed(-0.5 / 256.0), -1);
+        assert_eq!(to_fixed(0.49 / 256.0), 0);
     }
 }
