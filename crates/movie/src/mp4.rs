@@ -1,0 +1,144 @@
+//! H.264 (openh264) + AAC-LC (rusty_aac) into a faststart MP4 (muxide), one frame at a time.
+
+use crate::audio::{encode_aac, Voice};
+use crate::{MovieError, VideoProfile};
+use muxide::api::{AacProfile, AudioCodec, Muxer, MuxerBuilder, VideoCodec};
+use openh264::encoder::{
+    BitRate, Encoder, EncoderConfig, FrameRate, FrameType, IntraFramePeriod, Profile,
+    RateControlMode, UsageType,
+};
+use openh264::formats::{RgbaSliceU8, YUVBuffer};
+use openh264::OpenH264API;
+use std::io::Write;
+use std::time::{Duration, Instant};
+
+/// What was written, and where the time went.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Mp4Stats {
+    /// Video frames.
+    pub frames: usize,
+    /// Audio access units.
+    pub audio_frames: usize,
+    /// Time in colour conversion + H.264.
+    pub encode: Duration,
+    /// Time in AAC.
+    pub audio: Duration,
+    /// Time in the muxer.
+    pub mux: Duration,
+}
+
+/// Streams RGBA frames into an MP4 with the voice.
+pub struct Mp4Writer<W: Write> {
+    enc: Encoder,
+    mux: Muxer<W>,
+    yuv: YUVBuffer,
+    profile: VideoProfile,
+    aac: Vec<Vec<u8>>,
+    aac_rate: u32,
+    next_audio: usize,
+    bitstream: Vec<u8>,
+    stats: Mp4Stats,
+}
+
+impl<W: Write> Mp4Writer<W> {
+    /// Start a movie. The voice is encoded up front (it is small); frames follow.
+    pub fn new(out: W, profile: VideoProfile, voice: &Voice) -> Result<Self, MovieError> {
+        let t = Instant::now();
+        let voice = voice.aac_ready();
+        let aac = encode_aac(&voice, profile.audio_bps)?;
+        let audio = t.elapsed();
+        let config = EncoderConfig::new()
+            .bitrate(BitRate::from_bps(profile.video_bps))
+            .max_frame_rate(FrameRate::from_hz(profile.fps as f32))
+            // The default drops frames to hold the rate; a movie needs every frame.
+            .skip_frames(false)
+            .usage_type(UsageType::CameraVideoRealTime)
+            .rate_control_mode(RateControlMode::Bitrate)
+            // openh264 writes constrained baseline whatever is asked; say so.
+            .profile(Profile::Baseline)
+            .intra_frame_period(IntraFramePeriod::from_num_frames(profile.fps * 4));
+        let enc = Encoder::with_api_config(OpenH264API::from_source(), config)
+            .map_err(|e| MovieError::H264(e.to_string()))?;
+        let mux = MuxerBuilder::new(out)
+            .video(
+                VideoCodec::H264,
+                profile.width as u32,
+                profile.height as u32,
+                profile.fps as f64,
+            )
+            .audio(AudioCodec::Aac(AacProfile::Lc), voice.rate, 1)
+            .with_fast_start(true)
+            .build()
+            .map_err(|e| MovieError::Mux(e.to_string()))?;
+        Ok(Self {
+            enc,
+            mux,
+            yuv: YUVBuffer::new(profile.width, profile.height),
+            profile,
+            aac,
+            aac_rate: voice.rate,
+            next_audio: 0,
+            bitstream: Vec::new(),
+            stats: Mp4Stats {
+                audio,
+                ..Mp4Stats::default()
+            },
+        })
+    }
+
+    /// Encode the next frame (RGBA, the profile's size).
+    pub fn push(&mut self, rgba: &[u8]) -> Result<(), MovieError> {
+        let (w, h) = (self.profile.width, self.profile.height);
+        if rgba.len() != w * h * 4 {
+            return Err(MovieError::FrameSize(rgba.len(), w * h * 4, w, h));
+        }
+        let t = Instant::now();
+        self.yuv.read_rgba8(RgbaSliceU8::new(rgba, (w, h)));
+        let bs = self
+            .enc
+            .encode(&self.yuv)
+            .map_err(|e| MovieError::H264(e.to_string()))?;
+        let key = matches!(bs.frame_type(), FrameType::IDR | FrameType::I);
+        self.bitstream.clear();
+        bs.write_vec(&mut self.bitstream);
+        self.stats.encode += t.elapsed();
+        let t = Instant::now();
+        let pts = self.stats.frames as f64 / self.profile.fps as f64;
+        self.mux
+            .write_video(pts, &self.bitstream, key)
+            .map_err(|e| MovieError::Mux(e.to_string()))?;
+        self.stats.frames += 1;
+        // Interleave the audio up to the end of this frame (muxide refuses audio before the
+        // first video frame).
+        let until = self.stats.frames as f64 / self.profile.fps as f64;
+        self.write_audio(until)?;
+        self.stats.mux += t.elapsed();
+        Ok(())
+    }
+
+    fn write_audio(&mut self, until: f64) -> Result<(), MovieError> {
+        while self.next_audio < self.aac.len() {
+            let pts = self.next_audio as f64 * 1024.0 / self.aac_rate as f64;
+            if pts >= until {
+                break;
+            }
+            self.mux
+                .write_audio(pts, &self.aac[self.next_audio])
+                .map_err(|e| MovieError::Mux(e.to_string()))?;
+            self.next_audio += 1;
+            self.stats.audio_frames += 1;
+        }
+        Ok(())
+    }
+
+    /// Write the rest of the audio, the index and close the file.
+    pub fn finish(mut self) -> Result<Mp4Stats, MovieError> {
+        let t = Instant::now();
+        // Audio beyond the last frame is dropped so the tracks end together (±1 frame).
+        self.mux
+            .finish()
+            .map_err(|e| MovieError::Mux(e.to_string()))?;
+        self.stats.mux += t.elapsed();
+        Ok(self.stats)
+    }
+}
