@@ -4,17 +4,23 @@ use anyhow::Context;
 use std::io::Write;
 use std::path::Path;
 
-/// Write bytes to `path` via a sibling temp file and a rename; the temp file is removed on failure.
-pub fn write(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
+/// A sibling temp path for `path` (same directory, so the final rename is atomic).
+pub fn temp_path(path: &Path) -> std::path::PathBuf {
     let dir = path
         .parent()
         .filter(|p| !p.as_os_str().is_empty())
         .unwrap_or(Path::new("."));
     let name = path
         .file_name()
-        .context("output path has no file name")?
-        .to_string_lossy();
-    let tmp = dir.join(format!(".{name}.tmp{}", std::process::id()));
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "out".into());
+    dir.join(format!(".{name}.tmp{}", std::process::id()))
+}
+
+/// Write bytes to `path` via a sibling temp file and a rename; the temp file is removed on failure.
+pub fn write(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
+    path.file_name().context("output path has no file name")?;
+    let tmp = temp_path(path);
     let result = (|| {
         let mut f = std::fs::File::create(&tmp)
             .with_context(|| format!("cannot create {}", tmp.display()))?;

@@ -91,6 +91,54 @@ enum Cmd {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Speak a text with eSpeak NG and write a message (message.json + voice.wav) into DIR.
+    Tts {
+        /// Language: en, yue, cmn, es, fr, de, or any eSpeak NG voice name.
+        #[arg(long)]
+        lang: String,
+        /// The text, as shown.
+        #[arg(long)]
+        text: String,
+        /// What to say instead, if it differs (pinyin for cmn).
+        #[arg(long)]
+        speak: Option<String>,
+        /// Message id.
+        #[arg(long, default_value = "message")]
+        id: String,
+        /// Category slug.
+        #[arg(long, default_value = "")]
+        category: String,
+        /// Output directory.
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Render a greeting movie: pc (MP4 640x480), mobile (MP4 320x240), gif, poster (PNG).
+    Render {
+        /// Character id.
+        #[arg(long)]
+        character: String,
+        /// A message file (or its directory).
+        #[arg(long, conflicts_with = "text")]
+        message: Option<PathBuf>,
+        /// Or a text to speak now (needs eSpeak NG).
+        #[arg(long, requires = "lang")]
+        text: Option<String>,
+        /// Language of --text.
+        #[arg(long)]
+        lang: Option<String>,
+        /// NAME[:INTENSITY] held over the greeting (replaces the message's expression track).
+        #[arg(long)]
+        expression: Option<String>,
+        /// pc, mobile, gif or poster.
+        #[arg(long, default_value = "pc")]
+        format: movie::Format,
+        /// Output file.
+        #[arg(long)]
+        out: PathBuf,
+        /// Render threads (default: one per core).
+        #[arg(long)]
+        threads: Option<usize>,
+    },
     /// Benchmarks.
     Bench {
         #[command(subcommand)]
@@ -190,6 +238,41 @@ fn run(cmd: Cmd) -> anyhow::Result<()> {
             );
             Ok(())
         }
+        Cmd::Tts {
+            lang,
+            text,
+            speak,
+            id,
+            category,
+            out,
+        } => {
+            let m = crate::greeting::tts(&text, speak.as_deref(), &lang, &id, &category, &out)?;
+            println!(
+                "wrote {} ({:.2} s, {} phonemes)",
+                out.join("message.json").display(),
+                m.duration,
+                m.phonemes.as_ref().map_or(0, |p| p.phonemes.len())
+            );
+            Ok(())
+        }
+        Cmd::Render {
+            character,
+            message,
+            text,
+            lang,
+            expression,
+            format,
+            out,
+            threads,
+        } => render_cmd(
+            &character,
+            message.as_deref(),
+            text.as_deref().zip(lang.as_deref()),
+            expression.as_deref(),
+            format,
+            &out,
+            threads.unwrap_or_else(studio::default_threads),
+        ),
         Cmd::Bench {
             what:
                 BenchCmd::Render {
@@ -202,6 +285,68 @@ fn run(cmd: Cmd) -> anyhow::Result<()> {
                 },
         } => bench_render(&character, size, frames, threads, samples, &shading),
     }
+}
+
+fn render_cmd(
+    character: &str,
+    message: Option<&std::path::Path>,
+    text: Option<(&str, &str)>,
+    expression: Option<&str>,
+    format: movie::Format,
+    out: &std::path::Path,
+    threads: usize,
+) -> anyhow::Result<()> {
+    use crate::greeting;
+    let expression = match expression {
+        Some(s) => {
+            let spec = parse_expression(s)?;
+            Some(facerig::tracks::ExpressionTrack::constant(
+                spec.expression,
+                spec.intensity,
+            ))
+        }
+        None => None,
+    };
+    let tmpdir;
+    let msg = match (message, text) {
+        (Some(p), _) => greeting::load_message(p)?,
+        (None, Some((t, l))) => {
+            tmpdir = std::env::temp_dir().join(format!("facegreet-tts-{}", std::process::id()));
+            greeting::tts(t, None, l, "cli", "", &tmpdir)?;
+            let m = greeting::load_message(&tmpdir);
+            let _ = std::fs::remove_dir_all(&tmpdir);
+            m?
+        }
+        (None, None) => bail!("give --message FILE or --text T --lang L"),
+    };
+    let head = cast::load(character)?;
+    let rig = greeting::Rigged::new(&head);
+    let bar = indicatif::ProgressBar::new(0);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} frames {eta}")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
+            .progress_chars("=> "),
+    );
+    bar.set_message(format!("{format}"));
+    let progress = |done: usize, total: usize| {
+        bar.set_length(total as u64);
+        bar.set_position(done as u64);
+    };
+    let rep = greeting::render(&rig, &msg, expression, format, out, threads, &progress)?;
+    bar.finish_and_clear();
+    println!(
+        "wrote {} ({} bytes, {:.2} s, {} frames, {:.2} s wall: deform {:.0} ms, raster {:.0} ms, encode {:.0} ms, mux {:.0} ms)",
+        out.display(),
+        rep.bytes,
+        rep.duration,
+        rep.frames,
+        rep.wall.as_secs_f64(),
+        rep.deform.as_secs_f64() * 1e3,
+        rep.raster.as_secs_f64() * 1e3,
+        rep.encode.as_secs_f64() * 1e3,
+        rep.mux.as_secs_f64() * 1e3,
+    );
+    Ok(())
 }
 
 fn bench_render(

@@ -8,5 +8,6 @@ pub mod cast;
 pub mod cli;
 pub mod font;
 pub mod gltf_io;
+pub mod greeting;
 pub mod png_io;
 pub mod studio;

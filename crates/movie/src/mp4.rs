@@ -132,13 +132,13 @@ impl<W: Write> Mp4Writer<W> {
     }
 
     /// Write the rest of the audio, the index and close the file.
-    pub fn finish(mut self) -> Result<Mp4Stats, MovieError> {
+    pub fn finish(mut self) -> Result<(Mp4Stats, W), MovieError> {
         let t = Instant::now();
         // Audio beyond the last frame is dropped so the tracks end together (±1 frame).
         self.mux
-            .finish()
+            .finish_in_place()
             .map_err(|e| MovieError::Mux(e.to_string()))?;
         self.stats.mux += t.elapsed();
-        Ok(self.stats)
+        Ok((self.stats, self.mux.into_writer()))
     }
 }

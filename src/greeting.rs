@@ -1,0 +1,371 @@
+//! Greetings end to end: speech from text (eSpeak NG) into a message directory, and a message
+//! rendered into a movie of a format. Frames are rendered in parallel, one head per worker, and
+//! handed to the encoder in order through a bounded reorder window (no whole movie in memory).
+
+use crate::cast::Head;
+use crate::studio::{HeadMotion, Studio};
+use anyhow::{bail, Context};
+use facerig::lipmap::{calibrate, LipGains, MouthFrame};
+use facerig::tracks::{
+    compose, ExpressionTrack, Life, Message, Performance, Phoneme, PhonemeTrack, FORMAT_TAG,
+    FORMAT_VERSION,
+};
+use movie::{Format, Voice};
+use raster::Frame;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::{Condvar, Mutex};
+use std::time::{Duration, Instant};
+
+/// Speaking rate for greetings (words per minute): a little slower than eSpeak's 175.
+pub const WPM: u32 = 150;
+
+/// The eSpeak voice for one of our language codes.
+pub fn espeak_voice(lang: &str) -> &str {
+    match lang {
+        // Debian's Mandarin dictionary is small: we speak pinyin (the message's `speak`).
+        "cmn" | "zh" | "zh-cmn" => "cmn-latn-pinyin",
+        "yue" | "zh-yue" => "yue",
+        other => other,
+    }
+}
+
+/// Speak a text and write `message.json` + `voice.wav` into `dir`.
+pub fn tts(
+    text: &str,
+    speak: Option<&str>,
+    lang: &str,
+    id: &str,
+    category: &str,
+    dir: &Path,
+) -> anyhow::Result<Message> {
+    let said = speak.unwrap_or(text);
+    let s = espeak::speak(said, espeak_voice(lang), WPM)?;
+    if s.samples.is_empty() {
+        bail!("eSpeak produced no audio for `{said}`");
+    }
+    let duration = s.samples.len() as f64 / s.sample_rate as f64;
+    let mut phonemes: Vec<Phoneme> = Vec::new();
+    for (i, p) in s.phonemes.iter().enumerate() {
+        let end = s
+            .phonemes
+            .get(i + 1)
+            .map_or(duration, |n| n.start)
+            .max(p.start);
+        phonemes.push(Phoneme {
+            start: p.start,
+            end: end.min(duration),
+            symbol: p.name.clone(),
+        });
+    }
+    let msg = Message {
+        format: FORMAT_TAG.into(),
+        version: FORMAT_VERSION,
+        id: id.into(),
+        category: category.into(),
+        text: text.into(),
+        lang: lang.into(),
+        speak: speak.map(str::to_string),
+        voice: "voice.wav".into(),
+        duration,
+        phonemes: Some(PhonemeTrack {
+            symbols: format!("espeak:{lang}"),
+            phonemes,
+        }),
+        lips: None,
+        expression: None,
+        life: Life {
+            seed: id
+                .bytes()
+                .fold(1u64, |h, b| h.wrapping_mul(31).wrapping_add(b as u64)),
+            ..Life::default()
+        },
+    };
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    crate::atomic::write(
+        &dir.join("voice.wav"),
+        &movie::audio::wav_bytes(&s.samples, s.sample_rate)?,
+    )?;
+    crate::atomic::write(
+        &dir.join("message.json"),
+        serde_json::to_string_pretty(&msg)?.as_bytes(),
+    )?;
+    Ok(msg)
+}
+
+/// A message file and its voice, loaded.
+pub struct LoadedMessage {
+    /// The message.
+    pub message: Message,
+    /// Its voice.
+    pub voice: Voice,
+}
+
+/// Load `message.json` (or a directory holding one) and its voice.
+pub fn load_message(path: &Path) -> anyhow::Result<LoadedMessage> {
+    let file: PathBuf = if path.is_dir() {
+        path.join("message.json")
+    } else {
+        path.to_path_buf()
+    };
+    let text =
+        std::fs::read_to_string(&file).with_context(|| format!("reading {}", file.display()))?;
+    let message =
+        Message::from_json(&text).map_err(|e| anyhow::anyhow!("{}: {e}", file.display()))?;
+    let wav = file.parent().unwrap_or(Path::new(".")).join(&message.voice);
+    let bytes =
+        std::fs::read(&wav).with_context(|| format!("reading the voice {}", wav.display()))?;
+    let voice = movie::read_wav(&bytes).with_context(|| format!("decoding {}", wav.display()))?;
+    Ok(LoadedMessage { message, voice })
+}
+
+/// Per-stage times of one render (CPU time summed over workers for deform and raster).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct RenderReport {
+    /// Frames written.
+    pub frames: usize,
+    /// Seconds of movie.
+    pub duration: f64,
+    /// Bytes written.
+    pub bytes: u64,
+    /// Muscle deformation.
+    pub deform: Duration,
+    /// Rasterization.
+    pub raster: Duration,
+    /// Video (and audio) encoding.
+    pub encode: Duration,
+    /// Muxing.
+    pub mux: Duration,
+    /// Wall clock.
+    pub wall: Duration,
+}
+
+/// Per head: what the mouth looks like at rest and the lip gains (§8.6), found once.
+pub struct Rigged<'a> {
+    /// The head.
+    pub head: &'a Head,
+    /// Mouth frame.
+    pub mouth: MouthFrame,
+    /// Lip gains.
+    pub gains: LipGains,
+}
+
+impl<'a> Rigged<'a> {
+    /// Calibrate the lips of a head.
+    pub fn new(head: &'a Head) -> Self {
+        Rigged {
+            head,
+            mouth: MouthFrame::from_landmarks(&head.landmarks),
+            gains: calibrate(&head.rig),
+        }
+    }
+}
+
+/// Samples per pixel for every format (4× MSAA: these are what people see).
+const SAMPLES: usize = 4;
+
+/// Render frames `0..n` of a performance at `w`×`h`, `fps`, calling `sink` in frame order.
+/// `threads` workers render ahead at most `2·threads` frames of the encoder.
+#[allow(clippy::too_many_arguments)]
+pub fn render_frames(
+    rig: &Rigged<'_>,
+    perf: &Performance,
+    w: usize,
+    h: usize,
+    fps: f64,
+    n: usize,
+    threads: usize,
+    mut sink: impl FnMut(usize, &Frame) -> anyhow::Result<()>,
+) -> anyhow::Result<(Duration, Duration)> {
+    let threads = threads.clamp(1, 64);
+    let window = 2 * threads;
+    let next = AtomicUsize::new(0);
+    let state = Mutex::new((0usize, BTreeMap::<usize, Frame>::new(), false));
+    let cv = Condvar::new();
+    let times = Mutex::new((Duration::ZERO, Duration::ZERO));
+    let failure: Mutex<Option<anyhow::Error>> = Mutex::new(None);
+    std::thread::scope(|sc| -> anyhow::Result<()> {
+        for _ in 0..threads {
+            sc.spawn(|| {
+                let res = (|| -> anyhow::Result<()> {
+                    let mut st = Studio::new(rig.head, w, h, SAMPLES, 1)?;
+                    let (mut d, mut r) = (Duration::ZERO, Duration::ZERO);
+                    loop {
+                        let i = next.fetch_add(1, Ordering::SeqCst);
+                        if i >= n {
+                            break;
+                        }
+                        // Wait until the encoder is within the window of this frame.
+                        {
+                            let mut g = state.lock().map_err(|_| anyhow::anyhow!("poisoned"))?;
+                            while i >= g.0 + window && !g.2 {
+                                g = cv.wait(g).map_err(|_| anyhow::anyhow!("poisoned"))?;
+                            }
+                            if g.2 {
+                                break;
+                            }
+                        }
+                        let drive = perf.at(i as f64 / fps);
+                        let pose = compose(&drive, &rig.mouth, &rig.gains);
+                        let t0 = Instant::now();
+                        st.pose(&pose);
+                        let t1 = Instant::now();
+                        let mut f = Frame {
+                            width: 0,
+                            height: 0,
+                            rgba: Vec::new(),
+                        };
+                        let motion = HeadMotion {
+                            yaw: drive.head[0] as f32,
+                            pitch: drive.head[1] as f32,
+                            roll: drive.head[2] as f32,
+                        };
+                        st.draw(motion, &mut f)?;
+                        d += t1 - t0;
+                        r += t1.elapsed();
+                        let mut g = state.lock().map_err(|_| anyhow::anyhow!("poisoned"))?;
+                        g.1.insert(i, f);
+                        cv.notify_all();
+                    }
+                    if let Ok(mut t) = times.lock() {
+                        t.0 += d;
+                        t.1 += r;
+                    }
+                    Ok(())
+                })();
+                if let Err(e) = res {
+                    if let Ok(mut f) = failure.lock() {
+                        f.get_or_insert(e);
+                    }
+                    if let Ok(mut g) = state.lock() {
+                        g.2 = true;
+                    }
+                    cv.notify_all();
+                }
+            });
+        }
+        // The encoder side: take frames in order.
+        let mut done = 0;
+        while done < n {
+            let frame = {
+                let mut g = state.lock().map_err(|_| anyhow::anyhow!("poisoned"))?;
+                loop {
+                    if let Some(f) = g.1.remove(&done) {
+                        break Some(f);
+                    }
+                    if g.2 {
+                        break None;
+                    }
+                    g = cv.wait(g).map_err(|_| anyhow::anyhow!("poisoned"))?;
+                }
+            };
+            let Some(frame) = frame else { break };
+            let r = sink(done, &frame);
+            let mut g = state.lock().map_err(|_| anyhow::anyhow!("poisoned"))?;
+            g.0 = done + 1;
+            if r.is_err() {
+                g.2 = true;
+            }
+            cv.notify_all();
+            drop(g);
+            r?;
+            done += 1;
+        }
+        Ok(())
+    })?;
+    if let Some(e) = failure.lock().ok().and_then(|mut f| f.take()) {
+        return Err(e);
+    }
+    let t = times.lock().map(|t| *t).unwrap_or_default();
+    Ok(t)
+}
+
+/// Render a message as `format` into `out` (written atomically). `progress(done, total)`.
+pub fn render(
+    rig: &Rigged<'_>,
+    msg: &LoadedMessage,
+    expression: Option<ExpressionTrack>,
+    format: Format,
+    out: &Path,
+    threads: usize,
+    progress: &(dyn Fn(usize, usize) + Sync),
+) -> anyhow::Result<RenderReport> {
+    let start = Instant::now();
+    let perf = Performance::new(&msg.message, expression)?;
+    let p = format.profile();
+    let fps = p.fps as f64;
+    let mut rep = RenderReport {
+        duration: perf.duration,
+        ..RenderReport::default()
+    };
+    let tmp = crate::atomic::temp_path(out);
+    let file =
+        std::fs::File::create(&tmp).with_context(|| format!("creating {}", tmp.display()))?;
+    let buf = std::io::BufWriter::new(file);
+    let result = (|| -> anyhow::Result<()> {
+        match format {
+            Format::Pc | Format::Mobile => {
+                let n = perf.frames(fps);
+                let mut w = movie::Mp4Writer::new(buf, p, &msg.voice)?;
+                let (d, r) =
+                    render_frames(rig, &perf, p.width, p.height, fps, n, threads, |i, f| {
+                        w.push(&f.rgba)?;
+                        progress(i + 1, n);
+                        Ok(())
+                    })?;
+                let (s, mut file) = w.finish()?;
+                std::io::Write::flush(&mut file)?;
+                rep.frames = s.frames;
+                (rep.deform, rep.raster, rep.encode, rep.mux) = (d, r, s.encode + s.audio, s.mux);
+            }
+            Format::Gif => {
+                let n = perf.frames(fps);
+                let mut g = movie::GifWriter::new(buf, p.width, p.height, p.fps)?;
+                let mut enc = Duration::ZERO;
+                let (d, r) =
+                    render_frames(rig, &perf, p.width, p.height, fps, n, threads, |i, f| {
+                        let t = Instant::now();
+                        g.push(&f.rgba)?;
+                        enc += t.elapsed();
+                        progress(i + 1, n);
+                        Ok(())
+                    })?;
+                let mut w = g.finish()?;
+                std::io::Write::flush(&mut w)?;
+                rep.frames = n;
+                (rep.deform, rep.raster, rep.encode) = (d, r, enc);
+            }
+            Format::Poster => {
+                // A moment into the greeting: mid-word, eyes open.
+                let t = (perf.duration * 0.35).min(1.2);
+                let mut shot = None;
+                // Two frames at a rate that puts the second at t.
+                let rate = 1.0 / t.max(1e-3);
+                let (d, r) = render_frames(rig, &perf, p.width, p.height, rate, 2, 1, |i, f| {
+                    if i == 1 {
+                        shot = Some(f.clone());
+                    }
+                    Ok(())
+                })?;
+                let f = shot.context("no poster frame")?;
+                let bytes = crate::png_io::encode(&f)?;
+                let mut b = buf;
+                std::io::Write::write_all(&mut b, &bytes)?;
+                std::io::Write::flush(&mut b)?;
+                rep.frames = 1;
+                (rep.deform, rep.raster) = (d, r);
+                progress(1, 1);
+            }
+        }
+        Ok(())
+    })();
+    if let Err(e) = result {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(e);
+    }
+    std::fs::rename(&tmp, out).with_context(|| format!("renaming into {}", out.display()))?;
+    rep.bytes = std::fs::metadata(out).map(|m| m.len()).unwrap_or(0);
+    rep.wall = start.elapsed();
+    Ok(rep)
+}
