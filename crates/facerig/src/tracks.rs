@@ -107,15 +107,18 @@ impl PhonemeTrack {
 /// vowel letter gives its vowel viseme and a leading consonant its place of articulation.
 pub fn espeak_visemes(name: &str) -> Vec<Viseme> {
     use Viseme::*;
-    let core: String = name
+    let marks: String = name
         .chars()
-        .filter(|c| {
-            !matches!(
-                c,
-                '\'' | ',' | ':' | ';' | '0'..='9' | '^' | '!' | '#' | '-'
-            )
-        })
+        .filter(|c| !matches!(c, '\'' | ',' | ':' | ';' | '^' | '!' | '#' | '-'))
         .collect();
+    // Tone digits go, but `0` (the vowel of "lot") and `3` (of "bird") are phonemes.
+    let core: String = if marks == "0" || marks == "3" {
+        marks
+    } else {
+        marks
+            .trim_end_matches(|c: char| c.is_ascii_digit())
+            .to_string()
+    };
     if core.is_empty() || core.starts_with('_') || core == "|" {
         return vec![Sil];
     }
@@ -189,6 +192,7 @@ pub fn espeak_visemes(name: &str) -> Vec<Viseme> {
         ("3", &[RR]),
         ("@L", &[E, Nn]),
         ("E2", &[E]),
+        ("O@", &[Oh, E]),
         ("i", &[Ih]),
         ("I", &[Ih]),
         ("I2", &[Ih]),

@@ -78,19 +78,23 @@ impl Viseme {
         Viseme::ALL.into_iter().find(|v| v.name() == s)
     }
 
-    /// Target p̂ (§9.2 table; placeholders to be fitted to data).
+    /// Target p̂ (§9.2 table; placeholders to be fitted to data). Departure: the lingual
+    /// consonants' h₁ (DD, TH, Kk, Nn, SS, CH, RR) is lowered to 1.05–1.15 from the spec's
+    /// 1.15–1.40. With the spec's values a /t/ opened the mouth almost as far as /i/, and across
+    /// the demo messages the opening did not follow the voice (r ≈ 0.25); the jaw is nearly
+    /// closed for these consonants in real speech.
     pub fn target(self) -> LipTarget {
         LipTarget(match self {
             Viseme::Sil => [1.00, 1.00, 1.00, 1.00, 0.0],
             Viseme::PP => [0.97, 0.85, 0.90, 1.00, 0.1],
             Viseme::FF => [1.00, 0.80, 1.10, 1.00, 0.2],
-            Viseme::TH => [1.00, 1.25, 1.05, 1.00, 0.0],
-            Viseme::DD => [1.00, 1.30, 1.05, 1.00, 0.0],
-            Viseme::Kk => [1.00, 1.40, 1.05, 1.00, 0.0],
-            Viseme::CH => [0.85, 1.35, 1.20, 0.90, 0.0],
-            Viseme::SS => [1.05, 1.15, 1.05, 1.00, 0.0],
-            Viseme::Nn => [1.00, 1.30, 1.05, 1.00, 0.0],
-            Viseme::RR => [0.85, 1.25, 1.10, 0.90, 0.0],
+            Viseme::TH => [1.00, 1.10, 1.05, 1.00, 0.0],
+            Viseme::DD => [1.00, 1.10, 1.05, 1.00, 0.0],
+            Viseme::Kk => [1.00, 1.15, 1.05, 1.00, 0.0],
+            Viseme::CH => [0.85, 1.15, 1.20, 0.90, 0.0],
+            Viseme::SS => [1.05, 1.05, 1.05, 1.00, 0.0],
+            Viseme::Nn => [1.00, 1.10, 1.05, 1.00, 0.0],
+            Viseme::RR => [0.85, 1.15, 1.10, 0.90, 0.0],
             Viseme::Aa => [1.00, 2.00, 1.15, 1.00, -0.1],
             Viseme::E => [1.10, 1.60, 1.10, 1.00, 0.0],
             Viseme::Ih => [1.15, 1.30, 1.05, 1.00, 0.0],
@@ -289,12 +293,15 @@ pub struct Coarticulation {
     pub window: f64,
 }
 
+/// Departure from §9.2's θ_ant = 10, θ_car = 12 s⁻¹: at those rates each segment's dominance
+/// still weighs 37 % at 100 ms, so neighbouring phonemes smear together and the mouth stopped
+/// following the voice (lip-sync r ≈ 0.3 on the demo messages); 25/28 s⁻¹ give r ≥ 0.5.
 impl Default for Coarticulation {
     fn default() -> Self {
         Self {
             c: 1.0,
-            theta_ant: 10.0,
-            theta_car: 12.0,
+            theta_ant: 25.0,
+            theta_car: 28.0,
             offset: 0.0,
             window: 0.5,
         }

@@ -1,0 +1,259 @@
+//! Greeting movies checked with a real decoder (ffprobe/ffmpeg from Debian; `.ci/run` installs
+//! them): codec, size, rate, frame count, audio, duration, size limits, PSNR against our own
+//! frames, and lip sync against the voice.
+
+use facegreet::greeting::{self, LoadedMessage, Rigged};
+use facerig::tracks::{Message, Performance, Phoneme};
+use movie::Format;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn demo(id: &str) -> LoadedMessage {
+    greeting::load_message(&root().join("assets/messages").join(id)).expect("demo message")
+}
+
+/// Demo messages joined end to end until at least `secs` of voice.
+fn joined(secs: f64) -> LoadedMessage {
+    let ids = [
+        "birthday-en",
+        "newyear-en",
+        "congrats-en",
+        "getwell-en",
+        "thanks-en",
+    ];
+    let first = demo(ids[0]);
+    let mut msg: Message = first.message.clone();
+    let mut voice = first.voice.clone();
+    let mut phon: Vec<Phoneme> = msg.phonemes.clone().unwrap().phonemes;
+    for id in ids.iter().cycle().skip(1) {
+        if voice.duration() >= secs {
+            break;
+        }
+        let m = demo(id);
+        let off = voice.duration();
+        for p in m.message.phonemes.unwrap().phonemes {
+            phon.push(Phoneme {
+                start: p.start + off,
+                end: p.end + off,
+                symbol: p.symbol,
+            });
+        }
+        voice.samples.extend_from_slice(&m.voice.samples);
+    }
+    let cut = (secs * voice.rate as f64) as usize;
+    voice.samples.truncate(cut);
+    phon.retain(|p| p.start < secs);
+    msg.duration = voice.duration();
+    msg.phonemes.as_mut().unwrap().phonemes = phon;
+    LoadedMessage {
+        message: msg,
+        voice,
+    }
+}
+
+fn probe(path: &Path) -> serde_json::Value {
+    let out = Command::new("ffprobe")
+        .args([
+            "-v",
+            "error",
+            "-count_frames",
+            "-show_streams",
+            "-show_format",
+            "-of",
+            "json",
+        ])
+        .arg(path)
+        .output()
+        .expect("ffprobe (apt-get install ffmpeg)");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+fn stream<'a>(p: &'a serde_json::Value, kind: &str) -> &'a serde_json::Value {
+    p["streams"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|s| s["codec_type"] == kind)
+        .unwrap_or_else(|| panic!("no {kind} stream: {p}"))
+}
+
+fn num(v: &serde_json::Value) -> f64 {
+    v.as_str()
+        .map_or_else(|| v.as_f64().unwrap(), |s| s.parse().unwrap())
+}
+
+fn render(msg: &LoadedMessage, character: &str, f: Format, dir: &Path) -> PathBuf {
+    let head = facegreet::cast::load(character).unwrap();
+    let rig = Rigged::new(&head);
+    let out = dir.join(format!("{}.{}", f.name(), f.extension()));
+    greeting::render(&rig, msg, None, f, &out, 2, &|_, _| {}).unwrap();
+    out
+}
+
+#[test]
+fn pc_and_mobile_mp4s_decode_with_the_right_streams_and_durations() {
+    let dir = tempfile::tempdir().unwrap();
+    let msg = demo("birthday-yue");
+    let voice = msg.voice.duration();
+    for (f, w, h, fps, profile) in [
+        (Format::Pc, 640, 480, 25.0, None),
+        (Format::Mobile, 320, 240, 15.0, Some("Constrained Baseline")),
+    ] {
+        let path = render(&msg, "mei", f, dir.path());
+        let p = probe(&path);
+        let v = stream(&p, "video");
+        assert_eq!(v["codec_name"], "h264");
+        assert_eq!(
+            (v["width"].as_u64().unwrap(), v["height"].as_u64().unwrap()),
+            (w, h)
+        );
+        assert_eq!(v["r_frame_rate"], format!("{}/1", fps as u32));
+        if let Some(pr) = profile {
+            assert_eq!(v["profile"], pr);
+        }
+        let frames = num(&v["nb_read_frames"]);
+        assert!(
+            (frames - (voice * fps).round()).abs() <= 1.0,
+            "{f}: {frames} frames for {voice} s"
+        );
+        let a = stream(&p, "audio");
+        assert_eq!(a["codec_name"], "aac");
+        assert_eq!(a["profile"], "LC");
+        assert_eq!(a["channels"], 1);
+        let dur = num(&p["format"]["duration"]);
+        assert!(
+            (dur - voice).abs() <= 1.0 / fps + 0.05,
+            "{f}: {dur} s vs voice {voice} s"
+        );
+        // Faststart: the index (moov) comes before the media (mdat).
+        let bytes = std::fs::read(&path).unwrap();
+        let find = |tag: &[u8]| bytes.windows(4).position(|w| w == tag).unwrap();
+        assert!(find(b"moov") < find(b"mdat"), "{f}: moov after mdat");
+    }
+}
+
+#[test]
+fn a_ten_second_mobile_greeting_fits_in_300_kb_and_a_five_second_gif_too() {
+    let dir = tempfile::tempdir().unwrap();
+    let ten = joined(10.0);
+    assert!(ten.voice.duration() >= 9.9);
+    let m = render(&ten, "kofi", Format::Mobile, dir.path());
+    let size = std::fs::metadata(&m).unwrap().len();
+    assert!(size <= 300 * 1024, "mobile 10 s is {size} bytes");
+    let five = joined(5.0);
+    let g = render(&five, "ada", Format::Gif, dir.path());
+    let size = std::fs::metadata(&g).unwrap().len();
+    assert!(size <= 300 * 1024, "gif 5 s is {size} bytes");
+    let p = probe(&g);
+    let v = stream(&p, "video");
+    assert_eq!(v["codec_name"], "gif");
+    assert!(v["width"].as_u64().unwrap() <= 240 && v["height"].as_u64().unwrap() <= 180);
+    let frames = num(&v["nb_read_frames"]);
+    assert!((frames - 50.0).abs() <= 1.0, "{frames}");
+    // It loops forever (NETSCAPE2.0 extension, loop count 0).
+    let bytes = std::fs::read(&g).unwrap();
+    let i = bytes
+        .windows(11)
+        .position(|w| w == b"NETSCAPE2.0")
+        .expect("loop extension");
+    assert_eq!(&bytes[i + 13..i + 15], &[0, 0]);
+    // The poster is a PNG of the PC size.
+    let png = render(&five, "ada", Format::Poster, dir.path());
+    let f = facegreet::png_io::read(&png).unwrap();
+    assert_eq!((f.width, f.height), (640, 480));
+}
+
+fn psnr(a: &[u8], b: &[u8]) -> f64 {
+    let mse: f64 = a
+        .iter()
+        .zip(b)
+        .map(|(&x, &y)| (x as f64 - y as f64).powi(2))
+        .sum::<f64>()
+        / a.len() as f64;
+    10.0 * (255.0f64 * 255.0 / mse.max(1e-12)).log10()
+}
+
+#[test]
+fn decoded_pc_frames_match_our_rendered_frames_above_35_db() {
+    let dir = tempfile::tempdir().unwrap();
+    let msg = demo("thanks-en");
+    let path = render(&msg, "ada", Format::Pc, dir.path());
+    let out = Command::new("ffmpeg")
+        .args(["-v", "error", "-i"])
+        .arg(&path)
+        .args(["-f", "rawvideo", "-pix_fmt", "rgb24", "-"])
+        .output()
+        .expect("ffmpeg");
+    assert!(out.status.success());
+    let fsz = 640 * 480 * 3;
+    let decoded: Vec<&[u8]> = out.stdout.chunks_exact(fsz).collect();
+    let head = facegreet::cast::load("ada").unwrap();
+    let rig = Rigged::new(&head);
+    let perf = Performance::new(&msg.message, None).unwrap();
+    let n = perf.frames(25.0);
+    assert_eq!(decoded.len(), n);
+    let mut worst = f64::INFINITY;
+    greeting::render_frames(&rig, &perf, 640, 480, 25.0, n, 2, |i, f| {
+        if i % 8 == 3 {
+            let rgb: Vec<u8> = f
+                .rgba
+                .chunks_exact(4)
+                .flat_map(|p| [p[0], p[1], p[2]])
+                .collect();
+            worst = worst.min(psnr(&rgb, decoded[i]));
+        }
+        Ok(())
+    })
+    .unwrap();
+    assert!(worst >= 35.0, "worst PSNR {worst:.1} dB");
+}
+
+fn pearson(a: &[f64], b: &[f64]) -> f64 {
+    let n = a.len() as f64;
+    let (ma, mb) = (a.iter().sum::<f64>() / n, b.iter().sum::<f64>() / n);
+    let cov: f64 = a.iter().zip(b).map(|(x, y)| (x - ma) * (y - mb)).sum();
+    let va: f64 = a.iter().map(|x| (x - ma).powi(2)).sum();
+    let vb: f64 = b.iter().map(|y| (y - mb).powi(2)).sum();
+    cov / (va * vb).sqrt()
+}
+
+#[test]
+fn the_mouth_opens_with_the_voice() {
+    // Measured on the lip parameters: h1 (lower-lip depth, the opening) per frame against the
+    // voice's RMS per frame, both smoothed over 3 frames (~120 ms, a syllable's scale).
+    let fps = 25.0;
+    for id in [
+        "birthday-en",
+        "newyear-yue",
+        "newyear-cmn",
+        "thanks-fr",
+        "getwell-de",
+        "birthday-es",
+    ] {
+        let msg = demo(id);
+        let perf = Performance::new(&msg.message, None).unwrap();
+        let n = perf.frames(fps);
+        let open: Vec<f64> = (0..n).map(|i| perf.at(i as f64 / fps).lips.0[1]).collect();
+        let env = msg.voice.envelope(fps, n);
+        let smooth = |v: &[f64]| -> Vec<f64> {
+            (0..v.len())
+                .map(|i| {
+                    let s = &v[i.saturating_sub(1)..(i + 2).min(v.len())];
+                    s.iter().sum::<f64>() / s.len() as f64
+                })
+                .collect()
+        };
+        let r = pearson(&smooth(&open), &smooth(&env));
+        eprintln!("{id}: r = {r:.2}");
+        assert!(r >= 0.5, "{id}: r = {r:.2}");
+    }
+}
