@@ -627,7 +627,7 @@ impl Performance {
                 .iter()
                 .map(|&b| {
                     let d = t - b;
-                    if d < 0.0 || d > BLINK_CLOSE + BLINK_HOLD + BLINK_OPEN {
+                    if !(0.0..=BLINK_CLOSE + BLINK_HOLD + BLINK_OPEN).contains(&d) {
                         0.0
                     } else if d < BLINK_CLOSE {
                         d / BLINK_CLOSE
