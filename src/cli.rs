@@ -148,6 +148,25 @@ enum Cmd {
 
 #[derive(Subcommand)]
 enum BenchCmd {
+    /// Render a message end to end (tracks → frames → H.264 + AAC → MP4) and print one JSON
+    /// line with wall time and per-stage times.
+    Movie {
+        /// Character id.
+        #[arg(long, default_value = "ada")]
+        character: String,
+        /// Message directory.
+        #[arg(long)]
+        message: PathBuf,
+        /// pc, mobile, gif or poster.
+        #[arg(long, default_value = "pc")]
+        format: movie::Format,
+        /// Repetitions (the best is reported, and the median).
+        #[arg(long, default_value_t = 3)]
+        runs: usize,
+        /// Render threads (default: one per core).
+        #[arg(long)]
+        threads: Option<usize>,
+    },
     /// Render N frames of the head turning with expressions changing; prints one JSON line.
     Render {
         /// Character id.
@@ -273,6 +292,59 @@ fn run(cmd: Cmd) -> anyhow::Result<()> {
             &out,
             threads.unwrap_or_else(studio::default_threads),
         ),
+        Cmd::Bench {
+            what:
+                BenchCmd::Movie {
+                    character,
+                    message,
+                    format,
+                    runs,
+                    threads,
+                },
+        } => {
+            use crate::greeting;
+            let msg = greeting::load_message(&message)?;
+            let head = cast::load(&character)?;
+            let t = std::time::Instant::now();
+            let rig = greeting::Rigged::new(&head);
+            let setup = t.elapsed().as_secs_f64();
+            let dir = std::env::temp_dir().join(format!("facegreet-bench-{}", std::process::id()));
+            std::fs::create_dir_all(&dir)?;
+            let out = dir.join(format!("bench.{}", format.extension()));
+            let threads = threads.unwrap_or_else(studio::default_threads);
+            let mut reps = Vec::new();
+            for _ in 0..runs.max(1) {
+                reps.push(greeting::render(
+                    &rig,
+                    &msg,
+                    None,
+                    format,
+                    &out,
+                    threads,
+                    &|_, _| {},
+                )?);
+            }
+            let _ = std::fs::remove_dir_all(&dir);
+            reps.sort_by(|a, b| a.wall.cmp(&b.wall));
+            let best = reps[0];
+            let median = reps[reps.len() / 2];
+            let ms = |d: std::time::Duration| d.as_secs_f64() * 1e3;
+            println!(
+                "{{\"format\":\"{format}\",\"character\":\"{character}\",\"seconds_of_video\":{:.3},\"frames\":{},\"bytes\":{},\"threads\":{threads},\"wall_s_best\":{:.4},\"wall_s_median\":{:.4},\"realtime_x\":{:.2},\"deform_ms\":{:.1},\"raster_ms\":{:.1},\"encode_ms\":{:.1},\"mux_ms\":{:.1},\"cpu_s_per_video_s\":{:.3},\"rig_setup_s\":{setup:.3}}}",
+                best.duration,
+                best.frames,
+                best.bytes,
+                best.wall.as_secs_f64(),
+                median.wall.as_secs_f64(),
+                best.duration / best.wall.as_secs_f64(),
+                ms(best.deform),
+                ms(best.raster),
+                ms(best.encode),
+                ms(best.mux),
+                (best.deform + best.raster + best.encode + best.mux).as_secs_f64() / best.duration,
+            );
+            Ok(())
+        }
         Cmd::Bench {
             what:
                 BenchCmd::Render {

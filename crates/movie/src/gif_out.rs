@@ -4,6 +4,9 @@
 use crate::MovieError;
 use std::io::Write;
 
+/// Sum of |ΔR|+|ΔG|+|ΔB| (sRGB levels) below which a pixel counts as unchanged.
+const KEEP: i32 = 15;
+
 /// Palette index kept for "unchanged since the last frame".
 const TRANSPARENT: u8 = 255;
 
@@ -71,6 +74,18 @@ impl<W: Write> GifWriter<W> {
             .chunks_exact(4)
             .map(|p| pal.index(p[0], p[1], p[2]))
             .collect();
+        if !first {
+            // A pixel whose new colour is within a few levels of what is already shown keeps
+            // it: lighting drift between frames would otherwise flip palette entries all over.
+            let map = pal.quant.color_map_rgb();
+            for (i, p) in rgba.chunks_exact(4).enumerate() {
+                let shown = &map[self.prev[i] as usize * 3..self.prev[i] as usize * 3 + 3];
+                let d: i32 = (0..3).map(|k| (p[k] as i32 - shown[k] as i32).abs()).sum();
+                if d <= KEEP {
+                    idx[i] = self.prev[i];
+                }
+            }
+        }
         let (mut x0, mut y0, mut x1, mut y1) = (0, 0, w - 1, h - 1);
         if !first {
             // Crop to what changed; inside the crop, unchanged pixels are transparent.
