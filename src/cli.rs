@@ -325,7 +325,7 @@ fn run(cmd: Cmd) -> anyhow::Result<()> {
                 )?);
             }
             let _ = std::fs::remove_dir_all(&dir);
-            reps.sort_by(|a, b| a.wall.cmp(&b.wall));
+            reps.sort_by_key(|r| r.wall);
             let best = reps[0];
             let median = reps[reps.len() / 2];
             let ms = |d: std::time::Duration| d.as_secs_f64() * 1e3;
