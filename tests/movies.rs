@@ -148,11 +148,13 @@ fn a_ten_second_mobile_greeting_fits_in_300_kb_and_a_five_second_gif_too() {
     assert!(ten.voice.duration() >= 9.9);
     let m = render(&ten, "kofi", Format::Mobile, dir.path());
     let size = std::fs::metadata(&m).unwrap().len();
-    assert!(size <= 300 * 1024, "mobile 10 s is {size} bytes");
+    eprintln!("mobile 10 s: {size} bytes");
+    assert!(size <= 300_000, "mobile 10 s is {size} bytes");
     let five = joined(5.0);
     let g = render(&five, "ada", Format::Gif, dir.path());
     let size = std::fs::metadata(&g).unwrap().len();
-    assert!(size <= 300 * 1024, "gif 5 s is {size} bytes");
+    eprintln!("gif 5 s: {size} bytes");
+    assert!(size <= 300_000, "gif 5 s is {size} bytes");
     let p = probe(&g);
     let v = stream(&p, "video");
     assert_eq!(v["codec_name"], "gif");

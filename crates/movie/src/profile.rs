@@ -6,7 +6,7 @@ use std::str::FromStr;
 /// An output format.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Format {
-    /// MP4 for PCs: H.264 640x480 25 fps, AAC-LC.
+    /// MP4 for PCs: H.264 640x480 25 fps, AAC-LC 96 kbit/s.
     Pc,
     /// MP4 for phones: H.264 constrained baseline 320x240 15 fps, AAC-LC mono; ≤ 300 KB / 10 s.
     Mobile,
@@ -47,7 +47,8 @@ impl Format {
                 height: 480,
                 fps: 25,
                 video_bps: 900_000,
-                audio_bps: 64_000,
+                // rusty_aac reaches ~28 dB SNR on our voices here (19 dB at 64k): BENCHMARKS.md.
+                audio_bps: 96_000,
             },
             // 300 KB for 10 s is 240 kbit/s in all; leave ~10 % for the container.
             Format::Mobile => VideoProfile {
@@ -55,7 +56,7 @@ impl Format {
                 height: 240,
                 fps: 15,
                 video_bps: 170_000,
-                audio_bps: 32_000,
+                audio_bps: 40_000,
             },
             Format::Gif => VideoProfile {
                 width: 240,
