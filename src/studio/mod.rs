@@ -141,6 +141,7 @@ pub fn expression_pose(spec: ExpressionSpec) -> FacePose {
     FacePose {
         muscles: t.weights.scaled(spec.intensity),
         jaw: t.jaw * spec.intensity,
+        blink: t.lids * spec.intensity,
         ..Default::default()
     }
 }

@@ -55,6 +55,15 @@ impl Expression {
     pub fn table(self) -> ExpressionTable {
         let mut w = MuscleWeights::ZERO;
         let mut jaw = 0.0;
+        let lids = match self {
+            Expression::Neutral => 0.0,
+            Expression::Happiness => 0.2,
+            Expression::Sadness => 0.25,
+            Expression::Surprise => -0.35,
+            Expression::Fear => -0.3,
+            Expression::Anger => 0.3,
+            Expression::Disgust => 0.3,
+        };
         match self {
             Expression::Neutral => {}
             Expression::Happiness => {
@@ -101,7 +110,11 @@ impl Expression {
                 w.set_pair(OrbicularisOris, &[0.0, 0.0, 0.36, 0.0, 0.0]);
             }
         }
-        ExpressionTable { weights: w, jaw }
+        ExpressionTable {
+            weights: w,
+            jaw,
+            lids,
+        }
     }
 }
 
@@ -172,6 +185,11 @@ pub struct ExpressionTable {
     pub weights: MuscleWeights,
     /// Jaw opening 0..1 (not used in recognition).
     pub jaw: f64,
+    /// Eyelid aperture DOF (outside the 22, like the jaw): negative widens the eyes (AU5, upper
+    /// lid raiser), positive narrows them (AU6/AU7 cheek raise and lid tightening). The spec
+    /// leaves AU5 and AU7 unmodelled; without them surprise, fear and anger were hard to tell
+    /// apart on the sheets. Not used in recognition.
+    pub lids: f64,
 }
 
 /// FACS action units that the basis models (§5.2).
@@ -228,7 +246,11 @@ pub fn action_unit(au: ActionUnit) -> ExpressionTable {
             jaw = 0.8;
         }
     }
-    ExpressionTable { weights: w, jaw }
+    ExpressionTable {
+        weights: w,
+        jaw,
+        lids: 0.0,
+    }
 }
 
 /// FACS intensity letters A–E → 0.2…1.0 (§5.2).
@@ -247,12 +269,18 @@ pub fn intensity_letter(c: char) -> Option<f64> {
 pub fn blend(parts: &[(Expression, f64)]) -> ExpressionTable {
     let mut w = MuscleWeights::ZERO;
     let mut jaw = 0.0;
+    let mut lids = 0.0;
     for (e, k) in parts {
         let t = e.table();
         w.add_scaled(&t.weights, *k);
         jaw += t.jaw * k;
+        lids += t.lids * k;
     }
-    ExpressionTable { weights: w, jaw }
+    ExpressionTable {
+        weights: w,
+        jaw,
+        lids,
+    }
 }
 
 #[cfg(test)]

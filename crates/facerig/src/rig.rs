@@ -17,6 +17,20 @@ use MuscleId::*;
 /// κ of §2.5: Δω = +1 on the main point moves the insertion by κ·L. The spec's 0.12 gave
 /// expressions too faint to name on our stylised heads; 0.18 reads clearly (see the sheets).
 pub const KAPPA: f64 = 0.18;
+/// κ for the brow muscles (frontalis, secondary frontalis, corrugator). With the common κ a full
+/// surprise raised the brows by 2 % of the face height (a real one is 5–8 %) and anger barely
+/// lowered them: the brows carry surprise, fear, sadness and anger, so they get their own.
+pub const KAPPA_BROW: f64 = 0.45;
+
+/// κ for a muscle.
+pub fn kappa(m: MuscleId) -> f64 {
+    match m {
+        FrontalisInnerL | FrontalisInnerR | FrontalisMajorL | FrontalisMajorR | FrontalisOuterL
+        | FrontalisOuterR | SecondaryFrontalisL | SecondaryFrontalisR | LateralCorrigatorL
+        | LateralCorrigatorR => KAPPA_BROW,
+        _ => KAPPA,
+    }
+}
 /// τ_fat of §4.1.
 pub const TAU_FAT: f64 = 0.05;
 /// Upper-lid rotation at blink = 1 (degrees); the generated lids close at this angle.
@@ -33,7 +47,7 @@ pub struct FacePose {
     pub muscles: MuscleWeights,
     /// Jaw opening 0..1 (outside the 22, §4.3).
     pub jaw: f64,
-    /// Eyelid closure 0 (open) .. 1 (closed).
+    /// Eyelid closure 0 (open) .. 1 (closed); down to −0.4 opens wider than rest (AU5).
     pub blink: f64,
     /// Gaze (yaw, pitch) in radians.
     pub gaze: [f64; 2],
@@ -370,7 +384,7 @@ impl Rig {
             }
         }
         if pose.blink != 0.0 {
-            let b = pose.blink.clamp(0.0, 1.0) as f32;
+            let b = pose.blink.clamp(-0.4, 1.0) as f32;
             let up = Mat3::from_rotation_x(b * LID_CLOSE_DEG.to_radians());
             let lo = Mat3::from_rotation_x(-b * LOWER_LID_CLOSE_DEG.to_radians());
             for e in &self.eyes {
@@ -405,7 +419,7 @@ fn calibrate_linear(m: MuscleId, muscle: &mut LinearMuscle, rest: &[Vec3]) {
     if let Some(c) = best {
         let d = muscle.point_displacement(c, &inc).length();
         if d > 1e-12 {
-            muscle.gain = KAPPA * muscle.curve.length() / d;
+            muscle.gain = kappa(m) * muscle.curve.length() / d;
         }
     }
 }

@@ -376,36 +376,40 @@ impl ExpressionTrack {
         Ok(())
     }
 
-    /// Muscle increments and jaw at time t.
-    pub fn at(&self, t: f64) -> (MuscleWeights, f64) {
+    /// Muscle increments, jaw and eyelid aperture at time t.
+    pub fn at(&self, t: f64) -> (MuscleWeights, f64, f64) {
         match self {
             ExpressionTrack::Muscles { fps, frames } => {
                 let i = ((t * fps).floor().max(0.0) as usize).min(frames.len().saturating_sub(1));
-                (frames.get(i).copied().unwrap_or(MuscleWeights::ZERO), 0.0)
+                (
+                    frames.get(i).copied().unwrap_or(MuscleWeights::ZERO),
+                    0.0,
+                    0.0,
+                )
             }
             ExpressionTrack::Keys { keys } => {
-                let mix = |k: &ExpressionKey, s: f64, w: &mut MuscleWeights, jaw: &mut f64| {
+                let mix = |k: &ExpressionKey, s: f64, acc: &mut (MuscleWeights, f64, f64)| {
                     for (name, v) in &k.mix {
                         if let Ok(e) = name.parse::<Expression>() {
                             let tb = e.table();
-                            w.add_scaled(&tb.weights, s * v);
-                            *jaw += s * v * tb.jaw;
+                            acc.0.add_scaled(&tb.weights, s * v);
+                            acc.1 += s * v * tb.jaw;
+                            acc.2 += s * v * tb.lids;
                         }
                     }
                 };
-                let mut w = MuscleWeights::ZERO;
-                let mut jaw = 0.0;
+                let mut acc = (MuscleWeights::ZERO, 0.0, 0.0);
                 let Some(first) = keys.first() else {
-                    return (w, jaw);
+                    return acc;
                 };
                 if t <= first.t {
-                    mix(first, 1.0, &mut w, &mut jaw);
-                    return (w, jaw);
+                    mix(first, 1.0, &mut acc);
+                    return acc;
                 }
                 let i = keys.iter().rposition(|k| k.t <= t).unwrap_or(0);
                 let a = &keys[i];
                 match keys.get(i + 1) {
-                    None => mix(a, 1.0, &mut w, &mut jaw),
+                    None => mix(a, 1.0, &mut acc),
                     Some(b) => {
                         let u = ((t - a.t) / (b.t - a.t).max(1e-9)).clamp(0.0, 1.0);
                         let s = match a.ease {
@@ -413,11 +417,11 @@ impl ExpressionTrack {
                             Ease::Smooth => u * u * (3.0 - 2.0 * u),
                             Ease::Hold => 0.0,
                         };
-                        mix(a, 1.0 - s, &mut w, &mut jaw);
-                        mix(b, s, &mut w, &mut jaw);
+                        mix(a, 1.0 - s, &mut acc);
+                        mix(b, s, &mut acc);
                     }
                 }
-                (w, jaw)
+                acc
             }
         }
     }
@@ -618,10 +622,10 @@ impl Performance {
                 }
             }
         };
-        let (expression, jaw) = self
+        let (expression, jaw, lids) = self
             .expression
             .as_ref()
-            .map_or((MuscleWeights::ZERO, 0.0), |e| e.at(t));
+            .map_or((MuscleWeights::ZERO, 0.0, 0.0), |e| e.at(t));
         let blink = if self.life.blinks {
             self.blinks
                 .iter()
@@ -662,6 +666,8 @@ impl Performance {
             a * (0.025 * (tau * 0.17 * t + p[2]).sin() + 0.012 * (tau * 0.43 * t + p[3]).sin()),
             a * (0.015 * (tau * 0.11 * t + p[4]).sin() + 0.008 * (tau * 0.37 * t + p[5]).sin()),
         ];
+        // Blinks close the lids from wherever the expression holds them.
+        let blink = blink + (1.0 - blink) * lids;
         Drive {
             lips,
             speaking,
@@ -795,9 +801,10 @@ mod tests {
     #[test]
     fn expression_keys_ease_and_hold() {
         let e = ExpressionTrack::constant(Expression::Happiness, 1.0);
-        let (w0, _) = e.at(0.0);
-        let (w1, _) = e.at(0.2);
-        let (w2, _) = e.at(3.0);
+        let (w0, _, _) = e.at(0.0);
+        let (w1, _, _) = e.at(0.2);
+        let (w2, _, l2) = e.at(3.0);
+        assert_eq!(l2, Expression::Happiness.table().lids);
         let full = Expression::Happiness.table().weights;
         assert_eq!(w0, MuscleWeights::ZERO);
         assert_eq!(w2, full);

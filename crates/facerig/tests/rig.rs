@@ -39,8 +39,46 @@ fn pose_of(e: Expression) -> FacePose {
     FacePose {
         muscles: t.weights,
         jaw: t.jaw,
+        blink: t.lids,
         ..Default::default()
     }
+}
+
+/// Lowest point of the upper lid's front edge (mean y of its lowest tenth).
+fn upper_lid_edge(c: &facerig::characters::Character, pos: &[Vec3]) -> f32 {
+    let mut ys: Vec<f32> = (0..pos.len())
+        .filter(|&i| c.mesh.parts[i] == facerig::Part::LidUpperL)
+        .map(|i| pos[i].y)
+        .collect();
+    ys.sort_by(f32::total_cmp);
+    let n = (ys.len() / 10).max(1);
+    ys[..n].iter().sum::<f32>() / n as f32
+}
+
+#[test]
+fn surprise_and_fear_widen_the_eyes_and_anger_narrows_them() {
+    let (c, rig) = ada();
+    let rest = upper_lid_edge(c, rig.rest());
+    let lid = |e: Expression| upper_lid_edge(c, &deform(rig, &pose_of(e)));
+    assert!(
+        lid(Expression::Surprise) > rest + 0.02,
+        "{} vs {rest}",
+        lid(Expression::Surprise)
+    );
+    assert!(lid(Expression::Fear) > rest + 0.02);
+    assert!(lid(Expression::Anger) < rest - 0.02);
+}
+
+#[test]
+fn surprise_raises_the_brows_by_a_visible_amount() {
+    let (c, rig) = ada();
+    let lm = &c.landmarks;
+    let face_h = (lm.get("hairline") - lm.get("menton")).length() as f32;
+    let out = deform(rig, &pose_of(Expression::Surprise));
+    let i = nearest(rig, lm.get("brow_mid_l"));
+    let up = (out[i] - rig.rest()[i]).y / face_h;
+    // A real surprise lifts the brows by 5–8 % of the face height.
+    assert!(up > 0.03 && up < 0.12, "{up}");
 }
 
 #[test]
