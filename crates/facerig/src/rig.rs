@@ -19,8 +19,9 @@ use MuscleId::*;
 pub const KAPPA: f64 = 0.18;
 /// κ for the brow muscles (frontalis, secondary frontalis, corrugator). With the common κ a full
 /// surprise raised the brows by 2 % of the face height (a real one is 5–8 %) and anger barely
-/// lowered them: the brows carry surprise, fear, sadness and anger, so they get their own.
-pub const KAPPA_BROW: f64 = 0.45;
+/// lowered them: the brows carry surprise, fear, sadness and anger, so they get their own. Above
+/// ~0.4 the forehead skin folds where it bunches (visible on the scanned head).
+pub const KAPPA_BROW: f64 = 0.38;
 
 /// κ for a muscle.
 pub fn kappa(m: MuscleId) -> f64 {
@@ -84,6 +85,9 @@ pub struct Rig {
     sphincter: Sphincter,
     jaw_pivot: Vec3,
     jaw_weights: Vec<(u32, f32)>,
+    /// Largest useful jaw opening: 1 with a mouth interior; a sealed scan (no cavity, lips
+    /// joined) only stretches its lip seam when the jaw drops, so it opens a quarter as far.
+    jaw_limit: f64,
     eyes: Vec<EyeRig>,
     lip_tags: Vec<LipTag>,
     /// Mouth frame derived from the landmarks.
@@ -303,6 +307,11 @@ impl Rig {
             sphincter: sph,
             jaw_pivot,
             jaw_weights,
+            jaw_limit: if mesh.parts.contains(&Part::Mouth) {
+                1.2
+            } else {
+                0.25
+            },
             eyes,
             lip_tags,
             mouth,
@@ -363,7 +372,7 @@ impl Rig {
         }
         if pose.jaw != 0.0 {
             // Positive rotation about +x swings the chin down and back (y' = y·cosθ − z·sinθ).
-            let ang = (pose.jaw.clamp(-0.2, 1.2) as f32) * JAW_MAX_DEG.to_radians();
+            let ang = (pose.jaw.clamp(-0.2, self.jaw_limit) as f32) * JAW_MAX_DEG.to_radians();
             for &(i, wj) in &self.jaw_weights {
                 let p = out[i as usize];
                 let rot = Mat3::from_rotation_x(ang * wj);

@@ -77,7 +77,7 @@ fn surprise_raises_the_brows_by_a_visible_amount() {
     let out = deform(rig, &pose_of(Expression::Surprise));
     let i = nearest(rig, lm.get("brow_mid_l"));
     let up = (out[i] - rig.rest()[i]).y / face_h;
-    // A real surprise lifts the brows by 5–8 % of the face height.
+    // A real surprise lifts the brows by several % of the face height (2 % before the brow κ).
     assert!(up > 0.03 && up < 0.12, "{up}");
 }
 
