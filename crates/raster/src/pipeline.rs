@@ -690,7 +690,8 @@ fn centre_bary(e: &[Edge; 3], px: usize, py: usize) -> [f32; 3] {
     let b = e.map(|e| e.at(sx, sy).max(0) as f32);
     let s = b[0] + b[1] + b[2];
     if s > 0.0 {
-        [b[0] / s, b[1] / s, b[2] / s]
+        let k = 1.0 / s;
+        [b[0] * k, b[1] * k, b[2] * k]
     } else {
         [1.0 / 3.0; 3]
     }
@@ -848,6 +849,20 @@ impl Ctx<'_> {
                     continue;
                 }
                 let px = win.x0 + x;
+                // Interior pixels (one triangle under all four samples) are the common case.
+                if ids[1] == ids[0] && ids[2] == ids[0] && ids[3] == ids[0] {
+                    let id = ids[0];
+                    let t = &self.tris[id as usize];
+                    if cache.0 != id {
+                        cache = (id, Self::edges(t));
+                    }
+                    let c = self.shade(t, id as usize, centre_bary(&cache.1, px, py));
+                    let o = r * row_bytes + px * 4;
+                    out[o] = self.lut.get(c.x);
+                    out[o + 1] = self.lut.get(c.y);
+                    out[o + 2] = self.lut.get(c.z);
+                    continue;
+                }
                 // Distinct triangles under the four samples, most samples first.
                 let mut groups = [(NONE, 0u8); 4];
                 let mut ng = 0;
@@ -947,6 +962,7 @@ impl Ctx<'_> {
     }
 
     /// Four samples per pixel (rotated grid); shading happens at the resolve (MSAA).
+    #[inline(never)]
     fn raster4(&self, t: &Tri, ti: u32, win: &Win, sc: &mut Scratch) {
         let e = Self::edges(t);
         let area = (e[0].at(t.x[0], t.y[0])) as f32;
@@ -1002,7 +1018,7 @@ impl Ctx<'_> {
     }
 
     /// Perspective-correct attributes and lighting at screen barycentrics `b`.
-    #[inline]
+    #[inline(never)]
     fn shade(&self, t: &Tri, ti: usize, b: [f32; 3]) -> Vec3 {
         let p = [b[0] * t.inv_w[0], b[1] * t.inv_w[1], b[2] * t.inv_w[2]];
         let s = 1.0 / (p[0] + p[1] + p[2]);
