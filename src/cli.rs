@@ -91,6 +91,18 @@ enum Cmd {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Run the greeting site: catalogue, previews, share links, JSON API, render queue.
+    Serve {
+        /// Listen address (default 127.0.0.1:8080).
+        #[arg(long)]
+        addr: Option<std::net::SocketAddr>,
+        /// Data directory (default ./data): database, media.
+        #[arg(long)]
+        data_dir: Option<PathBuf>,
+        /// Config file (default ./facegreet.toml when present).
+        #[arg(long)]
+        config: Option<PathBuf>,
+    },
     /// Speak a text with eSpeak NG and write a message (message.json + voice.wav) into DIR.
     Tts {
         /// Language: en, yue, cmn, es, fr, de, or any eSpeak NG voice name.
@@ -257,6 +269,25 @@ fn run(cmd: Cmd) -> anyhow::Result<()> {
             );
             Ok(())
         }
+        Cmd::Serve {
+            addr,
+            data_dir,
+            config,
+        } => {
+            tracing_subscriber::fmt()
+                .with_env_filter(
+                    tracing_subscriber::EnvFilter::try_from_default_env()
+                        .unwrap_or_else(|_| "info,sqlx=warn,tower_http=warn".into()),
+                )
+                .init();
+            let env = |k: &str| std::env::var(k).ok();
+            let cfg = crate::config::Config::load(config.as_deref(), &env, addr, data_dir)?;
+            let rt = tokio::runtime::Builder::new_multi_thread()
+                .enable_all()
+                .build()
+                .context("starting the async runtime")?;
+            rt.block_on(crate::serve::run(cfg))
+        }
         Cmd::Tts {
             lang,
             text,
@@ -321,7 +352,7 @@ fn run(cmd: Cmd) -> anyhow::Result<()> {
                     format,
                     &out,
                     threads,
-                    &|_, _| {},
+                    &|_, _| true,
                 )?);
             }
             let _ = std::fs::remove_dir_all(&dir);
@@ -403,6 +434,7 @@ fn render_cmd(
     let progress = |done: usize, total: usize| {
         bar.set_length(total as u64);
         bar.set_position(done as u64);
+        true
     };
     let rep = greeting::render(&rig, &msg, expression, format, out, threads, &progress)?;
     bar.finish_and_clear();

@@ -281,7 +281,25 @@ pub fn render_frames(
     Ok(t)
 }
 
-/// Render a message as `format` into `out` (written atomically). `progress(done, total)`.
+/// The caller's progress callback asked to stop (shutdown); nothing was written.
+#[derive(Debug, thiserror::Error)]
+#[error("render cancelled")]
+pub struct Cancelled;
+
+fn go_on(
+    progress: &(dyn Fn(usize, usize) -> bool + Sync),
+    done: usize,
+    total: usize,
+) -> anyhow::Result<()> {
+    if progress(done, total) {
+        Ok(())
+    } else {
+        Err(Cancelled.into())
+    }
+}
+
+/// Render a message as `format` into `out` (written atomically). `progress(done, total)`
+/// returns whether to go on.
 pub fn render(
     rig: &Rigged<'_>,
     msg: &LoadedMessage,
@@ -289,7 +307,7 @@ pub fn render(
     format: Format,
     out: &Path,
     threads: usize,
-    progress: &(dyn Fn(usize, usize) + Sync),
+    progress: &(dyn Fn(usize, usize) -> bool + Sync),
 ) -> anyhow::Result<RenderReport> {
     let start = Instant::now();
     let perf = Performance::new(&msg.message, expression)?;
@@ -355,7 +373,7 @@ pub fn render(
                 std::io::Write::flush(&mut b)?;
                 rep.frames = 1;
                 (rep.deform, rep.raster) = (d, r);
-                progress(1, 1);
+                go_on(progress, 1, 1)?;
             }
         }
         Ok(())

@@ -6,8 +6,14 @@
 pub mod atomic;
 pub mod cast;
 pub mod cli;
+pub mod config;
+pub mod demo;
 pub mod font;
 pub mod gltf_io;
 pub mod greeting;
 pub mod png_io;
+pub mod queue;
+pub mod serve;
+pub mod store;
 pub mod studio;
+pub mod web;

@@ -95,7 +95,7 @@ fn render(msg: &LoadedMessage, character: &str, f: Format, dir: &Path) -> PathBu
     let head = facegreet::cast::load(character).unwrap();
     let rig = Rigged::new(&head);
     let out = dir.join(format!("{}.{}", f.name(), f.extension()));
-    greeting::render(&rig, msg, None, f, &out, 2, &|_, _| {}).unwrap();
+    greeting::render(&rig, msg, None, f, &out, 2, &|_, _| true).unwrap();
     out
 }
 

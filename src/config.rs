@@ -1,0 +1,164 @@
+//! Service configuration: defaults → optional `facegreet.toml` → `FACEGREET_*` environment →
+//! command-line flags (each later layer wins). `DATABASE_URL` is honoured.
+
+use anyhow::Context;
+use serde::Deserialize;
+use std::net::SocketAddr;
+use std::path::{Path, PathBuf};
+
+/// Everything `facegreet serve` needs.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Config {
+    /// Listen address.
+    pub addr: SocketAddr,
+    /// Data directory (database, media).
+    pub data_dir: PathBuf,
+    /// sqlx SQLite URL; default `sqlite://<data_dir>/facegreet.db`.
+    pub database_url: Option<String>,
+    /// Render workers; default one per core.
+    pub workers: usize,
+    /// Absolute base URL for share links (default `http://<addr>`).
+    pub public_url: Option<String>,
+    /// Load the demo catalogue into an empty database.
+    pub demo: bool,
+    /// Greeting creations per client IP per minute.
+    pub create_per_minute: u32,
+}
+
+impl Default for Config {
+    fn default() -> Self {
+        Self {
+            addr: SocketAddr::from(([127, 0, 0, 1], 8080)),
+            data_dir: PathBuf::from("./data"),
+            database_url: None,
+            workers: crate::studio::default_threads(),
+            public_url: None,
+            demo: true,
+            create_per_minute: 30,
+        }
+    }
+}
+
+/// The file layer (all optional).
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct FileConfig {
+    addr: Option<SocketAddr>,
+    data_dir: Option<PathBuf>,
+    database_url: Option<String>,
+    workers: Option<usize>,
+    public_url: Option<String>,
+    demo: Option<bool>,
+    create_per_minute: Option<u32>,
+}
+
+impl Config {
+    /// Build from the layers. `file` is `facegreet.toml` in the working directory unless given.
+    pub fn load(
+        file: Option<&Path>,
+        env: &dyn Fn(&str) -> Option<String>,
+        addr: Option<SocketAddr>,
+        data_dir: Option<PathBuf>,
+    ) -> anyhow::Result<Self> {
+        let mut c = Config::default();
+        let path = file
+            .map(Path::to_path_buf)
+            .unwrap_or_else(|| PathBuf::from("facegreet.toml"));
+        if path.exists() {
+            let text = std::fs::read_to_string(&path)
+                .with_context(|| format!("reading {}", path.display()))?;
+            let f: FileConfig =
+                toml::from_str(&text).with_context(|| format!("parsing {}", path.display()))?;
+            c.addr = f.addr.unwrap_or(c.addr);
+            c.data_dir = f.data_dir.unwrap_or(c.data_dir);
+            c.database_url = f.database_url.or(c.database_url);
+            c.workers = f.workers.unwrap_or(c.workers);
+            c.public_url = f.public_url.or(c.public_url);
+            c.demo = f.demo.unwrap_or(c.demo);
+            c.create_per_minute = f.create_per_minute.unwrap_or(c.create_per_minute);
+        } else if file.is_some() {
+            anyhow::bail!("config file {} does not exist", path.display());
+        }
+        let parse = |name: &str, v: String| -> anyhow::Result<String> {
+            if v.trim().is_empty() {
+                anyhow::bail!("{name} is set but empty");
+            }
+            Ok(v)
+        };
+        if let Some(v) = env("FACEGREET_ADDR") {
+            c.addr = parse("FACEGREET_ADDR", v)?
+                .parse()
+                .context("FACEGREET_ADDR is not host:port")?;
+        }
+        if let Some(v) = env("FACEGREET_DATA_DIR") {
+            c.data_dir = PathBuf::from(parse("FACEGREET_DATA_DIR", v)?);
+        }
+        if let Some(v) = env("DATABASE_URL") {
+            c.database_url = Some(parse("DATABASE_URL", v)?);
+        }
+        if let Some(v) = env("FACEGREET_DATABASE_URL") {
+            c.database_url = Some(parse("FACEGREET_DATABASE_URL", v)?);
+        }
+        if let Some(v) = env("FACEGREET_WORKERS") {
+            c.workers = parse("FACEGREET_WORKERS", v)?
+                .parse()
+                .context("FACEGREET_WORKERS is not a number")?;
+        }
+        if let Some(v) = env("FACEGREET_PUBLIC_URL") {
+            c.public_url = Some(
+                parse("FACEGREET_PUBLIC_URL", v)?
+                    .trim_end_matches('/')
+                    .to_string(),
+            );
+        }
+        if let Some(v) = env("FACEGREET_DEMO") {
+            c.demo = !matches!(v.as_str(), "0" | "false" | "no");
+        }
+        if let Some(a) = addr {
+            c.addr = a;
+        }
+        if let Some(d) = data_dir {
+            c.data_dir = d;
+        }
+        c.workers = c.workers.clamp(1, 64);
+        Ok(c)
+    }
+
+    /// The database URL in effect.
+    pub fn database_url(&self) -> String {
+        self.database_url
+            .clone()
+            .unwrap_or_else(|| format!("sqlite://{}", self.data_dir.join("facegreet.db").display()))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn layers_apply_in_order() {
+        let dir = tempfile::tempdir().unwrap();
+        let f = dir.path().join("facegreet.toml");
+        std::fs::write(
+            &f,
+            "workers = 3\ndata_dir = \"/srv/fg\"\naddr = \"0.0.0.0:9000\"\n",
+        )
+        .unwrap();
+        let env = |k: &str| match k {
+            "FACEGREET_WORKERS" => Some("5".to_string()),
+            "DATABASE_URL" => Some("sqlite://x.db".to_string()),
+            _ => None,
+        };
+        let c = Config::load(Some(&f), &env, Some("127.0.0.1:1".parse().unwrap()), None).unwrap();
+        assert_eq!(c.workers, 5);
+        assert_eq!(c.data_dir, PathBuf::from("/srv/fg"));
+        assert_eq!(c.addr, "127.0.0.1:1".parse().unwrap());
+        assert_eq!(c.database_url(), "sqlite://x.db");
+        let none = |_: &str| None;
+        let d = Config::load(Some(&dir.path().join("nope.toml")), &none, None, None);
+        assert!(d.is_err());
+        std::fs::write(&f, "wrokers = 3\n").unwrap();
+        assert!(Config::load(Some(&f), &none, None, None).is_err());
+    }
+}

@@ -1,0 +1,613 @@
+//! HTTP: pages (askama), the JSON API, media with Range requests, server-sent progress.
+
+pub mod error;
+
+use crate::queue::{Progress, Queue};
+use crate::store::{CharacterRow, GreetingRow, MessageRow, RenderRow, Store};
+use askama::Template;
+use axum::extract::rejection::{FormRejection, JsonRejection};
+use axum::extract::{ConnectInfo, Path, Query, Request, State};
+use axum::http::{header, HeaderValue, StatusCode};
+use axum::response::sse::{Event, KeepAlive, Sse};
+use axum::response::{Html, IntoResponse, Redirect, Response};
+use axum::routing::{get, post};
+use axum::{Form, Json, Router};
+use error::{ApiError, ApiResult, AppError};
+use futures_util::StreamExt;
+use serde::{Deserialize, Serialize};
+use std::collections::HashMap;
+use std::convert::Infallible;
+use std::net::{IpAddr, SocketAddr};
+use std::sync::{Arc, Mutex};
+use tower::ServiceExt;
+
+/// Shared by every handler.
+#[derive(Clone)]
+pub struct AppState {
+    /// Database and media.
+    pub store: Store,
+    /// Render queue.
+    pub queue: Arc<Queue>,
+    /// Absolute base URL for share links.
+    pub public_url: String,
+    /// Greeting creations per IP.
+    pub limiter: Arc<Limiter>,
+}
+
+/// A fixed-window limit per client address.
+pub struct Limiter {
+    per_minute: u32,
+    seen: Mutex<HashMap<IpAddr, (i64, u32)>>,
+}
+
+impl Limiter {
+    /// `per_minute` creations per address.
+    pub fn new(per_minute: u32) -> Self {
+        Self {
+            per_minute,
+            seen: Mutex::new(HashMap::new()),
+        }
+    }
+
+    fn allow(&self, ip: IpAddr) -> bool {
+        let minute = crate::store::now() / 60;
+        let Ok(mut m) = self.seen.lock() else {
+            return true;
+        };
+        if m.len() > 100_000 {
+            m.retain(|_, (w, _)| *w == minute);
+        }
+        let e = m.entry(ip).or_insert((minute, 0));
+        if e.0 != minute {
+            *e = (minute, 0);
+        }
+        e.1 += 1;
+        e.1 <= self.per_minute
+    }
+}
+
+/// The router.
+pub fn router(state: AppState) -> Router {
+    Router::new()
+        .route("/", get(index))
+        .route("/categories/{slug}", get(category))
+        .route("/greetings/new", get(new_greeting))
+        .route("/greetings", post(create_greeting_form))
+        .route("/greetings/{id}", get(greeting_page))
+        .route("/greetings/{id}/events", get(greeting_events))
+        .route("/greetings/{id}/retry", post(retry_form))
+        .route("/g/{token}", get(share_page))
+        .route("/media/{key}", get(media))
+        .route("/static/{file}", get(static_file))
+        .route("/healthz", get(healthz))
+        .route("/api/v1/categories", get(api_categories))
+        .route("/api/v1/messages", get(api_messages))
+        .route("/api/v1/characters", get(api_characters))
+        .route("/api/v1/greetings", post(api_create))
+        .route("/api/v1/greetings/{id}", get(api_greeting))
+        .route("/api/v1/greetings/{id}/retry", post(api_retry))
+        .fallback(not_found)
+        .layer(axum::extract::DefaultBodyLimit::max(16 * 1024))
+        .layer(tower_http::trace::TraceLayer::new_for_http())
+        .with_state(state)
+}
+
+async fn not_found(req: Request) -> AppError {
+    let e = AppError::not_found(format!("There is nothing at {}.", req.uri().path()));
+    if req.uri().path().starts_with("/api/") {
+        e.api()
+    } else {
+        e
+    }
+}
+
+#[derive(Template)]
+#[template(path = "index.html")]
+struct IndexPage {
+    categories: Vec<crate::store::Category>,
+}
+
+async fn index(State(s): State<AppState>) -> Result<Html<String>, AppError> {
+    let categories = s.store.categories().await?;
+    Ok(Html(IndexPage { categories }.render()?))
+}
+
+#[derive(Deserialize)]
+struct LangQuery {
+    lang: Option<String>,
+}
+
+#[derive(Template)]
+#[template(path = "category.html")]
+struct CategoryPage {
+    category: crate::store::Category,
+    languages: Vec<crate::store::Language>,
+    lang: String,
+    messages: Vec<MessageRow>,
+}
+
+async fn category(
+    State(s): State<AppState>,
+    Path(slug): Path<String>,
+    Query(q): Query<LangQuery>,
+) -> Result<Html<String>, AppError> {
+    let category = s
+        .store
+        .category(&slug)
+        .await?
+        .ok_or_else(|| AppError::not_found(format!("There is no category `{slug}`.")))?;
+    let lang = q.lang.filter(|l| !l.is_empty());
+    let messages = s.store.messages(Some(&slug), lang.as_deref()).await?;
+    let languages = s.store.languages().await?;
+    Ok(Html(
+        CategoryPage {
+            category,
+            languages,
+            lang: lang.unwrap_or_default(),
+            messages,
+        }
+        .render()?,
+    ))
+}
+
+#[derive(Deserialize)]
+struct NewQuery {
+    message: Option<String>,
+}
+
+#[derive(Template)]
+#[template(path = "new.html")]
+struct NewPage {
+    message: MessageRow,
+    characters: Vec<CharacterRow>,
+}
+
+async fn new_greeting(
+    State(s): State<AppState>,
+    Query(q): Query<NewQuery>,
+) -> Result<Html<String>, AppError> {
+    let id: i64 = q
+        .message
+        .as_deref()
+        .and_then(|m| m.parse().ok())
+        .ok_or_else(|| {
+            AppError::new(
+                StatusCode::BAD_REQUEST,
+                "Pick a message first (?message=ID).",
+            )
+        })?;
+    let message = s
+        .store
+        .message(id)
+        .await?
+        .ok_or_else(|| AppError::not_found(format!("There is no message {id}.")))?;
+    let characters = s.store.characters().await?;
+    Ok(Html(
+        NewPage {
+            message,
+            characters,
+        }
+        .render()?,
+    ))
+}
+
+/// What creating a greeting needs (form and JSON).
+#[derive(Debug, Deserialize)]
+struct CreateReq {
+    message_id: Option<i64>,
+    character_id: Option<i64>,
+    format: Option<String>,
+    sender_name: Option<String>,
+    recipient_name: Option<String>,
+}
+
+fn clean_name(n: Option<String>, field: &str) -> Result<Option<String>, AppError> {
+    let Some(n) = n else { return Ok(None) };
+    let t: String = n.trim().chars().filter(|c| !c.is_control()).collect();
+    if t.is_empty() {
+        return Ok(None);
+    }
+    if t.chars().count() > 60 {
+        return Err(AppError::new(
+            StatusCode::UNPROCESSABLE_ENTITY,
+            format!("{field} is longer than 60 characters"),
+        ));
+    }
+    Ok(Some(t))
+}
+
+async fn create(
+    s: &AppState,
+    ip: IpAddr,
+    r: CreateReq,
+) -> Result<(GreetingRow, RenderRow), AppError> {
+    let unprocessable = |m: String| AppError::new(StatusCode::UNPROCESSABLE_ENTITY, m);
+    let mid = r
+        .message_id
+        .ok_or_else(|| unprocessable("message_id is required".into()))?;
+    let cid = r
+        .character_id
+        .ok_or_else(|| unprocessable("character_id is required".into()))?;
+    let format = r.format.unwrap_or_else(|| "pc".into());
+    if format != "pc" && format != "mobile" {
+        return Err(unprocessable(format!(
+            "format must be \"pc\" or \"mobile\", not {format:?}"
+        )));
+    }
+    let sender = clean_name(r.sender_name, "sender_name")?;
+    let recipient = clean_name(r.recipient_name, "recipient_name")?;
+    let m = s
+        .store
+        .message(mid)
+        .await?
+        .ok_or_else(|| unprocessable(format!("message_id {mid} does not exist")))?;
+    let c = s
+        .store
+        .character(cid)
+        .await?
+        .ok_or_else(|| unprocessable(format!("character_id {cid} does not exist")))?;
+    if !s.limiter.allow(ip) {
+        return Err(AppError::new(
+            StatusCode::TOO_MANY_REQUESTS,
+            "Too many greetings from your address in the last minute; please wait a little.",
+        ));
+    }
+    let (g, r) = s
+        .store
+        .create_greeting(&c, &m, &format, sender.as_deref(), recipient.as_deref())
+        .await?;
+    if r.state == "queued" {
+        s.queue.kick();
+    }
+    Ok((g, r))
+}
+
+async fn create_greeting_form(
+    State(s): State<AppState>,
+    ConnectInfo(addr): ConnectInfo<SocketAddr>,
+    form: Result<Form<CreateReq>, FormRejection>,
+) -> Result<Redirect, AppError> {
+    let Form(req) = form.map_err(|e| AppError::new(StatusCode::BAD_REQUEST, e.body_text()))?;
+    let (g, _) = create(&s, addr.ip(), req).await?;
+    Ok(Redirect::to(&format!("/greetings/{}", g.id)))
+}
+
+struct Loaded {
+    greeting: GreetingRow,
+    render: RenderRow,
+    message: MessageRow,
+}
+
+async fn load_greeting(
+    s: &AppState,
+    g: Option<GreetingRow>,
+    what: &str,
+) -> Result<Loaded, AppError> {
+    let greeting = g.ok_or_else(|| AppError::not_found(format!("There is no greeting {what}.")))?;
+    let render = s
+        .store
+        .render(greeting.render_id)
+        .await?
+        .ok_or_else(|| anyhow::anyhow!("render {} missing", greeting.render_id))?;
+    let message = s
+        .store
+        .message(greeting.message_id)
+        .await?
+        .ok_or_else(|| anyhow::anyhow!("message {} missing", greeting.message_id))?;
+    Ok(Loaded {
+        greeting,
+        render,
+        message,
+    })
+}
+
+#[derive(Template)]
+#[template(path = "greeting.html")]
+struct GreetingPage {
+    greeting: GreetingRow,
+    render: RenderRow,
+    message: MessageRow,
+    done: bool,
+    failed: bool,
+    percent: u32,
+    share_url: String,
+    width: u32,
+    height: u32,
+}
+
+fn size_of(format: &str) -> (u32, u32) {
+    if format == "mobile" {
+        (320, 240)
+    } else {
+        (640, 480)
+    }
+}
+
+async fn greeting_page(
+    State(s): State<AppState>,
+    Path(id): Path<String>,
+) -> Result<Html<String>, AppError> {
+    let g = s.store.greeting(&id).await?;
+    let l = load_greeting(&s, g, &id).await?;
+    let (width, height) = size_of(&l.greeting.format);
+    let page = GreetingPage {
+        share_url: format!("{}/g/{}", s.public_url, l.greeting.token),
+        done: l.render.state == "done",
+        failed: l.render.state == "failed",
+        percent: (l.render.progress * 100.0).round() as u32,
+        greeting: l.greeting,
+        render: l.render,
+        message: l.message,
+        width,
+        height,
+    };
+    Ok(Html(page.render()?))
+}
+
+async fn greeting_events(
+    State(s): State<AppState>,
+    Path(id): Path<String>,
+) -> Result<Sse<impl futures_util::Stream<Item = Result<Event, Infallible>>>, AppError> {
+    let g = s
+        .store
+        .greeting(&id)
+        .await?
+        .ok_or_else(|| AppError::not_found(format!("There is no greeting {id}.")))?;
+    let rid = g.render_id;
+    let rx = s.queue.subscribe();
+    let now = s.store.render(rid).await?.map(|r| Progress {
+        render: rid,
+        state: r.state,
+        progress: r.progress,
+    });
+    let first = futures_util::stream::iter(now);
+    let live = tokio_stream::wrappers::BroadcastStream::new(rx)
+        .filter_map(move |e| async move { e.ok().filter(|p| p.render == rid) });
+    let stream = first.chain(live).map(|p| {
+        Ok(Event::default()
+            .event("progress")
+            .data(serde_json::to_string(&p).unwrap_or_default()))
+    });
+    Ok(Sse::new(stream).keep_alive(KeepAlive::default()))
+}
+
+async fn retry_form(
+    State(s): State<AppState>,
+    Path(id): Path<String>,
+) -> Result<Redirect, AppError> {
+    let g = s
+        .store
+        .greeting(&id)
+        .await?
+        .ok_or_else(|| AppError::not_found(format!("There is no greeting {id}.")))?;
+    if s.store.retry(g.render_id).await? {
+        s.queue.kick();
+    }
+    Ok(Redirect::to(&format!("/greetings/{id}")))
+}
+
+#[derive(Template)]
+#[template(path = "share.html")]
+struct SharePage {
+    greeting: GreetingRow,
+    render: RenderRow,
+    message: MessageRow,
+    done: bool,
+    width: u32,
+    height: u32,
+}
+
+async fn share_page(
+    State(s): State<AppState>,
+    Path(token): Path<String>,
+) -> Result<Response, AppError> {
+    let g = s.store.greeting_by_token(&token).await?;
+    let l = load_greeting(&s, g, "with that link").await?;
+    let (width, height) = size_of(&l.greeting.format);
+    let page = SharePage {
+        done: l.render.state == "done",
+        greeting: l.greeting,
+        render: l.render,
+        message: l.message,
+        width,
+        height,
+    };
+    let mut resp = Html(page.render()?).into_response();
+    // The recipient's page is private to whoever has the link.
+    resp.headers_mut().insert(
+        header::REFERRER_POLICY,
+        HeaderValue::from_static("no-referrer"),
+    );
+    resp.headers_mut().insert(
+        header::HeaderName::from_static("x-robots-tag"),
+        HeaderValue::from_static("noindex"),
+    );
+    Ok(resp)
+}
+
+fn valid_key(k: &str) -> bool {
+    let (hash, ext) = k.split_once('.').unwrap_or((k, ""));
+    hash.len() == 64
+        && hash
+            .bytes()
+            .all(|b| b.is_ascii_hexdigit() && !b.is_ascii_uppercase())
+        && matches!(ext, "mp4" | "gif" | "png" | "wav")
+}
+
+async fn media(
+    State(s): State<AppState>,
+    Path(key): Path<String>,
+    req: Request,
+) -> Result<Response, AppError> {
+    if !valid_key(&key) {
+        return Err(AppError::not_found("No such file."));
+    }
+    let path = s.store.media_path(&key);
+    let resp = tower_http::services::ServeFile::new(path)
+        .oneshot(req)
+        .await
+        .map_err(|e| anyhow::anyhow!("serving media: {e}"))?;
+    if resp.status() == StatusCode::NOT_FOUND {
+        return Err(AppError::not_found("No such file."));
+    }
+    let mut resp = resp.map(axum::body::Body::new);
+    // Content-addressed: the bytes behind a URL never change.
+    resp.headers_mut().insert(
+        header::CACHE_CONTROL,
+        HeaderValue::from_static("public, max-age=31536000, immutable"),
+    );
+    Ok(resp)
+}
+
+async fn static_file(Path(file): Path<String>) -> Result<Response, AppError> {
+    let (body, mime) = match file.as_str() {
+        "style.css" => (
+            include_str!("../../static/style.css"),
+            "text/css; charset=utf-8",
+        ),
+        "app.js" => (
+            include_str!("../../static/app.js"),
+            "text/javascript; charset=utf-8",
+        ),
+        _ => return Err(AppError::not_found("No such file.")),
+    };
+    Ok((
+        [
+            (header::CONTENT_TYPE, mime),
+            (header::CACHE_CONTROL, "public, max-age=3600"),
+        ],
+        body,
+    )
+        .into_response())
+}
+
+async fn healthz(State(s): State<AppState>) -> ApiResult<Json<serde_json::Value>> {
+    let queued: i64 =
+        sqlx::query_scalar("SELECT COUNT(*) FROM renders WHERE state IN ('queued', 'rendering')")
+            .fetch_one(&s.store.pool)
+            .await
+            .map_err(|e| ApiError::from(anyhow::Error::from(e)))?;
+    Ok(Json(
+        serde_json::json!({ "status": "ok", "renders_pending": queued }),
+    ))
+}
+
+async fn api_categories(State(s): State<AppState>) -> ApiResult<Json<serde_json::Value>> {
+    let cats = s.store.categories().await?;
+    let v: Vec<_> = cats
+        .into_iter()
+        .map(|c| {
+            serde_json::json!({
+                "slug": c.slug, "title": c.title, "blurb": c.blurb, "messages": c.messages,
+                "thumbnail": c.thumb_key.map(|k| format!("{}/media/{k}", s.public_url)),
+                "url": format!("{}/api/v1/messages?category={}", s.public_url, c.slug),
+            })
+        })
+        .collect();
+    Ok(Json(serde_json::json!({ "categories": v })))
+}
+
+#[derive(Deserialize)]
+struct MessagesQuery {
+    category: Option<String>,
+    lang: Option<String>,
+}
+
+async fn api_messages(
+    State(s): State<AppState>,
+    Query(q): Query<MessagesQuery>,
+) -> ApiResult<Json<serde_json::Value>> {
+    let cat = q.category.filter(|c| !c.is_empty());
+    if let Some(c) = &cat {
+        if s.store.category(c).await?.is_none() {
+            return Err(AppError::not_found(format!("no category `{c}`")).into());
+        }
+    }
+    let lang = q.lang.filter(|l| !l.is_empty());
+    let msgs = s.store.messages(cat.as_deref(), lang.as_deref()).await?;
+    Ok(Json(serde_json::json!({ "messages": msgs })))
+}
+
+async fn api_characters(State(s): State<AppState>) -> ApiResult<Json<serde_json::Value>> {
+    let cs = s.store.characters().await?;
+    let v: Vec<_> = cs
+        .into_iter()
+        .map(|c| {
+            serde_json::json!({
+                "id": c.id, "slug": c.slug, "name": c.name, "version": c.version, "triangles": c.triangles,
+                "portrait": c.poster_key.map(|k| format!("{}/media/{k}", s.public_url)),
+            })
+        })
+        .collect();
+    Ok(Json(serde_json::json!({ "characters": v })))
+}
+
+#[derive(Serialize)]
+struct Created {
+    id: String,
+    status_url: String,
+    share_url: String,
+}
+
+async fn api_create(
+    State(s): State<AppState>,
+    ConnectInfo(addr): ConnectInfo<SocketAddr>,
+    body: Result<Json<CreateReq>, JsonRejection>,
+) -> ApiResult<(StatusCode, Json<Created>)> {
+    let Json(req) = body.map_err(|e| {
+        let status = match e {
+            JsonRejection::JsonDataError(_) => StatusCode::UNPROCESSABLE_ENTITY,
+            JsonRejection::MissingJsonContentType(_) => StatusCode::UNSUPPORTED_MEDIA_TYPE,
+            _ if e.status() == StatusCode::PAYLOAD_TOO_LARGE => StatusCode::PAYLOAD_TOO_LARGE,
+            _ => StatusCode::BAD_REQUEST,
+        };
+        AppError::new(status, e.body_text())
+    })?;
+    let (g, _) = create(&s, addr.ip(), req).await?;
+    Ok((
+        StatusCode::ACCEPTED,
+        Json(Created {
+            status_url: format!("{}/api/v1/greetings/{}", s.public_url, g.id),
+            share_url: format!("{}/g/{}", s.public_url, g.token),
+            id: g.id,
+        }),
+    ))
+}
+
+async fn api_greeting(
+    State(s): State<AppState>,
+    Path(id): Path<String>,
+) -> ApiResult<Json<serde_json::Value>> {
+    let g = s.store.greeting(&id).await?;
+    let l = load_greeting(&s, g, &id).await.map_err(AppError::api)?;
+    let url = |k: &Option<String>| k.as_ref().map(|k| format!("{}/media/{k}", s.public_url));
+    Ok(Json(serde_json::json!({
+        "id": l.greeting.id,
+        "state": l.render.state,
+        "progress": l.render.progress,
+        "format": l.greeting.format,
+        "media": { "mp4": url(&l.render.mp4_key), "gif": url(&l.render.gif_key), "poster": url(&l.render.poster_key) },
+        "error": l.render.error,
+        "share_url": format!("{}/g/{}", s.public_url, l.greeting.token),
+    })))
+}
+
+async fn api_retry(
+    State(s): State<AppState>,
+    Path(id): Path<String>,
+) -> ApiResult<(StatusCode, Json<serde_json::Value>)> {
+    let g = s
+        .store
+        .greeting(&id)
+        .await?
+        .ok_or_else(|| AppError::not_found(format!("no greeting {id}")))?;
+    if s.store.retry(g.render_id).await? {
+        s.queue.kick();
+        Ok((
+            StatusCode::ACCEPTED,
+            Json(serde_json::json!({ "state": "queued" })),
+        ))
+    } else {
+        Err(AppError::new(StatusCode::CONFLICT, "only a failed render can be retried").into())
+    }
+}
