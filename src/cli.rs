@@ -103,6 +103,12 @@ enum Cmd {
         #[arg(long)]
         config: Option<PathBuf>,
     },
+    /// Check a running service (exit 0 when /healthz answers 200): the Docker health check.
+    Health {
+        /// Health URL (http only).
+        #[arg(long, default_value = "http://127.0.0.1:8080/healthz")]
+        url: String,
+    },
     /// Speak a text with eSpeak NG and write a message (message.json + voice.wav) into DIR.
     Tts {
         /// Language: en, yue, cmn, es, fr, de, or any eSpeak NG voice name.
@@ -288,6 +294,7 @@ fn run(cmd: Cmd) -> anyhow::Result<()> {
                 .context("starting the async runtime")?;
             rt.block_on(crate::serve::run(cfg))
         }
+        Cmd::Health { url } => health(&url),
         Cmd::Tts {
             lang,
             text,
@@ -388,6 +395,32 @@ fn run(cmd: Cmd) -> anyhow::Result<()> {
                 },
         } => bench_render(&character, size, frames, threads, samples, &shading),
     }
+}
+
+fn health(url: &str) -> anyhow::Result<()> {
+    use std::io::{Read, Write};
+    let rest = url
+        .strip_prefix("http://")
+        .context("only http:// URLs are supported")?;
+    let (host, path) = rest.split_once('/').unwrap_or((rest, ""));
+    let mut s =
+        std::net::TcpStream::connect(host).with_context(|| format!("connecting to {host}"))?;
+    s.set_read_timeout(Some(std::time::Duration::from_secs(5)))?;
+    write!(
+        s,
+        "GET /{path} HTTP/1.1\r\nHost: {host}\r\nConnection: close\r\n\r\n"
+    )?;
+    let mut resp = String::new();
+    s.read_to_string(&mut resp)?;
+    let status = resp.split_whitespace().nth(1).unwrap_or("");
+    if status != "200" {
+        bail!(
+            "{url} answered {}",
+            resp.lines().next().unwrap_or("nothing")
+        );
+    }
+    println!("ok");
+    Ok(())
 }
 
 fn render_cmd(

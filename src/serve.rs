@@ -49,14 +49,15 @@ pub async fn start(cfg: Config) -> anyhow::Result<Running> {
         .public_url
         .clone()
         .unwrap_or_else(|| format!("http://{addr}"));
+    let (stop, mut stopped) = tokio::sync::watch::channel(false);
     let state = AppState {
         store,
         queue: Arc::clone(&queue),
         public_url,
         limiter: Arc::new(Limiter::new(cfg.create_per_minute)),
+        shutdown: stopped.clone(),
     };
     let app = web::router(state).into_make_service_with_connect_info::<SocketAddr>();
-    let (stop, mut stopped) = tokio::sync::watch::channel(false);
     let done = tokio::spawn(async move {
         let signal = async move {
             let _ = stopped.wait_for(|s| *s).await;

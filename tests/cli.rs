@@ -152,3 +152,11 @@ fn the_contact_sheet_of_the_scanned_head_renders_when_the_test_data_is_present()
         );
     }
 }
+
+#[test]
+fn health_fails_clearly_when_nothing_listens() {
+    let out = facegreet(&["health", "--url", "http://127.0.0.1:9/healthz"]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("connecting to 127.0.0.1:9"), "{err}");
+}

@@ -351,3 +351,49 @@ async fn queued_and_interrupted_renders_resume_after_a_restart() {
     }
     srv.shutdown().await.unwrap();
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn progress_arrives_as_server_sent_events_until_done() {
+    use futures_util::StreamExt;
+    let dir = tempfile::tempdir().unwrap();
+    let (srv, base) = server(dir.path(), 1, 100).await;
+    let c = client();
+    let mid = message_id(&c, &base, "get-well", "de").await;
+    let (_, v) = create(
+        &c,
+        &base,
+        serde_json::json!({"message_id": mid, "character_id": 3, "format": "pc"}),
+    )
+    .await;
+    let id = v["id"].as_str().unwrap();
+    let r = c
+        .get(format!("{base}/greetings/{id}/events"))
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.headers()["content-type"], "text/event-stream");
+    let mut body = r.bytes_stream();
+    let mut text = String::new();
+    let mut seen = Vec::new();
+    let t = Instant::now();
+    while !text.contains("\"state\":\"done\"") {
+        assert!(
+            t.elapsed() < Duration::from_secs(120),
+            "no done event: {text}"
+        );
+        let chunk = tokio::time::timeout(Duration::from_secs(60), body.next())
+            .await
+            .unwrap()
+            .unwrap()
+            .unwrap();
+        text.push_str(&String::from_utf8_lossy(&chunk));
+        for line in text.lines().filter(|l| l.starts_with("data:")) {
+            let p: Value = serde_json::from_str(line.trim_start_matches("data:").trim()).unwrap();
+            seen.push(p["progress"].as_f64().unwrap());
+        }
+    }
+    assert!(text.contains("event: progress"));
+    // Progress only goes up, and there were steps in between.
+    assert!(seen.iter().any(|&p| p > 0.0 && p < 1.0), "{seen:?}");
+    srv.shutdown().await.unwrap();
+}

@@ -32,6 +32,8 @@ pub struct AppState {
     pub public_url: String,
     /// Greeting creations per IP.
     pub limiter: Arc<Limiter>,
+    /// Becomes true on shutdown (ends long-lived event streams so shutdown can finish).
+    pub shutdown: tokio::sync::watch::Receiver<bool>,
 }
 
 /// A fixed-window limit per client address.
@@ -363,11 +365,25 @@ async fn greeting_events(
     let first = futures_util::stream::iter(now);
     let live = tokio_stream::wrappers::BroadcastStream::new(rx)
         .filter_map(move |e| async move { e.ok().filter(|p| p.render == rid) });
-    let stream = first.chain(live).map(|p| {
-        Ok(Event::default()
-            .event("progress")
-            .data(serde_json::to_string(&p).unwrap_or_default()))
-    });
+    let mut stop = s.shutdown.clone();
+    let stopping = async move {
+        let _ = stop.wait_for(|s| *s).await;
+    };
+    // The stream ends after the final state, or when the server shuts down.
+    let mut finished = false;
+    let stream = first
+        .chain(live)
+        .take_while(move |p| {
+            let go = !finished;
+            finished = p.state == "done" || p.state == "failed";
+            futures_util::future::ready(go)
+        })
+        .take_until(stopping)
+        .map(|p| {
+            Ok(Event::default()
+                .event("progress")
+                .data(serde_json::to_string(&p).unwrap_or_default()))
+        });
     Ok(Sse::new(stream).keep_alive(KeepAlive::default()))
 }
 

@@ -1,0 +1,144 @@
+//! The pages in a real browser: headless Chromium (Debian `chromium`, installed by `.ci/run`)
+//! renders them; we look at the screenshots' pixels and at the DOM after scripts ran.
+
+use facegreet::config::Config;
+use std::process::Command;
+use std::time::{Duration, Instant};
+
+fn chromium() -> Option<&'static str> {
+    ["chromium", "chromium-browser", "google-chrome"]
+        .into_iter()
+        .find(|b| {
+            Command::new(b)
+                .arg("--version")
+                .output()
+                .is_ok_and(|o| o.status.success())
+        })
+}
+
+fn browse(bin: &str, args: &[&str], url: &str) -> std::process::Output {
+    Command::new(bin)
+        .args([
+            "--headless",
+            "--no-sandbox",
+            "--disable-gpu",
+            "--hide-scrollbars",
+            "--no-first-run",
+        ])
+        .args(args)
+        .arg(url)
+        .output()
+        .expect("run chromium")
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn pages_render_in_a_browser_and_the_preview_shows_the_movie() {
+    let Some(bin) = chromium() else {
+        assert!(
+            std::env::var_os("FACEGREET_REQUIRE_BROWSER").is_none(),
+            "chromium is required here"
+        );
+        eprintln!("chromium not installed: skipped");
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = Config {
+        addr: "127.0.0.1:0".parse().unwrap(),
+        data_dir: dir.path().to_path_buf(),
+        workers: 2,
+        ..Config::default()
+    };
+    let srv = facegreet::serve::start(cfg).await.unwrap();
+    let base = format!("http://{}", srv.addr);
+    // Wait for the thumbnails so the home page shows faces.
+    let c = reqwest::Client::new();
+    let t = Instant::now();
+    loop {
+        let h: serde_json::Value = c
+            .get(format!("{base}/healthz"))
+            .send()
+            .await
+            .unwrap()
+            .json()
+            .await
+            .unwrap();
+        if h["renders_pending"] == 0 || t.elapsed() > Duration::from_secs(60) {
+            break;
+        }
+        tokio::time::sleep(Duration::from_millis(300)).await;
+    }
+    // Phone-sized and desktop-sized screenshots of the home page.
+    for (w, h) in [(390, 844), (1280, 900)] {
+        let shot = dir.path().join(format!("home-{w}.png"));
+        let size = format!("--window-size={w},{h}");
+        let arg = format!("--screenshot={}", shot.display());
+        let out = tokio::task::spawn_blocking({
+            let url = format!("{base}/");
+            move || browse(bin, &[&size, &arg], &url)
+        })
+        .await
+        .unwrap();
+        assert!(shot.exists(), "{}", String::from_utf8_lossy(&out.stderr));
+        let f = facegreet::png_io::read(&shot).unwrap();
+        assert_eq!((f.width, f.height), (w, h));
+        // A real page: many distinct colours (faces, text), not a blank or error screen.
+        let mut colours: Vec<u32> = f
+            .rgba
+            .chunks(4)
+            .map(|p| u32::from_le_bytes([p[0], p[1], p[2], 0]))
+            .collect();
+        colours.sort_unstable();
+        colours.dedup();
+        assert!(
+            colours.len() > 500,
+            "{w}px home page has {} colours",
+            colours.len()
+        );
+    }
+    // A finished greeting's preview in the browser: the video element with its poster.
+    let msgs: serde_json::Value = c
+        .get(format!("{base}/api/v1/messages?category=festive&lang=en"))
+        .send()
+        .await
+        .unwrap()
+        .json()
+        .await
+        .unwrap();
+    let mid = msgs["messages"][0]["id"].as_i64().unwrap();
+    let v: serde_json::Value = c
+        .post(format!("{base}/api/v1/greetings"))
+        .json(&serde_json::json!({"message_id": mid, "character_id": 1, "format": "mobile"}))
+        .send()
+        .await
+        .unwrap()
+        .json()
+        .await
+        .unwrap();
+    let id = v["id"].as_str().unwrap().to_string();
+    let t = Instant::now();
+    loop {
+        let s: serde_json::Value = c
+            .get(v["status_url"].as_str().unwrap())
+            .send()
+            .await
+            .unwrap()
+            .json()
+            .await
+            .unwrap();
+        if s["state"] == "done" {
+            break;
+        }
+        assert!(t.elapsed() < Duration::from_secs(120), "{s}");
+        tokio::time::sleep(Duration::from_millis(300)).await;
+    }
+    let url = format!("{base}/greetings/{id}");
+    let dom = tokio::task::spawn_blocking(move || browse(bin, &["--dump-dom"], &url))
+        .await
+        .unwrap();
+    let dom = String::from_utf8_lossy(&dom.stdout);
+    assert!(
+        dom.contains("<video") && dom.contains("poster=") && dom.contains("/g/"),
+        "{dom}"
+    );
+    srv.shutdown().await.unwrap();
+}
