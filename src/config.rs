@@ -111,6 +111,11 @@ impl Config {
                     .to_string(),
             );
         }
+        if let Some(v) = env("FACEGREET_CREATE_PER_MINUTE") {
+            c.create_per_minute = parse("FACEGREET_CREATE_PER_MINUTE", v)?
+                .parse()
+                .context("FACEGREET_CREATE_PER_MINUTE is not a number")?;
+        }
         if let Some(v) = env("FACEGREET_DEMO") {
             c.demo = !matches!(v.as_str(), "0" | "false" | "no");
         }

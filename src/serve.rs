@@ -55,6 +55,7 @@ pub async fn start(cfg: Config) -> anyhow::Result<Running> {
         queue: Arc::clone(&queue),
         public_url,
         limiter: Arc::new(Limiter::new(cfg.create_per_minute)),
+        pages: Arc::default(),
         shutdown: stopped.clone(),
     };
     let app = web::router(state).into_make_service_with_connect_info::<SocketAddr>();

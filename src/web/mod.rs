@@ -32,8 +32,75 @@ pub struct AppState {
     pub public_url: String,
     /// Greeting creations per IP.
     pub limiter: Arc<Limiter>,
+    /// Rendered catalogue pages, kept for a second.
+    pub pages: Arc<PageCache>,
     /// Becomes true on shutdown (ends long-lived event streams so shutdown can finish).
     pub shutdown: tokio::sync::watch::Receiver<bool>,
+}
+
+/// Catalogue pages and API answers change rarely (a new thumbnail, an upload): each is built
+/// at most once a second and served from memory otherwise. Bounded in size.
+pub struct PageCache {
+    ttl: std::time::Duration,
+    map: Mutex<HashMap<String, (std::time::Instant, axum::body::Bytes)>>,
+}
+
+impl Default for PageCache {
+    fn default() -> Self {
+        Self {
+            ttl: std::time::Duration::from_secs(1),
+            map: Mutex::new(HashMap::new()),
+        }
+    }
+}
+
+impl PageCache {
+    fn get(&self, key: &str) -> Option<axum::body::Bytes> {
+        let m = self.map.lock().ok()?;
+        let (t, b) = m.get(key)?;
+        (t.elapsed() < self.ttl).then(|| b.clone())
+    }
+
+    fn put(&self, key: String, b: axum::body::Bytes) {
+        if let Ok(mut m) = self.map.lock() {
+            if m.len() >= 512 {
+                m.clear();
+            }
+            m.insert(key, (std::time::Instant::now(), b));
+        }
+    }
+
+    async fn html<F>(&self, key: String, build: F) -> Result<Response, AppError>
+    where
+        F: std::future::Future<Output = Result<String, AppError>>,
+    {
+        let body = match self.get(&key) {
+            Some(b) => b,
+            None => {
+                let b = axum::body::Bytes::from(build.await?);
+                self.put(key, b.clone());
+                b
+            }
+        };
+        Ok(Html(body).into_response())
+    }
+
+    async fn json<F>(&self, key: String, build: F) -> ApiResult<Response>
+    where
+        F: std::future::Future<Output = ApiResult<serde_json::Value>>,
+    {
+        let body = match self.get(&key) {
+            Some(b) => b,
+            None => {
+                let v = build.await?;
+                let b =
+                    axum::body::Bytes::from(serde_json::to_vec(&v).map_err(anyhow::Error::from)?);
+                self.put(key, b.clone());
+                b
+            }
+        };
+        Ok(([(header::CONTENT_TYPE, "application/json")], body).into_response())
+    }
 }
 
 /// A fixed-window limit per client address.
@@ -109,9 +176,13 @@ struct IndexPage {
     categories: Vec<crate::store::Category>,
 }
 
-async fn index(State(s): State<AppState>) -> Result<Html<String>, AppError> {
-    let categories = s.store.categories().await?;
-    Ok(Html(IndexPage { categories }.render()?))
+async fn index(State(s): State<AppState>) -> Result<Response, AppError> {
+    s.pages
+        .html("/".into(), async {
+            let categories = s.store.categories().await?;
+            Ok(IndexPage { categories }.render()?)
+        })
+        .await
 }
 
 #[derive(Deserialize)]
@@ -132,7 +203,13 @@ async fn category(
     State(s): State<AppState>,
     Path(slug): Path<String>,
     Query(q): Query<LangQuery>,
-) -> Result<Html<String>, AppError> {
+) -> Result<Response, AppError> {
+    let key = format!("/categories/{slug}?{}", q.lang.as_deref().unwrap_or(""));
+    let st = s.clone();
+    s.pages.html(key, category_page(st, slug, q)).await
+}
+
+async fn category_page(s: AppState, slug: String, q: LangQuery) -> Result<String, AppError> {
     let category = s
         .store
         .category(&slug)
@@ -141,15 +218,13 @@ async fn category(
     let lang = q.lang.filter(|l| !l.is_empty());
     let messages = s.store.messages(Some(&slug), lang.as_deref()).await?;
     let languages = s.store.languages().await?;
-    Ok(Html(
-        CategoryPage {
-            category,
-            languages,
-            lang: lang.unwrap_or_default(),
-            messages,
-        }
-        .render()?,
-    ))
+    Ok(CategoryPage {
+        category,
+        languages,
+        lang: lang.unwrap_or_default(),
+        messages,
+    }
+    .render()?)
 }
 
 #[derive(Deserialize)]
@@ -508,7 +583,14 @@ async fn healthz(State(s): State<AppState>) -> ApiResult<Json<serde_json::Value>
     ))
 }
 
-async fn api_categories(State(s): State<AppState>) -> ApiResult<Json<serde_json::Value>> {
+async fn api_categories(State(s): State<AppState>) -> ApiResult<Response> {
+    let st = s.clone();
+    s.pages
+        .json("api:categories".into(), api_categories_json(st))
+        .await
+}
+
+async fn api_categories_json(s: AppState) -> ApiResult<serde_json::Value> {
     let cats = s.store.categories().await?;
     let v: Vec<_> = cats
         .into_iter()
@@ -520,7 +602,7 @@ async fn api_categories(State(s): State<AppState>) -> ApiResult<Json<serde_json:
             })
         })
         .collect();
-    Ok(Json(serde_json::json!({ "categories": v })))
+    Ok(serde_json::json!({ "categories": v }))
 }
 
 #[derive(Deserialize)]
@@ -532,7 +614,17 @@ struct MessagesQuery {
 async fn api_messages(
     State(s): State<AppState>,
     Query(q): Query<MessagesQuery>,
-) -> ApiResult<Json<serde_json::Value>> {
+) -> ApiResult<Response> {
+    let key = format!(
+        "api:messages?{}&{}",
+        q.category.as_deref().unwrap_or(""),
+        q.lang.as_deref().unwrap_or("")
+    );
+    let st = s.clone();
+    s.pages.json(key, api_messages_json(st, q)).await
+}
+
+async fn api_messages_json(s: AppState, q: MessagesQuery) -> ApiResult<serde_json::Value> {
     let cat = q.category.filter(|c| !c.is_empty());
     if let Some(c) = &cat {
         if s.store.category(c).await?.is_none() {
@@ -541,7 +633,7 @@ async fn api_messages(
     }
     let lang = q.lang.filter(|l| !l.is_empty());
     let msgs = s.store.messages(cat.as_deref(), lang.as_deref()).await?;
-    Ok(Json(serde_json::json!({ "messages": msgs })))
+    Ok(serde_json::json!({ "messages": msgs }))
 }
 
 async fn api_characters(State(s): State<AppState>) -> ApiResult<Json<serde_json::Value>> {
