@@ -522,7 +522,15 @@ impl Renderer {
                 ctx.strip(s, &bins[s], chunk, &mut scratch[0]);
             }
         } else {
-            let jobs = Mutex::new(frame.rgba.chunks_mut(row_bytes * STRIP).enumerate());
+            // Longest strips first (by triangle count), so the last ones to finish are short
+            // and both threads end together.
+            let mut order: Vec<(usize, &mut [u8])> = frame
+                .rgba
+                .chunks_mut(row_bytes * STRIP)
+                .enumerate()
+                .collect();
+            order.sort_by_key(|(s, _)| std::cmp::Reverse(bins[*s].len()));
+            let jobs = Mutex::new(order.into_iter());
             let (ctx, jobs) = (&ctx, &jobs);
             std::thread::scope(|sc| {
                 for scratch in scratch.iter_mut() {
