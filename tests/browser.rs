@@ -16,6 +16,16 @@ fn chromium() -> Option<&'static str> {
         })
 }
 
+/// The full path of a program on PATH (Playwright wants a path).
+fn which(bin: &str) -> std::path::PathBuf {
+    std::env::var_os("PATH")
+        .iter()
+        .flat_map(std::env::split_paths)
+        .map(|d| d.join(bin))
+        .find(|p| p.exists())
+        .unwrap_or_else(|| bin.into())
+}
+
 fn browse(bin: &str, args: &[&str], url: &str) -> std::process::Output {
     Command::new(bin)
         .args([
@@ -140,5 +150,48 @@ async fn pages_render_in_a_browser_and_the_preview_shows_the_movie() {
         dom.contains("<video") && dom.contains("poster=") && dom.contains("/g/"),
         "{dom}"
     );
+
+    // The whole walk as a visitor, driven by Playwright (tests/e2e, `npm ci` in .ci/run).
+    let e2e = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/e2e");
+    if !e2e.join("node_modules/playwright-core").exists() {
+        assert!(
+            std::env::var_os("FACEGREET_REQUIRE_BROWSER").is_none(),
+            "run `npm ci --prefix tests/e2e`"
+        );
+        eprintln!("playwright-core not installed: walk skipped");
+    } else {
+        let shot = dir.path().join("walk.png");
+        let out = {
+            let (e2e, shot, base) = (e2e.clone(), shot.clone(), base.clone());
+            tokio::task::spawn_blocking(move || {
+                Command::new("node")
+                    .arg(e2e.join("walk.mjs"))
+                    .arg(&base)
+                    .arg(&shot)
+                    .env("CHROMIUM", which(bin))
+                    .output()
+                    .expect("node")
+            })
+            .await
+            .unwrap()
+        };
+        let log = String::from_utf8_lossy(&out.stdout);
+        assert!(
+            out.status.success(),
+            "{log}\n{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let v: serde_json::Value = serde_json::from_str(log.trim()).unwrap();
+        assert!(
+            v["readyState"].as_u64().unwrap() >= 3 && v["t1"].as_f64() > v["t0"].as_f64(),
+            "{v}"
+        );
+        assert_eq!((v["w"].as_u64(), v["h"].as_u64()), (Some(320), Some(240)));
+        let f = facegreet::png_io::read(&shot).unwrap();
+        assert!(f.width == 1000 && f.height >= 900);
+        if let Ok(keep) = std::env::var("FACEGREET_KEEP_SCREENSHOT") {
+            std::fs::copy(&shot, keep).unwrap();
+        }
+    }
     srv.shutdown().await.unwrap();
 }

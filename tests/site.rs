@@ -397,3 +397,100 @@ async fn progress_arrives_as_server_sent_events_until_done() {
     assert!(seen.iter().any(|&p| p > 0.0 && p < 1.0), "{seen:?}");
     srv.shutdown().await.unwrap();
 }
+
+/// Every media file's name is the SHA-256 of its bytes: nothing half-written is ever served.
+fn media_is_whole(dir: &std::path::Path) -> usize {
+    use sha2::Digest;
+    let mut n = 0;
+    for sub in std::fs::read_dir(dir.join("media")).unwrap() {
+        let sub = sub.unwrap().path();
+        if !sub.is_dir() {
+            continue;
+        }
+        for f in std::fs::read_dir(&sub).unwrap() {
+            let f = f.unwrap().path();
+            let name = f.file_name().unwrap().to_string_lossy().to_string();
+            assert!(!name.starts_with('.'), "a temp file in media: {name}");
+            let hash: String = sha2::Sha256::digest(std::fs::read(&f).unwrap())
+                .iter()
+                .map(|b| format!("{b:02x}"))
+                .collect();
+            assert_eq!(name.split('.').next().unwrap(), hash, "{name} is not whole");
+            n += 1;
+        }
+    }
+    n
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_server_killed_mid_render_finishes_the_job_after_restart() {
+    let dir = tempfile::tempdir().unwrap();
+    let port = std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port();
+    let base = format!("http://127.0.0.1:{port}");
+    let spawn = || {
+        std::process::Command::new(env!("CARGO_BIN_EXE_facegreet"))
+            .args([
+                "serve",
+                "--addr",
+                &format!("127.0.0.1:{port}"),
+                "--data-dir",
+            ])
+            .arg(dir.path())
+            .env("FACEGREET_WORKERS", "1")
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .unwrap()
+    };
+    let c = client();
+    let up = |c: reqwest::Client, base: String| async move {
+        for _ in 0..200 {
+            if c.get(format!("{base}/healthz")).send().await.is_ok() {
+                return;
+            }
+            tokio::time::sleep(Duration::from_millis(100)).await;
+        }
+        panic!("server did not come up");
+    };
+    let mut child = spawn();
+    up(c.clone(), base.clone()).await;
+    let mid = message_id(&c, &base, "congratulations", "en").await;
+    let (_, v) = create(
+        &c,
+        &base,
+        serde_json::json!({"message_id": mid, "character_id": 1, "format": "pc"}),
+    )
+    .await;
+    let status = v["status_url"].as_str().unwrap().to_string();
+    // Kill it (SIGKILL: no goodbye) once our render is under way.
+    let t = Instant::now();
+    loop {
+        let (_, s) = json(&c, &status).await;
+        if s["state"] == "rendering" && s["progress"].as_f64().unwrap() > 0.05 {
+            break;
+        }
+        assert_ne!(s["state"], "done", "finished before it could be killed");
+        assert!(t.elapsed() < Duration::from_secs(120), "{s}");
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    media_is_whole(dir.path());
+    let mut child = spawn();
+    up(c.clone(), base.clone()).await;
+    let done = wait_done(&c, &status, 180).await;
+    assert_eq!(done["state"], "done", "{done}");
+    let r = c
+        .get(done["media"]["mp4"].as_str().unwrap())
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.status(), 200);
+    assert!(media_is_whole(dir.path()) >= 3);
+    child.kill().unwrap();
+    child.wait().unwrap();
+}
