@@ -10,6 +10,7 @@ pub mod config;
 pub mod demo;
 pub mod font;
 pub mod gltf_io;
+pub mod mail;
 pub mod greeting;
 pub mod png_io;
 pub mod queue;

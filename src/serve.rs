@@ -50,7 +50,19 @@ pub async fn start(cfg: Config) -> anyhow::Result<Running> {
         .clone()
         .unwrap_or_else(|| format!("http://{addr}"));
     let (stop, mut stopped) = tokio::sync::watch::channel(false);
+    let env = |k: &str| std::env::var(k).ok();
+    let mail_cfg = crate::mail::MailConfig::from_env(&env)?;
+    let transport = crate::mail::Transport::new(&mail_cfg, cfg.data_dir.join("outbox"))?;
+    match transport.outbox() {
+        Some(dir) => tracing::info!("no FACEGREET_SMTP_URL: mail is written to {}", dir.display()),
+        None => tracing::info!("mail goes through SMTP"),
+    }
+    let outbox = crate::mail::Outbox::new(store.clone(), mail_cfg, transport, public_url.clone());
+    let sender = tokio::spawn(Arc::clone(&outbox).run(stopped.clone()));
+    let csrf_secret = store.secret("csrf").await?;
     let state = AppState {
+        outbox,
+        csrf_secret,
         store,
         queue: Arc::clone(&queue),
         public_url,
@@ -71,6 +83,7 @@ pub async fn start(cfg: Config) -> anyhow::Result<Running> {
         for w in workers {
             let _ = w.await;
         }
+        let _ = sender.await;
         Ok(())
     });
     Ok(Running { addr, stop, done })

@@ -2,6 +2,8 @@
 //! content-addressed media files under `<data>/media` (temp file + rename: a half-written file
 //! is never served).
 
+pub mod deliveries;
+
 use anyhow::Context;
 use serde::Serialize;
 use sha2::{Digest, Sha256};
@@ -154,7 +156,7 @@ pub struct Store {
     media_dir: PathBuf,
 }
 
-fn random_hex(bytes: usize) -> String {
+pub(crate) fn random_hex(bytes: usize) -> String {
     let mut s = String::new();
     while s.len() < bytes * 2 {
         s.push_str(&uuid::Uuid::new_v4().simple().to_string());

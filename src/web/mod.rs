@@ -32,6 +32,10 @@ pub struct AppState {
     pub public_url: String,
     /// Greeting creations per IP.
     pub limiter: Arc<Limiter>,
+    /// The email sender.
+    pub outbox: Arc<crate::mail::Outbox>,
+    /// Secret for form tokens (CSRF).
+    pub csrf_secret: String,
     /// Rendered catalogue pages, kept for a second.
     pub pages: Arc<PageCache>,
     /// Becomes true on shutdown (ends long-lived event streams so shutdown can finish).
@@ -145,6 +149,7 @@ pub fn router(state: AppState) -> Router {
         .route("/greetings/{id}", get(greeting_page))
         .route("/greetings/{id}/events", get(greeting_events))
         .route("/greetings/{id}/retry", post(retry_form))
+        .route("/greetings/{id}/send", post(send_form))
         .route("/g/{token}", get(share_page))
         .route("/media/{key}", get(media))
         .route("/static/{file}", get(static_file))
@@ -155,6 +160,8 @@ pub fn router(state: AppState) -> Router {
         .route("/api/v1/greetings", post(api_create))
         .route("/api/v1/greetings/{id}", get(api_greeting))
         .route("/api/v1/greetings/{id}/retry", post(api_retry))
+        .route("/api/v1/greetings/{id}/send", post(api_send))
+        .route("/api/v1/deliveries/{id}", get(api_delivery))
         .fallback(not_found)
         .layer(axum::extract::DefaultBodyLimit::max(16 * 1024))
         .layer(tower_http::trace::TraceLayer::new_for_http())
@@ -390,6 +397,10 @@ struct GreetingPage {
     share_url: String,
     width: u32,
     height: u32,
+    deliveries: Vec<crate::store::deliveries::DeliveryRow>,
+    csrf: String,
+    nonce: String,
+    outbox_note: bool,
 }
 
 fn size_of(format: &str) -> (u32, u32) {
@@ -412,6 +423,10 @@ async fn greeting_page(
         done: l.render.state == "done",
         failed: l.render.state == "failed",
         percent: (l.render.progress * 100.0).round() as u32,
+        deliveries: s.store.deliveries_of(&l.greeting.id).await?,
+        csrf: csrf_token(&s.csrf_secret, &l.greeting.id),
+        nonce: crate::store::random_hex(12),
+        outbox_note: s.outbox.outbox_dir().is_some(),
         greeting: l.greeting,
         render: l.render,
         message: l.message,
@@ -419,6 +434,157 @@ async fn greeting_page(
         height,
     };
     Ok(Html(page.render()?))
+}
+
+fn csrf_token(secret: &str, greeting: &str) -> String {
+    crate::store::sha256_hex(format!("csrf:{secret}:{greeting}").as_bytes())
+}
+
+/// A send request (form and JSON).
+#[derive(Debug, Deserialize)]
+struct SendReq {
+    to: Option<Vec<String>>,
+    from_name: Option<String>,
+    note: Option<String>,
+    idempotency_key: Option<String>,
+}
+
+/// Validate, apply the limits, queue one delivery per recipient; returns their ids.
+async fn send(s: &AppState, ip: IpAddr, greeting_id: &str, req: SendReq) -> Result<Vec<String>, AppError> {
+    let g = s
+        .store
+        .greeting(greeting_id)
+        .await?
+        .ok_or_else(|| AppError::not_found(format!("no greeting {greeting_id}")))?;
+    let bad = |m: String| AppError::new(StatusCode::UNPROCESSABLE_ENTITY, m);
+    let to: Vec<String> = req
+        .to
+        .unwrap_or_default()
+        .into_iter()
+        .map(|t| t.trim().to_string())
+        .filter(|t| !t.is_empty())
+        .collect();
+    if to.is_empty() {
+        return Err(bad("to: give at least one email address".into()));
+    }
+    if to.len() > 5 {
+        return Err(bad(format!("to: at most 5 recipients, not {}", to.len())));
+    }
+    let mut rcpts = Vec::new();
+    for (i, t) in to.iter().enumerate() {
+        match t.parse::<lettre::message::Mailbox>() {
+            Ok(m) => rcpts.push(m.email.to_string()),
+            Err(_) => return Err(bad(format!("to[{i}]: `{t}` is not an email address"))),
+        }
+    }
+    rcpts.dedup();
+    let from_name: String = req.from_name.unwrap_or_default().trim().chars().filter(|c| !c.is_control()).collect();
+    if from_name.chars().count() > 60 {
+        return Err(bad("from_name: at most 60 characters".into()));
+    }
+    let note: String = req
+        .note
+        .unwrap_or_default()
+        .trim()
+        .chars()
+        .filter(|c| *c == '\n' || !c.is_control())
+        .collect();
+    if note.chars().count() > 500 {
+        return Err(bad("note: at most 500 characters".into()));
+    }
+    let cfg = s.outbox.config();
+    let key = req.idempotency_key.filter(|k| !k.is_empty() && k.len() <= 100);
+    let key = key.unwrap_or_else(|| crate::store::random_hex(12));
+    let too_many = |m: String| AppError::new(StatusCode::TOO_MANY_REQUESTS, m);
+    let ip_s = ip.to_string();
+    let mut ids = Vec::new();
+    for r in &rcpts {
+        let (d, created) = s.store.ensure_delivery(&g.id, r, &from_name, &note, &key).await?;
+        if created {
+            // Limits are counted when a mail is really queued; a retried request is free.
+            if !s.store.count_today("ip", &ip_s, cfg.per_ip_day).await? {
+                s.store.fail_delivery(&d.id, "refused: daily limit for your address").await?;
+                return Err(too_many(format!(
+                    "You have sent {} greetings today, the daily limit; try again tomorrow.",
+                    cfg.per_ip_day
+                )));
+            }
+            if !s.store.count_today("rcpt", &r.to_lowercase(), cfg.per_recipient_day).await? {
+                s.store.fail_delivery(&d.id, "refused: daily limit for this recipient").await?;
+                return Err(too_many(format!(
+                    "{r} has already received {} greetings today; try again tomorrow.",
+                    cfg.per_recipient_day
+                )));
+            }
+        }
+        ids.push(d.id);
+    }
+    s.outbox.kick();
+    Ok(ids)
+}
+
+#[derive(Debug, Deserialize)]
+struct SendForm {
+    to: String,
+    from_name: Option<String>,
+    note: Option<String>,
+    csrf: String,
+    nonce: Option<String>,
+}
+
+async fn send_form(
+    State(s): State<AppState>,
+    ConnectInfo(addr): ConnectInfo<SocketAddr>,
+    Path(id): Path<String>,
+    form: Result<Form<SendForm>, FormRejection>,
+) -> Result<Redirect, AppError> {
+    let Form(f) = form.map_err(|e| AppError::new(StatusCode::BAD_REQUEST, e.body_text()))?;
+    if f.csrf != csrf_token(&s.csrf_secret, &id) {
+        return Err(AppError::new(StatusCode::FORBIDDEN, "This form has expired; reload the page and try again."));
+    }
+    let to = f.to.split([',', ';', '\n']).map(str::to_string).collect();
+    let req = SendReq {
+        to: Some(to),
+        from_name: f.from_name,
+        note: f.note,
+        idempotency_key: f.nonce,
+    };
+    send(&s, addr.ip(), &id, req).await?;
+    Ok(Redirect::to(&format!("/greetings/{id}#sent")))
+}
+
+async fn api_send(
+    State(s): State<AppState>,
+    ConnectInfo(addr): ConnectInfo<SocketAddr>,
+    Path(id): Path<String>,
+    headers: axum::http::HeaderMap,
+    body: Result<Json<SendReq>, JsonRejection>,
+) -> ApiResult<(StatusCode, Json<serde_json::Value>)> {
+    let Json(mut req) = body.map_err(|e| {
+        let status = match e {
+            JsonRejection::JsonDataError(_) => StatusCode::UNPROCESSABLE_ENTITY,
+            _ if e.status() == StatusCode::PAYLOAD_TOO_LARGE => StatusCode::PAYLOAD_TOO_LARGE,
+            _ => StatusCode::BAD_REQUEST,
+        };
+        AppError::new(status, e.body_text())
+    })?;
+    if let Some(k) = headers.get("idempotency-key").and_then(|v| v.to_str().ok()) {
+        req.idempotency_key = Some(k.to_string());
+    }
+    let ids = send(&s, addr.ip(), &id, req).await?;
+    Ok((StatusCode::ACCEPTED, Json(serde_json::json!({ "delivery_ids": ids }))))
+}
+
+async fn api_delivery(State(s): State<AppState>, Path(id): Path<String>) -> ApiResult<Json<serde_json::Value>> {
+    let d = s
+        .store
+        .delivery(&id)
+        .await?
+        .ok_or_else(|| AppError::not_found(format!("no delivery {id}")))?;
+    Ok(Json(serde_json::json!({
+        "id": d.id, "greeting_id": d.greeting_id, "to": d.recipient,
+        "state": d.state, "attempts": d.attempts, "error": d.error,
+    })))
 }
 
 async fn greeting_events(

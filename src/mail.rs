@@ -1,0 +1,402 @@
+//! Sending greetings by email: lettre over SMTP (`FACEGREET_SMTP_URL`), or `.eml` files in
+//! `<data>/outbox/` when no SMTP is configured. A background sender drains the durable outbox
+//! (`deliveries` rows): it waits for the render, sends, retries transient failures (SMTP 4xx,
+//! connection refused) with exponential backoff and gives up on permanent ones (5xx) with the
+//! reason kept for the preview page.
+
+use crate::store::deliveries::DeliveryRow;
+use crate::store::Store;
+use lettre::message::header::ContentType;
+use lettre::message::{Attachment, Mailbox, MultiPart, SinglePart};
+use lettre::{AsyncFileTransport, AsyncSmtpTransport, AsyncTransport, Message, Tokio1Executor};
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::time::Duration;
+
+/// Mail settings (from the environment; see README).
+#[derive(Debug, Clone)]
+pub struct MailConfig {
+    /// `smtp://…`, `smtps://…`; none → `.eml` files in the outbox directory.
+    pub smtp_url: Option<String>,
+    /// The From address (the sender's name is shown in front of it).
+    pub from: Mailbox,
+    /// Mobile MP4s up to this size are attached.
+    pub attach_limit: u64,
+    /// Sends per client address per day.
+    pub per_ip_day: u32,
+    /// Mails per recipient address per day.
+    pub per_recipient_day: u32,
+    /// First retry delay; doubles each time (capped at 10 min).
+    pub backoff: Duration,
+    /// Tries before giving up on transient errors.
+    pub max_attempts: i64,
+}
+
+impl MailConfig {
+    /// From `FACEGREET_SMTP_URL`, `FACEGREET_MAIL_FROM`, `FACEGREET_MAIL_ATTACH_LIMIT`,
+    /// `FACEGREET_SEND_PER_IP_DAY`, `FACEGREET_SEND_PER_RECIPIENT_DAY`, `FACEGREET_MAIL_BACKOFF_MS`.
+    pub fn from_env(env: &dyn Fn(&str) -> Option<String>) -> anyhow::Result<Self> {
+        let num = |k: &str, d: u64| -> anyhow::Result<u64> {
+            match env(k) {
+                Some(v) => v.trim().parse().map_err(|_| anyhow::anyhow!("{k} is not a number: {v}")),
+                None => Ok(d),
+            }
+        };
+        let from = env("FACEGREET_MAIL_FROM").unwrap_or_else(|| "facegreet <greetings@localhost>".into());
+        let from: Mailbox = from
+            .parse()
+            .map_err(|e| anyhow::anyhow!("FACEGREET_MAIL_FROM `{from}` is not an address: {e}"))?;
+        Ok(Self {
+            smtp_url: env("FACEGREET_SMTP_URL").filter(|s| !s.trim().is_empty()),
+            from,
+            attach_limit: num("FACEGREET_MAIL_ATTACH_LIMIT", 2 * 1024 * 1024)?,
+            per_ip_day: num("FACEGREET_SEND_PER_IP_DAY", 20)? as u32,
+            per_recipient_day: num("FACEGREET_SEND_PER_RECIPIENT_DAY", 3)? as u32,
+            backoff: Duration::from_millis(num("FACEGREET_MAIL_BACKOFF_MS", 5000)?),
+            max_attempts: num("FACEGREET_MAIL_MAX_ATTEMPTS", 8)? as i64,
+        })
+    }
+}
+
+/// Where mail goes.
+pub enum Transport {
+    /// A real SMTP server.
+    Smtp(AsyncSmtpTransport<Tokio1Executor>),
+    /// `.eml` files in a directory.
+    Outbox(AsyncFileTransport<Tokio1Executor>, PathBuf),
+}
+
+impl Transport {
+    /// From the config; `outbox` is used when no SMTP URL is set.
+    pub fn new(cfg: &MailConfig, outbox: PathBuf) -> anyhow::Result<Self> {
+        match &cfg.smtp_url {
+            Some(url) => {
+                // `tls=starttls` is the common spelling; lettre calls it `required`.
+                let url = url.replace("tls=starttls", "tls=required");
+                let t = AsyncSmtpTransport::<Tokio1Executor>::from_url(&url)
+                    .map_err(|e| anyhow::anyhow!("FACEGREET_SMTP_URL: {e}"))?
+                    .timeout(Some(Duration::from_secs(20)))
+                    .build();
+                Ok(Transport::Smtp(t))
+            }
+            None => {
+                std::fs::create_dir_all(&outbox)?;
+                Ok(Transport::Outbox(AsyncFileTransport::new(&outbox), outbox))
+            }
+        }
+    }
+
+    /// Where `.eml` files go, when that is the transport.
+    pub fn outbox(&self) -> Option<&std::path::Path> {
+        match self {
+            Transport::Outbox(_, p) => Some(p),
+            Transport::Smtp(_) => None,
+        }
+    }
+}
+
+/// Escape text for HTML.
+pub fn html_escape(s: &str) -> String {
+    let mut o = String::with_capacity(s.len());
+    for c in s.chars() {
+        match c {
+            '&' => o.push_str("&amp;"),
+            '<' => o.push_str("&lt;"),
+            '>' => o.push_str("&gt;"),
+            '"' => o.push_str("&quot;"),
+            '\'' => o.push_str("&#39;"),
+            _ => o.push(c),
+        }
+    }
+    o
+}
+
+/// Everything one mail says.
+pub struct Letter<'a> {
+    /// Who it is for.
+    pub to: &'a str,
+    /// Sender's name (may be empty).
+    pub from_name: &'a str,
+    /// Personal note (plain text, may be empty).
+    pub note: &'a str,
+    /// The message text.
+    pub text: &'a str,
+    /// Its language (for `lang=`).
+    pub lang: &'a str,
+    /// Absolute share link.
+    pub share_url: &'a str,
+    /// Poster PNG.
+    pub poster: Vec<u8>,
+    /// MP4 to attach, if any.
+    pub attachment: Option<Vec<u8>>,
+    /// Message-ID to use.
+    pub message_id: String,
+}
+
+/// Compose: multipart/mixed (when there is an attachment) of multipart/related (the
+/// multipart/alternative text + HTML, and the poster inline by `cid:`), then the MP4.
+pub fn compose(from: &Mailbox, l: &Letter<'_>) -> anyhow::Result<Message> {
+    let who = if l.from_name.trim().is_empty() {
+        "Someone".to_string()
+    } else {
+        l.from_name.trim().to_string()
+    };
+    let subject = format!("{who} sent you a greeting");
+    let sender = Mailbox::new(Some(format!("{who} via facegreet")), from.email.clone());
+    let to: Mailbox = l
+        .to
+        .parse()
+        .map_err(|e| anyhow::anyhow!("bad recipient `{}`: {e}", l.to))?;
+    let mut text = format!("{who} sent you a greeting.\n\n");
+    if !l.note.trim().is_empty() {
+        text += &format!("{}\n\n", l.note.trim());
+    }
+    text += &format!("“{}”\n\nWatch it here: {}\n", l.text, l.share_url);
+    let note_html = if l.note.trim().is_empty() {
+        String::new()
+    } else {
+        format!(
+            r#"<p style="margin:0 0 18px;font-size:17px;line-height:1.5;color:#1d2330;white-space:pre-wrap">{}</p>"#,
+            html_escape(l.note.trim())
+        )
+    };
+    let html = format!(
+        r#"<!doctype html><html><head><meta charset="utf-8"><meta name="viewport" content="width=device-width"><title>{subject_e}</title></head>
+<body style="margin:0;padding:0;background:#f6f4ef;font-family:system-ui,-apple-system,'Segoe UI','Noto Sans','Noto Sans CJK SC',sans-serif">
+<table role="presentation" width="100%" cellpadding="0" cellspacing="0" style="background:#f6f4ef"><tr><td align="center" style="padding:24px 12px">
+<table role="presentation" width="100%" cellpadding="0" cellspacing="0" style="max-width:560px;background:#ffffff;border-radius:16px;overflow:hidden">
+<tr><td style="background:#1d2330;padding:16px 24px;color:#ffffff;font-size:20px;font-weight:700">facegreet</td></tr>
+<tr><td style="padding:24px">
+<h1 style="margin:0 0 16px;font-size:24px;color:#1d2330">{who_e} sent you a greeting</h1>
+{note_html}
+<a href="{url_e}" style="display:block;text-decoration:none"><img src="cid:poster" width="512" alt="Play the greeting" style="display:block;width:100%;max-width:512px;height:auto;border-radius:12px;border:0"></a>
+<p lang="{lang_e}" style="margin:18px 0;padding-left:14px;border-left:4px solid #d6336c;font-size:20px;line-height:1.4;color:#1d2330">{text_e}</p>
+<p style="margin:24px 0 8px"><a href="{url_e}" style="display:inline-block;background:#d6336c;color:#ffffff;text-decoration:none;padding:12px 22px;border-radius:999px;font-size:17px">▶ Watch the greeting</a></p>
+</td></tr>
+<tr><td style="padding:14px 24px;color:#5b6475;font-size:13px">Sent with facegreet. You got this because {who_e} typed your address; we do not keep it for anything else.</td></tr>
+</table></td></tr></table></body></html>"#,
+        subject_e = html_escape(&subject),
+        who_e = html_escape(&who),
+        url_e = html_escape(l.share_url),
+        lang_e = html_escape(l.lang),
+        text_e = html_escape(l.text),
+    );
+    let alternative = MultiPart::alternative()
+        .singlepart(SinglePart::plain(text))
+        .singlepart(SinglePart::html(html));
+    let png = ContentType::parse("image/png")?;
+    let related = MultiPart::related()
+        .multipart(alternative)
+        .singlepart(Attachment::new_inline("poster".into()).body(l.poster.clone(), png));
+    let body = match &l.attachment {
+        Some(mp4) => MultiPart::mixed().multipart(related).singlepart(
+            Attachment::new("greeting.mp4".into()).body(mp4.clone(), ContentType::parse("video/mp4")?),
+        ),
+        None => related,
+    };
+    Ok(Message::builder()
+        .from(sender)
+        .to(to)
+        .subject(subject)
+        .message_id(Some(l.message_id.clone()))
+        .date_now()
+        .multipart(body)?)
+}
+
+/// The background sender.
+pub struct Outbox {
+    store: Store,
+    cfg: MailConfig,
+    transport: Transport,
+    public_url: String,
+    wake: tokio::sync::Notify,
+}
+
+impl Outbox {
+    /// Build the sender.
+    pub fn new(store: Store, cfg: MailConfig, transport: Transport, public_url: String) -> Arc<Self> {
+        Arc::new(Self {
+            store,
+            cfg,
+            transport,
+            public_url,
+            wake: tokio::sync::Notify::new(),
+        })
+    }
+
+    /// Settings in effect.
+    pub fn config(&self) -> &MailConfig {
+        &self.cfg
+    }
+
+    /// The `.eml` directory when no SMTP is configured.
+    pub fn outbox_dir(&self) -> Option<&std::path::Path> {
+        self.transport.outbox()
+    }
+
+    /// New work.
+    pub fn kick(&self) {
+        self.wake.notify_one();
+    }
+
+    /// Run until `stop` turns true.
+    pub async fn run(self: Arc<Self>, mut stop: tokio::sync::watch::Receiver<bool>) {
+        if let Err(e) = self.store.requeue_sending().await {
+            tracing::error!("outbox: {e:#}");
+        }
+        loop {
+            if *stop.borrow() {
+                break;
+            }
+            match self.store.due_deliveries(20).await {
+                Ok(due) => {
+                    for d in due {
+                        if let Err(e) = self.deliver(&d).await {
+                            tracing::error!(delivery = %d.id, "outbox: {e:#}");
+                        }
+                    }
+                }
+                Err(e) => tracing::error!("outbox: {e:#}"),
+            }
+            tokio::select! {
+                _ = self.wake.notified() => {},
+                _ = tokio::time::sleep(Duration::from_millis(500)) => {},
+                _ = stop.changed() => {},
+            }
+        }
+    }
+
+    async fn deliver(&self, d: &DeliveryRow) -> anyhow::Result<()> {
+        if !self.store.start_sending(&d.id).await? {
+            return Ok(());
+        }
+        let now = crate::store::now();
+        let Some(g) = self.store.greeting(&d.greeting_id).await? else {
+            return self.store.fail_delivery(&d.id, "the greeting no longer exists").await;
+        };
+        let Some(r) = self.store.render(g.render_id).await? else {
+            return self.store.fail_delivery(&d.id, "the movie is missing").await;
+        };
+        match r.state.as_str() {
+            "done" => {}
+            "failed" => {
+                let why = format!(
+                    "the movie could not be made: {}",
+                    r.error.unwrap_or_else(|| "unknown error".into())
+                );
+                return self.store.fail_delivery(&d.id, &why).await;
+            }
+            // Still rendering: look again shortly (not counted as an attempt).
+            _ => return self.store.postpone_delivery(&d.id, now + 1).await,
+        }
+        let m = self
+            .store
+            .message(g.message_id)
+            .await?
+            .ok_or_else(|| anyhow::anyhow!("message {} missing", g.message_id))?;
+        let poster = match &r.poster_key {
+            Some(k) => tokio::fs::read(self.store.media_path(k)).await?,
+            None => Vec::new(),
+        };
+        let attachment = match (&r.mp4_key, g.format.as_str()) {
+            (Some(k), "mobile") => {
+                let p = self.store.media_path(k);
+                let len = tokio::fs::metadata(&p).await?.len();
+                if len <= self.cfg.attach_limit {
+                    Some(tokio::fs::read(&p).await?)
+                } else {
+                    None
+                }
+            }
+            _ => None,
+        };
+        let domain = self.cfg.from.email.domain().to_string();
+        let message_id = format!("<{}.{}@{}>", d.id, g.id, domain);
+        let letter = Letter {
+            to: &d.recipient,
+            from_name: &d.from_name,
+            note: &d.note,
+            text: &m.text,
+            lang: &m.lang,
+            share_url: &format!("{}/g/{}", self.public_url, g.token),
+            poster,
+            attachment,
+            message_id: message_id.clone(),
+        };
+        let msg = match compose(&self.cfg.from, &letter) {
+            Ok(m) => m,
+            Err(e) => return self.store.fail_delivery(&d.id, &format!("{e:#}")).await,
+        };
+        let sent = match &self.transport {
+            Transport::Smtp(t) => t.send(msg).await.map(|_| ()).map_err(|e| {
+                let permanent = e.is_permanent();
+                (format!("{e}"), permanent)
+            }),
+            Transport::Outbox(t, _) => t.send(msg).await.map(|_| ()).map_err(|e| (format!("{e}"), false)),
+        };
+        match sent {
+            Ok(()) => {
+                tracing::info!(delivery = %d.id, "sent");
+                self.store.delivered(&d.id, &message_id).await
+            }
+            Err((why, true)) => {
+                tracing::warn!(delivery = %d.id, "refused for good: {why}");
+                self.store.fail_delivery(&d.id, &format!("the mail server refused it: {why}")).await
+            }
+            Err((why, false)) => {
+                let attempts = d.attempts + 1;
+                if attempts >= self.cfg.max_attempts {
+                    return self
+                        .store
+                        .fail_delivery(&d.id, &format!("gave up after {attempts} tries: {why}"))
+                        .await;
+                }
+                let delay = self.cfg.backoff.saturating_mul(1 << (attempts - 1).clamp(0, 16) as u32);
+                let delay = delay.min(Duration::from_secs(600));
+                tracing::info!(delivery = %d.id, "will retry in {delay:?}: {why}");
+                let at = now + delay.as_secs().max(1) as i64;
+                self.store.retry_delivery(&d.id, &format!("will retry: {why}"), at).await
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_letter_has_text_html_inline_poster_and_escapes_everything() {
+        let from: Mailbox = "facegreet <greetings@example.org>".parse().unwrap();
+        let l = Letter {
+            to: "Mei <mei@example.org>",
+            from_name: "Sam <b>",
+            note: "See you <script>soon</script> & bye",
+            text: "生日快樂！",
+            lang: "yue",
+            share_url: "http://x/g/abc",
+            poster: vec![137, 80, 78, 71],
+            attachment: Some(vec![0, 0, 0, 24]),
+            message_id: "<1.2@example.org>".into(),
+        };
+        let bytes = compose(&from, &l).unwrap().formatted();
+        let raw = String::from_utf8_lossy(&bytes);
+        assert!(raw.contains("multipart/mixed") && raw.contains("multipart/related") && raw.contains("multipart/alternative"));
+        assert!(raw.contains("Content-ID: <poster>"));
+        assert!(raw.contains("Message-ID: <1.2@example.org>"));
+        let m = mail_parser::MessageParser::default().parse(&bytes[..]).unwrap();
+        assert_eq!(m.subject(), Some("Sam <b> sent you a greeting"));
+        let html = m.body_html(0).unwrap();
+        assert!(html.contains("cid:poster") && html.contains("生日快樂"));
+        assert!(html.contains("&lt;script&gt;soon") && !html.contains("<script>"), "{html}");
+        assert!(html.contains("Sam &lt;b&gt;"));
+        let text = m.body_text(0).unwrap();
+        assert!(text.contains("http://x/g/abc") && text.contains("<script>soon"));
+        assert_eq!(m.attachments().count(), 2);
+    }
+
+    #[test]
+    fn html_escape_covers_the_five() {
+        assert_eq!(html_escape(r#"<a href="x">'&'</a>"#), "&lt;a href=&quot;x&quot;&gt;&#39;&amp;&#39;&lt;/a&gt;");
+    }
+}
