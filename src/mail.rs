@@ -38,11 +38,15 @@ impl MailConfig {
     pub fn from_env(env: &dyn Fn(&str) -> Option<String>) -> anyhow::Result<Self> {
         let num = |k: &str, d: u64| -> anyhow::Result<u64> {
             match env(k) {
-                Some(v) => v.trim().parse().map_err(|_| anyhow::anyhow!("{k} is not a number: {v}")),
+                Some(v) => v
+                    .trim()
+                    .parse()
+                    .map_err(|_| anyhow::anyhow!("{k} is not a number: {v}")),
                 None => Ok(d),
             }
         };
-        let from = env("FACEGREET_MAIL_FROM").unwrap_or_else(|| "facegreet <greetings@localhost>".into());
+        let from =
+            env("FACEGREET_MAIL_FROM").unwrap_or_else(|| "facegreet <greetings@localhost>".into());
         let from: Mailbox = from
             .parse()
             .map_err(|e| anyhow::anyhow!("FACEGREET_MAIL_FROM `{from}` is not an address: {e}"))?;
@@ -143,10 +147,9 @@ pub fn compose(from: &Mailbox, l: &Letter<'_>) -> anyhow::Result<Message> {
     };
     let subject = format!("{who} sent you a greeting");
     let sender = Mailbox::new(Some(format!("{who} via facegreet")), from.email.clone());
-    let to: Mailbox = l
-        .to
-        .parse()
-        .map_err(|e| anyhow::anyhow!("bad recipient `{}`: {e}", l.to))?;
+    let to: Mailbox =
+        l.to.parse()
+            .map_err(|e| anyhow::anyhow!("bad recipient `{}`: {e}", l.to))?;
     let mut text = format!("{who} sent you a greeting.\n\n");
     if !l.note.trim().is_empty() {
         text += &format!("{}\n\n", l.note.trim());
@@ -190,7 +193,8 @@ pub fn compose(from: &Mailbox, l: &Letter<'_>) -> anyhow::Result<Message> {
         .singlepart(Attachment::new_inline("poster".into()).body(l.poster.clone(), png));
     let body = match &l.attachment {
         Some(mp4) => MultiPart::mixed().multipart(related).singlepart(
-            Attachment::new("greeting.mp4".into()).body(mp4.clone(), ContentType::parse("video/mp4")?),
+            Attachment::new("greeting.mp4".into())
+                .body(mp4.clone(), ContentType::parse("video/mp4")?),
         ),
         None => related,
     };
@@ -214,7 +218,12 @@ pub struct Outbox {
 
 impl Outbox {
     /// Build the sender.
-    pub fn new(store: Store, cfg: MailConfig, transport: Transport, public_url: String) -> Arc<Self> {
+    pub fn new(
+        store: Store,
+        cfg: MailConfig,
+        transport: Transport,
+        public_url: String,
+    ) -> Arc<Self> {
         Arc::new(Self {
             store,
             cfg,
@@ -272,10 +281,16 @@ impl Outbox {
         }
         let now = crate::store::now();
         let Some(g) = self.store.greeting(&d.greeting_id).await? else {
-            return self.store.fail_delivery(&d.id, "the greeting no longer exists").await;
+            return self
+                .store
+                .fail_delivery(&d.id, "the greeting no longer exists")
+                .await;
         };
         let Some(r) = self.store.render(g.render_id).await? else {
-            return self.store.fail_delivery(&d.id, "the movie is missing").await;
+            return self
+                .store
+                .fail_delivery(&d.id, "the movie is missing")
+                .await;
         };
         match r.state.as_str() {
             "done" => {}
@@ -332,7 +347,11 @@ impl Outbox {
                 let permanent = e.is_permanent();
                 (format!("{e}"), permanent)
             }),
-            Transport::Outbox(t, _) => t.send(msg).await.map(|_| ()).map_err(|e| (format!("{e}"), false)),
+            Transport::Outbox(t, _) => t
+                .send(msg)
+                .await
+                .map(|_| ())
+                .map_err(|e| (format!("{e}"), false)),
         };
         match sent {
             Ok(()) => {
@@ -341,7 +360,9 @@ impl Outbox {
             }
             Err((why, true)) => {
                 tracing::warn!(delivery = %d.id, "refused for good: {why}");
-                self.store.fail_delivery(&d.id, &format!("the mail server refused it: {why}")).await
+                self.store
+                    .fail_delivery(&d.id, &format!("the mail server refused it: {why}"))
+                    .await
             }
             Err((why, false)) => {
                 let attempts = d.attempts + 1;
@@ -351,11 +372,16 @@ impl Outbox {
                         .fail_delivery(&d.id, &format!("gave up after {attempts} tries: {why}"))
                         .await;
                 }
-                let delay = self.cfg.backoff.saturating_mul(1 << (attempts - 1).clamp(0, 16) as u32);
+                let delay = self
+                    .cfg
+                    .backoff
+                    .saturating_mul(1 << (attempts - 1).clamp(0, 16) as u32);
                 let delay = delay.min(Duration::from_secs(600));
                 tracing::info!(delivery = %d.id, "will retry in {delay:?}: {why}");
                 let at = now + delay.as_secs().max(1) as i64;
-                self.store.retry_delivery(&d.id, &format!("will retry: {why}"), at).await
+                self.store
+                    .retry_delivery(&d.id, &format!("will retry: {why}"), at)
+                    .await
             }
         }
     }
@@ -381,14 +407,23 @@ mod tests {
         };
         let bytes = compose(&from, &l).unwrap().formatted();
         let raw = String::from_utf8_lossy(&bytes);
-        assert!(raw.contains("multipart/mixed") && raw.contains("multipart/related") && raw.contains("multipart/alternative"));
+        assert!(
+            raw.contains("multipart/mixed")
+                && raw.contains("multipart/related")
+                && raw.contains("multipart/alternative")
+        );
         assert!(raw.contains("Content-ID: <poster>"));
         assert!(raw.contains("Message-ID: <1.2@example.org>"));
-        let m = mail_parser::MessageParser::default().parse(&bytes[..]).unwrap();
+        let m = mail_parser::MessageParser::default()
+            .parse(&bytes[..])
+            .unwrap();
         assert_eq!(m.subject(), Some("Sam <b> sent you a greeting"));
         let html = m.body_html(0).unwrap();
         assert!(html.contains("cid:poster") && html.contains("生日快樂"));
-        assert!(html.contains("&lt;script&gt;soon") && !html.contains("<script>"), "{html}");
+        assert!(
+            html.contains("&lt;script&gt;soon") && !html.contains("<script>"),
+            "{html}"
+        );
         assert!(html.contains("Sam &lt;b&gt;"));
         let text = m.body_text(0).unwrap();
         assert!(text.contains("http://x/g/abc") && text.contains("<script>soon"));
@@ -397,6 +432,9 @@ mod tests {
 
     #[test]
     fn html_escape_covers_the_five() {
-        assert_eq!(html_escape(r#"<a href="x">'&'</a>"#), "&lt;a href=&quot;x&quot;&gt;&#39;&amp;&#39;&lt;/a&gt;");
+        assert_eq!(
+            html_escape(r#"<a href="x">'&'</a>"#),
+            "&lt;a href=&quot;x&quot;&gt;&#39;&amp;&#39;&lt;/a&gt;"
+        );
     }
 }

@@ -54,7 +54,10 @@ pub async fn start(cfg: Config) -> anyhow::Result<Running> {
     let mail_cfg = crate::mail::MailConfig::from_env(&env)?;
     let transport = crate::mail::Transport::new(&mail_cfg, cfg.data_dir.join("outbox"))?;
     match transport.outbox() {
-        Some(dir) => tracing::info!("no FACEGREET_SMTP_URL: mail is written to {}", dir.display()),
+        Some(dir) => tracing::info!(
+            "no FACEGREET_SMTP_URL: mail is written to {}",
+            dir.display()
+        ),
         None => tracing::info!("mail goes through SMTP"),
     }
     let outbox = crate::mail::Outbox::new(store.clone(), mail_cfg, transport, public_url.clone());

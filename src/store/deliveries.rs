@@ -39,14 +39,21 @@ impl Store {
             .bind(&fresh)
             .execute(&self.pool)
             .await?;
-        Ok(sqlx::query_scalar("SELECT value FROM settings WHERE key = ?")
-            .bind(name)
-            .fetch_one(&self.pool)
-            .await?)
+        Ok(
+            sqlx::query_scalar("SELECT value FROM settings WHERE key = ?")
+                .bind(name)
+                .fetch_one(&self.pool)
+                .await?,
+        )
     }
 
     /// Count one use of (scope, subject) today; false when that goes over `limit`.
-    pub async fn count_today(&self, scope: &str, subject: &str, limit: u32) -> anyhow::Result<bool> {
+    pub async fn count_today(
+        &self,
+        scope: &str,
+        subject: &str,
+        limit: u32,
+    ) -> anyhow::Result<bool> {
         let day = now() / 86_400;
         let n: i64 = sqlx::query_scalar(
             "INSERT INTO send_counts (scope, subject, day, count) VALUES (?, ?, ?, 1)
@@ -99,19 +106,23 @@ impl Store {
         .await?
         .rows_affected()
             == 1;
-        let row = sqlx::query_as(&format!("SELECT {COLS} FROM deliveries WHERE idempotency_key = ?"))
-            .bind(&idem)
-            .fetch_one(&self.pool)
-            .await?;
+        let row = sqlx::query_as(&format!(
+            "SELECT {COLS} FROM deliveries WHERE idempotency_key = ?"
+        ))
+        .bind(&idem)
+        .fetch_one(&self.pool)
+        .await?;
         Ok((row, created))
     }
 
     /// One delivery.
     pub async fn delivery(&self, id: &str) -> anyhow::Result<Option<DeliveryRow>> {
-        Ok(sqlx::query_as(&format!("SELECT {COLS} FROM deliveries WHERE id = ?"))
-            .bind(id)
-            .fetch_optional(&self.pool)
-            .await?)
+        Ok(
+            sqlx::query_as(&format!("SELECT {COLS} FROM deliveries WHERE id = ?"))
+                .bind(id)
+                .fetch_optional(&self.pool)
+                .await?,
+        )
     }
 
     /// A greeting's deliveries, newest first.
@@ -183,21 +194,25 @@ impl Store {
 
     /// Give up, with the reason.
     pub async fn fail_delivery(&self, id: &str, error: &str) -> anyhow::Result<()> {
-        sqlx::query("UPDATE deliveries SET state = 'failed', error = ?, updated_at = ? WHERE id = ?")
-            .bind(error)
-            .bind(now())
-            .bind(id)
-            .execute(&self.pool)
-            .await?;
+        sqlx::query(
+            "UPDATE deliveries SET state = 'failed', error = ?, updated_at = ? WHERE id = ?",
+        )
+        .bind(error)
+        .bind(now())
+        .bind(id)
+        .execute(&self.pool)
+        .await?;
         Ok(())
     }
 
     /// After a crash: deliveries left `sending` are queued again.
     pub async fn requeue_sending(&self) -> anyhow::Result<u64> {
-        Ok(sqlx::query("UPDATE deliveries SET state = 'queued', updated_at = ? WHERE state = 'sending'")
-            .bind(now())
-            .execute(&self.pool)
-            .await?
-            .rows_affected())
+        Ok(sqlx::query(
+            "UPDATE deliveries SET state = 'queued', updated_at = ? WHERE state = 'sending'",
+        )
+        .bind(now())
+        .execute(&self.pool)
+        .await?
+        .rows_affected())
     }
 }

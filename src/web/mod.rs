@@ -450,7 +450,12 @@ struct SendReq {
 }
 
 /// Validate, apply the limits, queue one delivery per recipient; returns their ids.
-async fn send(s: &AppState, ip: IpAddr, greeting_id: &str, req: SendReq) -> Result<Vec<String>, AppError> {
+async fn send(
+    s: &AppState,
+    ip: IpAddr,
+    greeting_id: &str,
+    req: SendReq,
+) -> Result<Vec<String>, AppError> {
     let g = s
         .store
         .greeting(greeting_id)
@@ -478,7 +483,13 @@ async fn send(s: &AppState, ip: IpAddr, greeting_id: &str, req: SendReq) -> Resu
         }
     }
     rcpts.dedup();
-    let from_name: String = req.from_name.unwrap_or_default().trim().chars().filter(|c| !c.is_control()).collect();
+    let from_name: String = req
+        .from_name
+        .unwrap_or_default()
+        .trim()
+        .chars()
+        .filter(|c| !c.is_control())
+        .collect();
     if from_name.chars().count() > 60 {
         return Err(bad("from_name: at most 60 characters".into()));
     }
@@ -493,24 +504,37 @@ async fn send(s: &AppState, ip: IpAddr, greeting_id: &str, req: SendReq) -> Resu
         return Err(bad("note: at most 500 characters".into()));
     }
     let cfg = s.outbox.config();
-    let key = req.idempotency_key.filter(|k| !k.is_empty() && k.len() <= 100);
+    let key = req
+        .idempotency_key
+        .filter(|k| !k.is_empty() && k.len() <= 100);
     let key = key.unwrap_or_else(|| crate::store::random_hex(12));
     let too_many = |m: String| AppError::new(StatusCode::TOO_MANY_REQUESTS, m);
     let ip_s = ip.to_string();
     let mut ids = Vec::new();
     for r in &rcpts {
-        let (d, created) = s.store.ensure_delivery(&g.id, r, &from_name, &note, &key).await?;
+        let (d, created) = s
+            .store
+            .ensure_delivery(&g.id, r, &from_name, &note, &key)
+            .await?;
         if created {
             // Limits are counted when a mail is really queued; a retried request is free.
             if !s.store.count_today("ip", &ip_s, cfg.per_ip_day).await? {
-                s.store.fail_delivery(&d.id, "refused: daily limit for your address").await?;
+                s.store
+                    .fail_delivery(&d.id, "refused: daily limit for your address")
+                    .await?;
                 return Err(too_many(format!(
                     "You have sent {} greetings today, the daily limit; try again tomorrow.",
                     cfg.per_ip_day
                 )));
             }
-            if !s.store.count_today("rcpt", &r.to_lowercase(), cfg.per_recipient_day).await? {
-                s.store.fail_delivery(&d.id, "refused: daily limit for this recipient").await?;
+            if !s
+                .store
+                .count_today("rcpt", &r.to_lowercase(), cfg.per_recipient_day)
+                .await?
+            {
+                s.store
+                    .fail_delivery(&d.id, "refused: daily limit for this recipient")
+                    .await?;
                 return Err(too_many(format!(
                     "{r} has already received {} greetings today; try again tomorrow.",
                     cfg.per_recipient_day
@@ -540,7 +564,10 @@ async fn send_form(
 ) -> Result<Redirect, AppError> {
     let Form(f) = form.map_err(|e| AppError::new(StatusCode::BAD_REQUEST, e.body_text()))?;
     if f.csrf != csrf_token(&s.csrf_secret, &id) {
-        return Err(AppError::new(StatusCode::FORBIDDEN, "This form has expired; reload the page and try again."));
+        return Err(AppError::new(
+            StatusCode::FORBIDDEN,
+            "This form has expired; reload the page and try again.",
+        ));
     }
     let to = f.to.split([',', ';', '\n']).map(str::to_string).collect();
     let req = SendReq {
@@ -572,10 +599,16 @@ async fn api_send(
         req.idempotency_key = Some(k.to_string());
     }
     let ids = send(&s, addr.ip(), &id, req).await?;
-    Ok((StatusCode::ACCEPTED, Json(serde_json::json!({ "delivery_ids": ids }))))
+    Ok((
+        StatusCode::ACCEPTED,
+        Json(serde_json::json!({ "delivery_ids": ids })),
+    ))
 }
 
-async fn api_delivery(State(s): State<AppState>, Path(id): Path<String>) -> ApiResult<Json<serde_json::Value>> {
+async fn api_delivery(
+    State(s): State<AppState>,
+    Path(id): Path<String>,
+) -> ApiResult<Json<serde_json::Value>> {
     let d = s
         .store
         .delivery(&id)
