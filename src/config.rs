@@ -23,6 +23,8 @@ pub struct Config {
     pub demo: bool,
     /// Greeting creations per client IP per minute.
     pub create_per_minute: u32,
+    /// Mail settings; none → from the environment (`FACEGREET_SMTP_URL`, …).
+    pub mail: Option<crate::mail::MailConfig>,
 }
 
 impl Default for Config {
@@ -35,6 +37,7 @@ impl Default for Config {
             public_url: None,
             demo: true,
             create_per_minute: 30,
+            mail: None,
         }
     }
 }

@@ -14,7 +14,7 @@ use std::sync::Arc;
 use std::time::Duration;
 
 /// Mail settings (from the environment; see README).
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct MailConfig {
     /// `smtp://…`, `smtps://…`; none → `.eml` files in the outbox directory.
     pub smtp_url: Option<String>,

@@ -51,7 +51,10 @@ pub async fn start(cfg: Config) -> anyhow::Result<Running> {
         .unwrap_or_else(|| format!("http://{addr}"));
     let (stop, mut stopped) = tokio::sync::watch::channel(false);
     let env = |k: &str| std::env::var(k).ok();
-    let mail_cfg = crate::mail::MailConfig::from_env(&env)?;
+    let mail_cfg = match cfg.mail.clone() {
+        Some(m) => m,
+        None => crate::mail::MailConfig::from_env(&env)?,
+    };
     let transport = crate::mail::Transport::new(&mail_cfg, cfg.data_dir.join("outbox"))?;
     match transport.outbox() {
         Some(dir) => tracing::info!(

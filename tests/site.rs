@@ -15,6 +15,7 @@ async fn server(dir: &std::path::Path, workers: usize, per_minute: u32) -> (Runn
         public_url: None,
         demo: true,
         create_per_minute: per_minute,
+        mail: None,
     };
     let r = start(cfg).await.expect("server starts");
     let base = format!("http://{}", r.addr);
