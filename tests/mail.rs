@@ -409,3 +409,38 @@ async fn limits_answer_429_and_survive_a_restart_and_bad_input_is_explained() {
     assert_eq!(post(&c, &url, send("c@example.org"), None).await.0, 429);
     srv.shutdown().await.unwrap();
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn mail_queued_before_a_restart_is_sent_after_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("data");
+    let maildir = dir.path().join("maildir");
+    let port = free_port();
+    let c = reqwest::Client::new();
+    // SMTP down: the mail waits in the outbox.
+    let (srv, base) = server(&data, mail_cfg(Some(port))).await;
+    let (gid, _) = greeting(&c, &base, "mobile").await;
+    let (_, v) = post(
+        &c,
+        &format!("{base}/api/v1/greetings/{gid}/send"),
+        serde_json::json!({"to": ["mei@example.org"]}),
+        None,
+    )
+    .await;
+    let id = v["delivery_ids"][0].as_str().unwrap().to_string();
+    let t = Instant::now();
+    while get(&c, &format!("{base}/api/v1/deliveries/{id}")).await["attempts"]
+        .as_i64()
+        .unwrap()
+        < 1
+    {
+        assert!(t.elapsed() < Duration::from_secs(120));
+        tokio::time::sleep(Duration::from_millis(150)).await;
+    }
+    srv.shutdown().await.unwrap();
+    let _smtp = Smtp::start(port, &maildir);
+    let (srv, base) = server(&data, mail_cfg(Some(port))).await;
+    wait_state(&c, &base, &id, "sent", 60).await;
+    assert_eq!(mails(&maildir).len(), 1);
+    srv.shutdown().await.unwrap();
+}
