@@ -688,6 +688,14 @@ struct Scratch {
     bary: Vec<[f32; 2]>,
 }
 
+/// Whether [min(v), max(v)] holds a value ≡ `phase` (mod `period`).
+#[inline]
+fn spans_sample(v: &[i64; 3], phase: i64, period: i64) -> bool {
+    let lo = v[0].min(v[1]).min(v[2]);
+    let hi = v[0].max(v[1]).max(v[2]);
+    lo + (phase - lo).rem_euclid(period) <= hi
+}
+
 /// No triangle: the background shows.
 const NONE: u32 = u32::MAX;
 
@@ -932,6 +940,9 @@ impl Ctx<'_> {
 
     /// One sample per pixel at the centre (the benchmark path).
     fn raster1(&self, t: &Tri, ti: u32, win: &Win, sc: &mut Scratch) {
+        if !spans_sample(&t.x, CENTRE.0, SUB) || !spans_sample(&t.y, CENTRE.1, SUB) {
+            return;
+        }
         let e = Self::edges(t);
         let area = (e[0].at(t.x[0], t.y[0])) as f32;
         if area <= 0.0 {
@@ -972,6 +983,11 @@ impl Ctx<'_> {
     /// Four samples per pixel (rotated grid); shading happens at the resolve (MSAA).
     #[inline(never)]
     fn raster4(&self, t: &Tri, ti: u32, win: &Win, sc: &mut Scratch) {
+        // Every 4× sample sits on x ≡ 32 and y ≡ 32 (mod 64) sub-pixels: a triangle whose box
+        // holds no such column or row covers nothing (common for sub-pixel triangles).
+        if !spans_sample(&t.x, 32, 64) || !spans_sample(&t.y, 32, 64) {
+            return;
+        }
         let e = Self::edges(t);
         let area = (e[0].at(t.x[0], t.y[0])) as f32;
         if area <= 0.0 {
@@ -1130,6 +1146,15 @@ mod tests {
             assert!((unit(v) - v.normalize()).length() < 1e-5, "{v}");
         }
         assert_eq!(unit(Vec3A::ZERO), Vec3A::ZERO);
+    }
+
+    #[test]
+    fn sample_spans() {
+        assert!(spans_sample(&[0, 10, 40], 32, 64));
+        assert!(!spans_sample(&[33, 40, 90], 32, 64));
+        assert!(spans_sample(&[33, 40, 96], 32, 64));
+        assert!(!spans_sample(&[-30, -20, -25], 32, 64));
+        assert!(spans_sample(&[-40, -20, -32], 32, 64));
     }
 
     #[test]
