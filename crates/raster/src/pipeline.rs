@@ -686,6 +686,19 @@ struct Scratch {
     id: Vec<u32>,
     /// Screen barycentrics (b0, b1) at each pixel centre (1× only).
     bary: Vec<[f32; 2]>,
+    /// Shading work of the strip.
+    jobs: Vec<Job>,
+    /// Linear colour per window pixel.
+    acc: Vec<Vec3>,
+}
+
+/// One (pixel, triangle) to shade, and its share of the pixel.
+#[derive(Debug, Clone, Copy)]
+struct Job {
+    tri: u32,
+    b: [f32; 3],
+    px: u32,
+    weight: f32,
 }
 
 /// Whether [min(v), max(v)] holds a value ≡ `phase` (mod `period`).
@@ -825,109 +838,244 @@ impl Ctx<'_> {
         sc.id.clear();
         sc.id.resize(n, NONE);
         // Visibility first, shading after: every visible (pixel, triangle) pair is shaded
-        // exactly once, however much the mesh overdraws itself.
+        // exactly once, however much the mesh overdraws itself, and in batches of 8.
+        sc.jobs.clear();
+        let npx = win.bw * rows;
         if ns == 1 {
             sc.bary.resize(n, [0.0; 2]);
             for &ti in bin {
                 self.raster1(&self.tris[ti as usize], ti, &win, sc);
             }
-            for r in 0..rows {
-                for x in 0..win.bw {
-                    let i = r * win.bw + x;
-                    let id = sc.id[i];
-                    if id == NONE {
-                        continue;
-                    }
+            for i in 0..npx {
+                let id = sc.id[i];
+                if id != NONE {
                     let [b0, b1] = sc.bary[i];
-                    let c = self.shade(
-                        &self.tris[id as usize],
-                        id as usize,
-                        [b0, b1, 1.0 - b0 - b1],
-                    );
-                    let o = r * row_bytes + (win.x0 + x) * 4;
-                    out[o] = self.lut.get(c.x);
-                    out[o + 1] = self.lut.get(c.y);
-                    out[o + 2] = self.lut.get(c.z);
+                    sc.jobs.push(Job {
+                        tri: id,
+                        b: [b0, b1, 1.0 - b0 - b1],
+                        px: i as u32,
+                        weight: 1.0,
+                    });
                 }
             }
-            return;
-        }
-        for &ti in bin {
-            self.raster4(&self.tris[ti as usize], ti, &win, sc);
-        }
-        let mut cache = (NONE, [Edge { a: 0, b: 0, c: 0 }; 3]);
-        for r in 0..rows {
-            let py = y0 + r;
-            for x in 0..win.bw {
-                let i = (r * win.bw + x) * 4;
-                let ids: [u32; 4] = [sc.id[i], sc.id[i + 1], sc.id[i + 2], sc.id[i + 3]];
-                if ids == [NONE; 4] {
-                    continue;
-                }
-                let px = win.x0 + x;
-                // Interior pixels (one triangle under all four samples) are the common case.
-                if ids[1] == ids[0] && ids[2] == ids[0] && ids[3] == ids[0] {
-                    let id = ids[0];
-                    let t = &self.tris[id as usize];
-                    if cache.0 != id {
-                        cache = (id, Self::edges(t));
+            sc.acc.clear();
+            sc.acc.resize(npx, Vec3::ZERO);
+            self.run_jobs(sc);
+        } else {
+            for &ti in bin {
+                self.raster4(&self.tris[ti as usize], ti, &win, sc);
+            }
+            sc.acc.clear();
+            sc.acc.resize(npx, Vec3::ZERO);
+            let mut cache = (NONE, [Edge { a: 0, b: 0, c: 0 }; 3]);
+            for r in 0..rows {
+                let py = y0 + r;
+                for x in 0..win.bw {
+                    let pi = r * win.bw + x;
+                    let i = pi * 4;
+                    let ids: [u32; 4] = [sc.id[i], sc.id[i + 1], sc.id[i + 2], sc.id[i + 3]];
+                    if ids == [NONE; 4] {
+                        continue;
                     }
-                    let c = self.shade(t, id as usize, centre_bary(&cache.1, px, py));
-                    let o = r * row_bytes + px * 4;
-                    out[o] = self.lut.get(c.x);
-                    out[o + 1] = self.lut.get(c.y);
-                    out[o + 2] = self.lut.get(c.z);
-                    continue;
-                }
-                // Distinct triangles under the four samples, most samples first.
-                let mut groups = [(NONE, 0u8); 4];
-                let mut ng = 0;
-                for id in ids {
-                    match groups[..ng].iter_mut().find(|g| g.0 == id) {
-                        Some(g) => g.1 += 1,
-                        None => {
-                            groups[ng] = (id, 1);
-                            ng += 1;
+                    let px = win.x0 + x;
+                    let mut centre = |id: u32| {
+                        if cache.0 != id {
+                            cache = (id, Self::edges(&self.tris[id as usize]));
+                        }
+                        centre_bary(&cache.1, px, py)
+                    };
+                    // Interior pixels (one triangle under all four samples) are the common case.
+                    if ids[1] == ids[0] && ids[2] == ids[0] && ids[3] == ids[0] {
+                        let b = centre(ids[0]);
+                        sc.jobs.push(Job {
+                            tri: ids[0],
+                            b,
+                            px: pi as u32,
+                            weight: 1.0,
+                        });
+                        continue;
+                    }
+                    // Distinct triangles under the four samples, most samples first.
+                    let mut groups = [(NONE, 0u8); 4];
+                    let mut ng = 0;
+                    for id in ids {
+                        match groups[..ng].iter_mut().find(|g| g.0 == id) {
+                            Some(g) => g.1 += 1,
+                            None => {
+                                groups[ng] = (id, 1);
+                                ng += 1;
+                            }
                         }
                     }
-                }
-                groups[..ng].sort_by_key(|g| std::cmp::Reverse(g.1));
-                // Neighbours on one smooth surface (sharing a vertex) shade alike: one shade
-                // serves them. Occlusion edges (no shared vertex) are shaded on both sides.
-                let mut done: [(u32, Vec3); 4] = [(NONE, Vec3::ZERO); 4];
-                let mut nd = 0;
-                let mut acc = Vec3::ZERO;
-                for &(id, count) in &groups[..ng] {
-                    let c = if id == NONE {
-                        self.background(px, py)
-                    } else {
+                    groups[..ng].sort_by_key(|g| std::cmp::Reverse(g.1));
+                    // Neighbours on one smooth surface (sharing a vertex) shade alike: one shade
+                    // serves them. Occlusion edges (no shared vertex) are shaded on both sides.
+                    let mut done: [(u32, usize); 4] = [(NONE, 0); 4];
+                    let mut nd = 0;
+                    for &(id, count) in &groups[..ng] {
+                        let w = count as f32 * 0.25;
+                        if id == NONE {
+                            sc.acc[pi] += self.background(px, py) * w;
+                            continue;
+                        }
                         let t = &self.tris[id as usize];
                         let near = done[..nd].iter().find(|(j, _)| {
                             let u = &self.tris[*j as usize].v;
                             t.v.iter().any(|v| u.contains(v))
                         });
                         match near {
-                            Some(&(_, c)) => c,
+                            Some(&(_, job)) => sc.jobs[job].weight += w,
                             None => {
-                                if cache.0 != id {
-                                    cache = (id, Self::edges(t));
-                                }
-                                let c = self.shade(t, id as usize, centre_bary(&cache.1, px, py));
-                                done[nd] = (id, c);
+                                let b = centre(id);
+                                done[nd] = (id, sc.jobs.len());
                                 nd += 1;
-                                c
+                                sc.jobs.push(Job {
+                                    tri: id,
+                                    b,
+                                    px: pi as u32,
+                                    weight: w,
+                                });
                             }
                         }
-                    };
-                    acc += c * count as f32;
+                    }
                 }
-                let c = acc * 0.25;
-                let o = r * row_bytes + px * 4;
-                out[o] = self.lut.get(c.x);
-                out[o + 1] = self.lut.get(c.y);
-                out[o + 2] = self.lut.get(c.z);
+            }
+            self.run_jobs(sc);
+        }
+        // Encode every pixel something covered.
+        for r in 0..rows {
+            for x in 0..win.bw {
+                let pi = r * win.bw + x;
+                let covered = if ns == 1 {
+                    sc.id[pi] != NONE
+                } else {
+                    sc.id[pi * 4..pi * 4 + 4].iter().any(|&i| i != NONE)
+                };
+                if covered {
+                    let c = sc.acc[pi];
+                    let o = r * row_bytes + (win.x0 + x) * 4;
+                    out[o] = self.lut.get(c.x);
+                    out[o + 1] = self.lut.get(c.y);
+                    out[o + 2] = self.lut.get(c.z);
+                }
             }
         }
+    }
+
+    /// Shade all queued jobs into the accumulator: 8 at a time with studio lights.
+    fn run_jobs(&self, sc: &mut Scratch) {
+        let Scratch { jobs, acc, .. } = sc;
+        match &self.lights {
+            Some(l) => {
+                for chunk in jobs.chunks(8) {
+                    let c = self.shade8(l, chunk);
+                    for (j, c) in chunk.iter().zip(c) {
+                        acc[j.px as usize] += c * j.weight;
+                    }
+                }
+            }
+            None => {
+                for j in jobs.iter() {
+                    let t = &self.tris[j.tri as usize];
+                    acc[j.px as usize] += self.shade(t, j.tri as usize, j.b) * j.weight;
+                }
+            }
+        }
+    }
+
+    /// Studio lighting for up to 8 jobs at once (the same maths as [`Ctx::shade`], in SIMD
+    /// lanes; the attribute gather stays scalar).
+    fn shade8(&self, l: &LightsA, jobs: &[Job]) -> [Vec3; 8] {
+        use wide::f32x8;
+        let mut a = [[0f32; 8]; 10];
+        for (k, j) in jobs.iter().enumerate() {
+            let t = &self.tris[j.tri as usize];
+            let b = j.b;
+            let p = [b[0] * t.inv_w[0], b[1] * t.inv_w[1], b[2] * t.inv_w[2]];
+            let s = 1.0 / (p[0] + p[1] + p[2]);
+            let p = [p[0] * s, p[1] * s, p[2] * s];
+            let va = &self.vary[t.v[0] as usize];
+            let vb = &self.vary[t.v[1] as usize];
+            let vc = &self.vary[t.v[2] as usize];
+            let n = va.normal * p[0] + vb.normal * p[1] + vc.normal * p[2];
+            let pos = va.pos * p[0] + vb.pos * p[1] + vc.pos * p[2];
+            let mut alb = va.color * p[0] + vb.color * p[1] + vc.color * p[2];
+            if let Some(Some(tex)) = self.tex_of.get(j.tri as usize) {
+                let uv = va.uv * p[0] + vb.uv * p[1] + vc.uv * p[2];
+                alb *= Vec3A::from(tex.sample(uv));
+            }
+            let gloss = va.gloss * p[0] + vb.gloss * p[1] + vc.gloss * p[2];
+            let v = self.eye - pos;
+            let vals = [n.x, n.y, n.z, v.x, v.y, v.z, alb.x, alb.y, alb.z, gloss];
+            for (q, val) in vals.into_iter().enumerate() {
+                a[q][k] = val;
+            }
+        }
+        let f = |q: usize| f32x8::from(a[q]);
+        let sp = |x: f32| f32x8::splat(x);
+        let zero = sp(0.0);
+        // Normalise (zero-safe: a zero vector stays zero).
+        let unit = |x: f32x8, y: f32x8, z: f32x8| {
+            let l2 = x * x + y * y + z * z;
+            let inv = sp(1.0) / l2.max(sp(1e-30)).sqrt();
+            (x * inv, y * inv, z * inv)
+        };
+        let (nx, ny, nz) = unit(f(0), f(1), f(2));
+        let (vx, vy, vz) = unit(f(3), f(4), f(5));
+        // A normal facing away from the eye is bent back to the silhouette (as in `shade`).
+        let ndv = nx * vx + ny * vy + nz * vz;
+        let bend = ndv.min(zero);
+        let (nx, ny, nz) = unit(nx - vx * bend, ny - vy * bend, nz - vz * bend);
+        let dot = |d: Vec3A| nx * sp(d.x) + ny * sp(d.y) + nz * sp(d.z);
+        let wrap = |ndl: f32x8| ((ndl + sp(0.25)) * sp(0.8)).max(zero);
+        let hemi_t = sp(0.5) + sp(0.5) * ny;
+        let kd = wrap(dot(l.key_dir));
+        let fd = wrap(dot(l.fill_dir));
+        let fr = sp(1.0) - (nx * vx + ny * vy + nz * vz).max(zero);
+        let fres = fr * fr * fr;
+        let rim = (dot(l.rim_dir).max(zero) * sp(0.6) + fres * sp(0.5)) * sp(0.5);
+        let gloss = f(9);
+        let ex = sp(16.0) + sp(112.0) * gloss;
+        let lobe = |hx: f32x8, hy: f32x8, hz: f32x8| {
+            let (hx, hy, hz) = unit(hx, hy, hz);
+            let ndh = (nx * hx + ny * hy + nz * hz).max(sp(1e-6));
+            (ex * ndh.ln() * sp(std::f32::consts::LOG2_E))
+                .max(sp(-126.0))
+                .exp2()
+        };
+        let spec = lobe(
+            sp(l.key_dir.x) + vx,
+            sp(l.key_dir.y) + vy,
+            sp(l.key_dir.z) + vz,
+        ) * (sp(0.06) + sp(0.5) * gloss * gloss);
+        // The fill's highlight only shows on glossy parts (lips, eyes).
+        let g2 = (gloss - sp(0.25)).max(zero) / (gloss - sp(0.25)).abs().max(sp(1e-9));
+        let spec2 = lobe(
+            sp(l.fill_dir.x) + vx,
+            sp(l.fill_dir.y) + vy,
+            sp(l.fill_dir.z) + vz,
+        ) * sp(0.2)
+            * gloss
+            * gloss
+            * g2;
+        let has_gloss = gloss.max(zero) / gloss.abs().max(sp(1e-9));
+        let chan = |c: usize| -> [f32; 8] {
+            let pick = |v: Vec3A| match c {
+                0 => v.x,
+                1 => v.y,
+                _ => v.z,
+            };
+            let diffuse = sp(pick(l.ground))
+                + (sp(pick(l.sky)) - sp(pick(l.ground))) * hemi_t
+                + sp(pick(l.key)) * kd
+                + sp(pick(l.fill)) * fd
+                + sp(pick(l.rim)) * rim;
+            let col = f(6 + c) * diffuse
+                + (sp(pick(l.key)) * spec + sp(pick(l.fill)) * spec2) * has_gloss;
+            col.to_array()
+        };
+        let (r, g, b) = (chan(0), chan(1), chan(2));
+        std::array::from_fn(|k| Vec3::new(r[k], g[k], b[k]))
     }
 
     fn edges(t: &Tri) -> [Edge; 3] {
