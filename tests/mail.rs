@@ -399,6 +399,35 @@ async fn limits_answer_429_and_survive_a_restart_and_bad_input_is_explained() {
         .await
         .unwrap();
     assert_eq!(forged.status(), 403);
+    // A mistake in the form comes back beside the form, with what was typed kept.
+    let csrf = page
+        .split("name=\"csrf\" value=\"")
+        .nth(1)
+        .unwrap()
+        .split('"')
+        .next()
+        .unwrap()
+        .to_string();
+    let r = c
+        .post(format!("{base}/greetings/{gid}/send"))
+        .form(&[
+            ("to", "mei@example.org, not-an-address"),
+            ("csrf", csrf.as_str()),
+            ("note", "hi <b>"),
+        ])
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.status(), 422);
+    let again = r.text().await.unwrap();
+    assert!(
+        again.contains("role=\"alert\"") && again.contains("not-an-address"),
+        "{again}"
+    );
+    assert!(
+        again.contains("hi &#60;b&#62;") || again.contains("hi &lt;b&gt;"),
+        "{again}"
+    );
     srv.shutdown().await.unwrap();
     // The counters are in the database: still 429 after a restart.
     let (srv, base) = server(&data, cfg).await;

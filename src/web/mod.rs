@@ -401,6 +401,10 @@ struct GreetingPage {
     csrf: String,
     nonce: String,
     outbox_note: bool,
+    send_error: Option<String>,
+    form_to: String,
+    form_from: String,
+    form_note: String,
 }
 
 fn size_of(format: &str) -> (u32, u32) {
@@ -415,9 +419,27 @@ async fn greeting_page(
     State(s): State<AppState>,
     Path(id): Path<String>,
 ) -> Result<Html<String>, AppError> {
-    let g = s.store.greeting(&id).await?;
-    let l = load_greeting(&s, g, &id).await?;
+    Ok(Html(preview(&s, &id, FormState::default()).await?))
+}
+
+/// What the send form shows again after a refused submit.
+#[derive(Default)]
+struct FormState {
+    error: Option<String>,
+    to: String,
+    from_name: String,
+    note: String,
+}
+
+async fn preview(s: &AppState, id: &str, form: FormState) -> Result<String, AppError> {
+    let g = s.store.greeting(id).await?;
+    let l = load_greeting(s, g, id).await?;
     let (width, height) = size_of(&l.greeting.format);
+    let from_name = if form.from_name.is_empty() {
+        l.greeting.sender_name.clone().unwrap_or_default()
+    } else {
+        form.from_name
+    };
     let page = GreetingPage {
         share_url: format!("{}/g/{}", s.public_url, l.greeting.token),
         done: l.render.state == "done",
@@ -427,13 +449,17 @@ async fn greeting_page(
         csrf: csrf_token(&s.csrf_secret, &l.greeting.id),
         nonce: crate::store::random_hex(12),
         outbox_note: s.outbox.outbox_dir().is_some(),
+        send_error: form.error,
+        form_to: form.to,
+        form_from: from_name,
+        form_note: form.note,
         greeting: l.greeting,
         render: l.render,
         message: l.message,
         width,
         height,
     };
-    Ok(Html(page.render()?))
+    Ok(page.render()?)
 }
 
 fn csrf_token(secret: &str, greeting: &str) -> String {
@@ -561,7 +587,7 @@ async fn send_form(
     ConnectInfo(addr): ConnectInfo<SocketAddr>,
     Path(id): Path<String>,
     form: Result<Form<SendForm>, FormRejection>,
-) -> Result<Redirect, AppError> {
+) -> Result<Response, AppError> {
     let Form(f) = form.map_err(|e| AppError::new(StatusCode::BAD_REQUEST, e.body_text()))?;
     if f.csrf != csrf_token(&s.csrf_secret, &id) {
         return Err(AppError::new(
@@ -572,12 +598,30 @@ async fn send_form(
     let to = f.to.split([',', ';', '\n']).map(str::to_string).collect();
     let req = SendReq {
         to: Some(to),
-        from_name: f.from_name,
-        note: f.note,
+        from_name: f.from_name.clone(),
+        note: f.note.clone(),
         idempotency_key: f.nonce,
     };
-    send(&s, addr.ip(), &id, req).await?;
-    Ok(Redirect::to(&format!("/greetings/{id}#sent")))
+    match send(&s, addr.ip(), &id, req).await {
+        Ok(_) => Ok(Redirect::to(&format!("/greetings/{id}#sent")).into_response()),
+        // A refusal the visitor can fix: the page again, the message beside the form, what
+        // they typed kept.
+        Err(e) if e.status.is_client_error() && e.status != StatusCode::NOT_FOUND => {
+            let html = preview(
+                &s,
+                &id,
+                FormState {
+                    error: Some(e.message),
+                    to: f.to,
+                    from_name: f.from_name.unwrap_or_default(),
+                    note: f.note.unwrap_or_default(),
+                },
+            )
+            .await?;
+            Ok((e.status, Html(html)).into_response())
+        }
+        Err(e) => Err(e),
+    }
 }
 
 async fn api_send(
