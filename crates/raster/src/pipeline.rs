@@ -227,31 +227,8 @@ struct Varying {
     uv: Vec2,
 }
 
-/// `x^e` for a cosine `x` and a specular exponent `e ≥ 16`, as `exp2(e·ln x·log2 e)` with short
-/// polynomials: libm's `powf` was a fifth of a studio frame.
-#[inline]
-fn fast_pow(x: f32, e: f32) -> f32 {
-    // Below 0.6 the lobe is invisible (0.6^16 < 3e-4, and weights are ≤ 0.6).
-    if x <= 0.6 {
-        return 0.0;
-    }
-    // ln x by its series about 1 (|x−1| ≤ 0.4; four terms: error < 3e-3 at 0.6, ~0 near 1,
-    // where the highlight is).
-    let d = x - 1.0;
-    let ln = d * (1.0 - d * (0.5 - d * (1.0 / 3.0 - d * 0.25)));
-    let y = (e * ln * std::f32::consts::LOG2_E).max(-126.0);
-    let mut i = y as i32;
-    if i as f32 > y {
-        i -= 1;
-    }
-    let f = y - i as f32;
-    let p = 1.0
-        + f * (std::f32::consts::LN_2 + f * (0.240_226_5 + f * (0.055_504_1 + f * 0.009_618_1)));
-    f32::from_bits(((i + 127) as u32) << 23) * p
-}
-
 /// `v / |v|` (or zero) with an inverse square root by bit trick and two Newton steps (relative
-/// error < 5e-6: a highlight with exponent 128 moves by < 0.1 %), cheaper than sqrt + divide.
+/// error < 5e-6), cheaper than sqrt + divide.
 #[inline]
 fn unit(v: Vec3A) -> Vec3A {
     let l2 = v.dot(v);
@@ -977,34 +954,19 @@ impl Ctx<'_> {
             None => {
                 for j in jobs.iter() {
                     let t = &self.tris[j.tri as usize];
-                    acc[j.px as usize] += self.shade(t, j.tri as usize, j.b) * j.weight;
+                    acc[j.px as usize] += self.shade_lambert(t, j.tri as usize, j.b) * j.weight;
                 }
             }
         }
     }
 
-    /// Studio lighting for up to 8 jobs at once (the same maths as [`Ctx::shade`], in SIMD
-    /// lanes; the attribute gather stays scalar).
+    /// Studio lighting (key, fill and rim, wrapped diffuse, gloss specular) for up to 8 jobs at
+    /// once in SIMD lanes; the attribute gather stays scalar.
     fn shade8(&self, l: &LightsA, jobs: &[Job]) -> [Vec3; 8] {
         use wide::f32x8;
         let mut a = [[0f32; 8]; 10];
         for (k, j) in jobs.iter().enumerate() {
-            let t = &self.tris[j.tri as usize];
-            let b = j.b;
-            let p = [b[0] * t.inv_w[0], b[1] * t.inv_w[1], b[2] * t.inv_w[2]];
-            let s = 1.0 / (p[0] + p[1] + p[2]);
-            let p = [p[0] * s, p[1] * s, p[2] * s];
-            let va = &self.vary[t.v[0] as usize];
-            let vb = &self.vary[t.v[1] as usize];
-            let vc = &self.vary[t.v[2] as usize];
-            let n = va.normal * p[0] + vb.normal * p[1] + vc.normal * p[2];
-            let pos = va.pos * p[0] + vb.pos * p[1] + vc.pos * p[2];
-            let mut alb = va.color * p[0] + vb.color * p[1] + vc.color * p[2];
-            if let Some(Some(tex)) = self.tex_of.get(j.tri as usize) {
-                let uv = va.uv * p[0] + vb.uv * p[1] + vc.uv * p[2];
-                alb *= Vec3A::from(tex.sample(uv));
-            }
-            let gloss = va.gloss * p[0] + vb.gloss * p[1] + vc.gloss * p[2];
+            let (n, pos, alb, gloss) = self.interp(&self.tris[j.tri as usize], j.tri as usize, j.b);
             let v = self.eye - pos;
             let vals = [n.x, n.y, n.z, v.x, v.y, v.z, alb.x, alb.y, alb.z, gloss];
             for (q, val) in vals.into_iter().enumerate() {
@@ -1189,53 +1151,31 @@ impl Ctx<'_> {
         }
     }
 
-    /// Perspective-correct attributes and lighting at screen barycentrics `b`.
-    #[inline(never)]
-    fn shade(&self, t: &Tri, ti: usize, b: [f32; 3]) -> Vec3 {
+    /// Perspective-correct attributes at screen barycentrics `b`: normal (not normalised),
+    /// world position, textured albedo, gloss.
+    #[inline]
+    fn interp(&self, t: &Tri, ti: usize, b: [f32; 3]) -> (Vec3A, Vec3A, Vec3A, f32) {
         let p = [b[0] * t.inv_w[0], b[1] * t.inv_w[1], b[2] * t.inv_w[2]];
         let s = 1.0 / (p[0] + p[1] + p[2]);
         let p = [p[0] * s, p[1] * s, p[2] * s];
         let va = &self.vary[t.v[0] as usize];
         let vb = &self.vary[t.v[1] as usize];
         let vc = &self.vary[t.v[2] as usize];
-        let n = unit(va.normal * p[0] + vb.normal * p[1] + vc.normal * p[2]);
+        let n = va.normal * p[0] + vb.normal * p[1] + vc.normal * p[2];
+        let pos = va.pos * p[0] + vb.pos * p[1] + vc.pos * p[2];
         let mut albedo = va.color * p[0] + vb.color * p[1] + vc.color * p[2];
         if let Some(Some(tex)) = self.tex_of.get(ti) {
             let uv = va.uv * p[0] + vb.uv * p[1] + vc.uv * p[2];
             albedo *= Vec3A::from(tex.sample(uv));
         }
-        let c = match &self.lights {
-            None => albedo * (self.ambient + n.dot(self.dir).max(0.0)),
-            Some(l) => {
-                let pos = va.pos * p[0] + vb.pos * p[1] + vc.pos * p[2];
-                let gloss = va.gloss * p[0] + vb.gloss * p[1] + vc.gloss * p[2];
-                let v = unit(self.eye - pos);
-                let ndv = n.dot(v);
-                let n = if ndv < 0.0 { unit(n - v * ndv) } else { n };
-                // Wrapped diffuse softens the terminator like skin scattering.
-                let wrap = |ndl: f32| ((ndl + 0.25) * 0.8).max(0.0);
-                let mut diffuse = l.ground.lerp(l.sky, 0.5 + 0.5 * n.y);
-                diffuse += l.key * wrap(n.dot(l.key_dir));
-                diffuse += l.fill * wrap(n.dot(l.fill_dir));
-                let fr = 1.0 - n.dot(v).max(0.0);
-                let fres = fr * fr * fr;
-                diffuse += l.rim * ((n.dot(l.rim_dir).max(0.0) * 0.6 + fres * 0.5) * 0.5);
-                let mut c = albedo * diffuse;
-                if gloss > 0.0 {
-                    let h = unit(l.key_dir + v);
-                    let ex = 16.0 + 112.0 * gloss;
-                    let spec = fast_pow(n.dot(h), ex) * (0.06 + 0.5 * gloss * gloss);
-                    c += l.key * spec;
-                    // The fill's highlight only shows on glossy parts (lips, eyes).
-                    if gloss > 0.25 {
-                        let h2 = unit(l.fill_dir + v);
-                        c += l.fill * (fast_pow(n.dot(h2), ex) * 0.2 * gloss * gloss);
-                    }
-                }
-                c
-            }
-        };
-        c.into()
+        let gloss = va.gloss * p[0] + vb.gloss * p[1] + vc.gloss * p[2];
+        (n, pos, albedo, gloss)
+    }
+
+    /// Ambient + Lambert at screen barycentrics `b` (studio lights go through [`Ctx::shade8`]).
+    fn shade_lambert(&self, t: &Tri, ti: usize, b: [f32; 3]) -> Vec3 {
+        let (n, _, albedo, _) = self.interp(t, ti, b);
+        (albedo * (self.ambient + unit(n).dot(self.dir).max(0.0))).into()
     }
 }
 
@@ -1269,20 +1209,6 @@ impl From<&Lights> for LightsA {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn fast_pow_tracks_powf_over_the_specular_range() {
-        for i in 0..=1000 {
-            let x = i as f32 / 1000.0;
-            for e in [16.0f32, 40.5, 128.0] {
-                let (a, b) = (fast_pow(x, e), x.powf(e));
-                // Absolute error is what shows: the lobe is scaled by ≤ 0.6 then quantised.
-                assert!((a - b).abs() <= 1e-3 + 2e-3 * b, "x={x} e={e}: {a} vs {b}");
-            }
-        }
-        assert_eq!(fast_pow(-0.5, 16.0), 0.0);
-        assert!((fast_pow(1.0, 64.0) - 1.0).abs() < 1e-5);
-    }
 
     #[test]
     fn unit_matches_normalize() {
