@@ -68,16 +68,6 @@ impl Store {
         Ok(n <= limit as i64)
     }
 
-    /// Today's count without counting.
-    pub async fn count_of_today(&self, scope: &str, subject: &str) -> anyhow::Result<i64> {
-        Ok(sqlx::query_scalar("SELECT COALESCE((SELECT count FROM send_counts WHERE scope = ? AND subject = ? AND day = ?), 0)")
-            .bind(scope)
-            .bind(subject)
-            .bind(now() / 86_400)
-            .fetch_one(&self.pool)
-            .await?)
-    }
-
     /// The delivery for (idempotency key, recipient), created if new. Returns it and whether it
     /// was created now.
     pub async fn ensure_delivery(

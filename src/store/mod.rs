@@ -148,6 +148,9 @@ pub struct GreetingRow {
     pub recipient_name: Option<String>,
 }
 
+const GREETING_COLS: &str =
+    "id, token, message_id, character_id, format, render_id, sender_name, recipient_name";
+
 /// The database and the media directory.
 #[derive(Debug, Clone)]
 pub struct Store {
@@ -193,11 +196,6 @@ impl Store {
         self.media_dir.join(&key[..2.min(key.len())]).join(key)
     }
 
-    /// The media directory (served under `/media`).
-    pub fn media_dir(&self) -> &Path {
-        &self.media_dir
-    }
-
     /// Store bytes under their hash (idempotent).
     pub async fn put_media(&self, bytes: &[u8], mime: &str) -> anyhow::Result<String> {
         let key = format!("{}.{}", sha256_hex(bytes), ext_of(mime));
@@ -230,25 +228,26 @@ impl Store {
 
     /// Categories in order, with message counts and thumbnails.
     pub async fn categories(&self) -> anyhow::Result<Vec<Category>> {
+        self.categories_where(None).await
+    }
+
+    /// One category.
+    pub async fn category(&self, slug: &str) -> anyhow::Result<Option<Category>> {
+        Ok(self.categories_where(Some(slug)).await?.into_iter().next())
+    }
+
+    async fn categories_where(&self, slug: Option<&str>) -> anyhow::Result<Vec<Category>> {
         Ok(sqlx::query_as(
             "SELECT c.id, c.slug, c.title, c.blurb,
                     (SELECT COUNT(*) FROM messages m WHERE m.category_id = c.id) AS messages,
                     (SELECT r.gif_key FROM renders r JOIN messages m ON m.id = r.message_id
                       WHERE m.category_id = c.id AND r.format = 'thumb' AND r.state = 'done'
                       ORDER BY r.id LIMIT 1) AS thumb_key
-             FROM categories c ORDER BY c.position, c.id",
+             FROM categories c WHERE (?1 IS NULL OR c.slug = ?1) ORDER BY c.position, c.id",
         )
+        .bind(slug)
         .fetch_all(&self.pool)
         .await?)
-    }
-
-    /// One category.
-    pub async fn category(&self, slug: &str) -> anyhow::Result<Option<Category>> {
-        Ok(self
-            .categories()
-            .await?
-            .into_iter()
-            .find(|c| c.slug == slug))
     }
 
     /// Languages that have messages.
@@ -291,23 +290,24 @@ impl Store {
 
     /// The gallery.
     pub async fn characters(&self) -> anyhow::Result<Vec<CharacterRow>> {
-        Ok(sqlx::query_as(
-            "SELECT c.id, c.slug, c.name, c.version, c.triangles,
-                    COALESCE(c.poster_key, (SELECT r.poster_key FROM renders r WHERE r.character_id = c.id
-                      AND r.format = 'thumb' AND r.state = 'done' ORDER BY r.id LIMIT 1)) AS poster_key
-             FROM characters c ORDER BY c.id",
-        )
-        .fetch_all(&self.pool)
-        .await?)
+        self.characters_where(None).await
     }
 
     /// One character.
     pub async fn character(&self, id: i64) -> anyhow::Result<Option<CharacterRow>> {
+        Ok(self.characters_where(Some(id)).await?.into_iter().next())
+    }
+
+    /// Characters with their portrait: the stored one, else the first finished thumbnail.
+    async fn characters_where(&self, id: Option<i64>) -> anyhow::Result<Vec<CharacterRow>> {
         Ok(sqlx::query_as(
-            "SELECT id, slug, name, version, triangles, poster_key FROM characters WHERE id = ?",
+            "SELECT c.id, c.slug, c.name, c.version, c.triangles,
+                    COALESCE(c.poster_key, (SELECT r.poster_key FROM renders r WHERE r.character_id = c.id
+                      AND r.format = 'thumb' AND r.state = 'done' ORDER BY r.id LIMIT 1)) AS poster_key
+             FROM characters c WHERE (?1 IS NULL OR c.id = ?1) ORDER BY c.id",
         )
         .bind(id)
-        .fetch_optional(&self.pool)
+        .fetch_all(&self.pool)
         .await?)
     }
 
@@ -462,18 +462,22 @@ impl Store {
 
     /// A greeting by id.
     pub async fn greeting(&self, id: &str) -> anyhow::Result<Option<GreetingRow>> {
-        Ok(sqlx::query_as("SELECT id, token, message_id, character_id, format, render_id, sender_name, recipient_name FROM greetings WHERE id = ?")
-            .bind(id)
-            .fetch_optional(&self.pool)
-            .await?)
+        Ok(sqlx::query_as(&format!(
+            "SELECT {GREETING_COLS} FROM greetings WHERE id = ?"
+        ))
+        .bind(id)
+        .fetch_optional(&self.pool)
+        .await?)
     }
 
     /// A greeting by share token.
     pub async fn greeting_by_token(&self, token: &str) -> anyhow::Result<Option<GreetingRow>> {
-        Ok(sqlx::query_as("SELECT id, token, message_id, character_id, format, render_id, sender_name, recipient_name FROM greetings WHERE token = ?")
-            .bind(token)
-            .fetch_optional(&self.pool)
-            .await?)
+        Ok(sqlx::query_as(&format!(
+            "SELECT {GREETING_COLS} FROM greetings WHERE token = ?"
+        ))
+        .bind(token)
+        .fetch_optional(&self.pool)
+        .await?)
     }
 
     /// A render by id.
@@ -569,16 +573,6 @@ impl Store {
             .await?
             .rows_affected()
             == 1)
-    }
-
-    /// Set a character's portrait.
-    pub async fn set_character_poster(&self, id: i64, key: &str) -> anyhow::Result<()> {
-        sqlx::query("UPDATE characters SET poster_key = ? WHERE id = ?")
-            .bind(key)
-            .bind(id)
-            .execute(&self.pool)
-            .await?;
-        Ok(())
     }
 }
 

@@ -285,6 +285,20 @@ struct CreateReq {
     recipient_name: Option<String>,
 }
 
+/// A JSON body, or the API's answer for a bad one: 422 for well-formed JSON of the wrong
+/// shape, 415 without the JSON content type, 413 too large, 400 otherwise.
+fn json_body<T>(body: Result<Json<T>, JsonRejection>) -> Result<T, AppError> {
+    body.map(|Json(t)| t).map_err(|e| {
+        let status = match e {
+            JsonRejection::JsonDataError(_) => StatusCode::UNPROCESSABLE_ENTITY,
+            JsonRejection::MissingJsonContentType(_) => StatusCode::UNSUPPORTED_MEDIA_TYPE,
+            _ if e.status() == StatusCode::PAYLOAD_TOO_LARGE => StatusCode::PAYLOAD_TOO_LARGE,
+            _ => StatusCode::BAD_REQUEST,
+        };
+        AppError::new(status, e.body_text())
+    })
+}
+
 fn clean_name(n: Option<String>, field: &str) -> Result<Option<String>, AppError> {
     let Some(n) = n else { return Ok(None) };
     let t: String = n.trim().chars().filter(|c| !c.is_control()).collect();
@@ -294,7 +308,7 @@ fn clean_name(n: Option<String>, field: &str) -> Result<Option<String>, AppError
     if t.chars().count() > 60 {
         return Err(AppError::new(
             StatusCode::UNPROCESSABLE_ENTITY,
-            format!("{field} is longer than 60 characters"),
+            format!("{field}: at most 60 characters"),
         ));
     }
     Ok(Some(t))
@@ -509,16 +523,7 @@ async fn send(
         }
     }
     rcpts.dedup();
-    let from_name: String = req
-        .from_name
-        .unwrap_or_default()
-        .trim()
-        .chars()
-        .filter(|c| !c.is_control())
-        .collect();
-    if from_name.chars().count() > 60 {
-        return Err(bad("from_name: at most 60 characters".into()));
-    }
+    let from_name = clean_name(req.from_name, "from_name")?.unwrap_or_default();
     let note: String = req
         .note
         .unwrap_or_default()
@@ -631,14 +636,7 @@ async fn api_send(
     headers: axum::http::HeaderMap,
     body: Result<Json<SendReq>, JsonRejection>,
 ) -> ApiResult<(StatusCode, Json<serde_json::Value>)> {
-    let Json(mut req) = body.map_err(|e| {
-        let status = match e {
-            JsonRejection::JsonDataError(_) => StatusCode::UNPROCESSABLE_ENTITY,
-            _ if e.status() == StatusCode::PAYLOAD_TOO_LARGE => StatusCode::PAYLOAD_TOO_LARGE,
-            _ => StatusCode::BAD_REQUEST,
-        };
-        AppError::new(status, e.body_text())
-    })?;
+    let mut req = json_body(body)?;
     if let Some(k) = headers.get("idempotency-key").and_then(|v| v.to_str().ok()) {
         req.idempotency_key = Some(k.to_string());
     }
@@ -905,15 +903,7 @@ async fn api_create(
     ConnectInfo(addr): ConnectInfo<SocketAddr>,
     body: Result<Json<CreateReq>, JsonRejection>,
 ) -> ApiResult<(StatusCode, Json<Created>)> {
-    let Json(req) = body.map_err(|e| {
-        let status = match e {
-            JsonRejection::JsonDataError(_) => StatusCode::UNPROCESSABLE_ENTITY,
-            JsonRejection::MissingJsonContentType(_) => StatusCode::UNSUPPORTED_MEDIA_TYPE,
-            _ if e.status() == StatusCode::PAYLOAD_TOO_LARGE => StatusCode::PAYLOAD_TOO_LARGE,
-            _ => StatusCode::BAD_REQUEST,
-        };
-        AppError::new(status, e.body_text())
-    })?;
+    let req = json_body(body)?;
     let (g, _) = create(&s, addr.ip(), req).await?;
     Ok((
         StatusCode::ACCEPTED,

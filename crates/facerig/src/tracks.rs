@@ -4,7 +4,7 @@
 //! tracks). [`Performance`] samples all of it, plus "life" (blinks, head motion, gaze), at any
 //! time; [`compose`] turns one sample into a [`FacePose`] for a given head (spec §10).
 
-use crate::expression::Expression;
+use crate::expression::{blend, Expression};
 use crate::lipmap::{lip_weights, target_delta, LipGains, MouthFrame};
 use crate::muscles::MuscleWeights;
 use crate::rig::FacePose;
@@ -388,40 +388,33 @@ impl ExpressionTrack {
                 )
             }
             ExpressionTrack::Keys { keys } => {
-                let mix = |k: &ExpressionKey, s: f64, acc: &mut (MuscleWeights, f64, f64)| {
-                    for (name, v) in &k.mix {
-                        if let Ok(e) = name.parse::<Expression>() {
-                            let tb = e.table();
-                            acc.0.add_scaled(&tb.weights, s * v);
-                            acc.1 += s * v * tb.jaw;
-                            acc.2 += s * v * tb.lids;
+                // The keys around t with their shares, mixed by `expression::blend`.
+                let mut parts: Vec<(Expression, f64)> = Vec::new();
+                let mut take = |k: &ExpressionKey, s: f64| {
+                    parts.extend(k.mix.iter().filter_map(|(name, v)| {
+                        name.parse::<Expression>().ok().map(|e| (e, s * v))
+                    }));
+                };
+                if let Some(first) = keys.first().filter(|k| t <= k.t) {
+                    take(first, 1.0);
+                } else if let Some(i) = keys.iter().rposition(|k| k.t <= t) {
+                    let a = &keys[i];
+                    match keys.get(i + 1) {
+                        None => take(a, 1.0),
+                        Some(b) => {
+                            let u = ((t - a.t) / (b.t - a.t).max(1e-9)).clamp(0.0, 1.0);
+                            let s = match a.ease {
+                                Ease::Linear => u,
+                                Ease::Smooth => u * u * (3.0 - 2.0 * u),
+                                Ease::Hold => 0.0,
+                            };
+                            take(a, 1.0 - s);
+                            take(b, s);
                         }
                     }
-                };
-                let mut acc = (MuscleWeights::ZERO, 0.0, 0.0);
-                let Some(first) = keys.first() else {
-                    return acc;
-                };
-                if t <= first.t {
-                    mix(first, 1.0, &mut acc);
-                    return acc;
                 }
-                let i = keys.iter().rposition(|k| k.t <= t).unwrap_or(0);
-                let a = &keys[i];
-                match keys.get(i + 1) {
-                    None => mix(a, 1.0, &mut acc),
-                    Some(b) => {
-                        let u = ((t - a.t) / (b.t - a.t).max(1e-9)).clamp(0.0, 1.0);
-                        let s = match a.ease {
-                            Ease::Linear => u,
-                            Ease::Smooth => u * u * (3.0 - 2.0 * u),
-                            Ease::Hold => 0.0,
-                        };
-                        mix(a, 1.0 - s, &mut acc);
-                        mix(b, s, &mut acc);
-                    }
-                }
-                acc
+                let e = blend(&parts);
+                (e.weights, e.jaw, e.lids)
             }
         }
     }
