@@ -1,6 +1,9 @@
 //! The pages in a real browser: headless Chromium (Debian `chromium`, installed by `.ci/run`)
 //! renders them; we look at the screenshots' pixels and at the DOM after scripts ran.
 
+mod common;
+
+use common::{colours, create, json, message_id, wait_done};
 use facegreet::config::Config;
 use std::process::Command;
 use std::time::{Duration, Instant};
@@ -64,14 +67,7 @@ async fn pages_render_in_a_browser_and_the_preview_shows_the_movie() {
     let c = reqwest::Client::new();
     let t = Instant::now();
     loop {
-        let h: serde_json::Value = c
-            .get(format!("{base}/healthz"))
-            .send()
-            .await
-            .unwrap()
-            .json()
-            .await
-            .unwrap();
+        let (_, h) = json(&c, &format!("{base}/healthz")).await;
         if h["renders_pending"] == 0 || t.elapsed() > Duration::from_secs(60) {
             break;
         }
@@ -92,55 +88,20 @@ async fn pages_render_in_a_browser_and_the_preview_shows_the_movie() {
         let f = facegreet::png_io::read(&shot).unwrap();
         assert_eq!((f.width, f.height), (w, h));
         // A real page: many distinct colours (faces, text), not a blank or error screen.
-        let mut colours: Vec<u32> = f
-            .rgba
-            .chunks(4)
-            .map(|p| u32::from_le_bytes([p[0], p[1], p[2], 0]))
-            .collect();
-        colours.sort_unstable();
-        colours.dedup();
-        assert!(
-            colours.len() > 500,
-            "{w}px home page has {} colours",
-            colours.len()
-        );
+        let n = colours(&f);
+        assert!(n > 500, "{w}px home page has {n} colours");
     }
     // A finished greeting's preview in the browser: the video element with its poster.
-    let msgs: serde_json::Value = c
-        .get(format!("{base}/api/v1/messages?category=festive&lang=en"))
-        .send()
-        .await
-        .unwrap()
-        .json()
-        .await
-        .unwrap();
-    let mid = msgs["messages"][0]["id"].as_i64().unwrap();
-    let v: serde_json::Value = c
-        .post(format!("{base}/api/v1/greetings"))
-        .json(&serde_json::json!({"message_id": mid, "character_id": 1, "format": "mobile"}))
-        .send()
-        .await
-        .unwrap()
-        .json()
-        .await
-        .unwrap();
+    let mid = message_id(&c, &base, "festive", "en").await;
+    let (_, v) = create(
+        &c,
+        &base,
+        serde_json::json!({"message_id": mid, "character_id": 1, "format": "mobile"}),
+    )
+    .await;
     let id = v["id"].as_str().unwrap().to_string();
-    let t = Instant::now();
-    loop {
-        let s: serde_json::Value = c
-            .get(v["status_url"].as_str().unwrap())
-            .send()
-            .await
-            .unwrap()
-            .json()
-            .await
-            .unwrap();
-        if s["state"] == "done" {
-            break;
-        }
-        assert!(t.elapsed() < Duration::from_secs(120), "{s}");
-        tokio::time::sleep(Duration::from_millis(300)).await;
-    }
+    let done = wait_done(&c, v["status_url"].as_str().unwrap(), 120).await;
+    assert_eq!(done["state"], "done", "{done}");
     let url = format!("{base}/greetings/{id}");
     let dom = tokio::task::spawn_blocking(move || browse(bin, &["--dump-dom"], &url))
         .await

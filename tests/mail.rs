@@ -1,6 +1,9 @@
 //! Email against a real SMTP server on loopback (aiosmtpd, `tests/smtp_server.py`), parsed with
 //! a real MIME parser (mail-parser), the attachment decoded with ffprobe.
 
+mod common;
+
+use common::{colours, json, post, text};
 use facegreet::config::Config;
 use facegreet::mail::MailConfig;
 use facegreet::serve::{start, Running};
@@ -94,18 +97,8 @@ async fn server(dir: &Path, mail: MailConfig) -> (Running, String) {
     (r, base)
 }
 
-async fn post(c: &reqwest::Client, url: &str, body: Value, key: Option<&str>) -> (u16, Value) {
-    let mut r = c.post(url).json(&body);
-    if let Some(k) = key {
-        r = r.header("Idempotency-Key", k);
-    }
-    let r = r.send().await.unwrap();
-    let s = r.status().as_u16();
-    (s, r.json().await.unwrap())
-}
-
 async fn get(c: &reqwest::Client, url: &str) -> Value {
-    c.get(url).send().await.unwrap().json().await.unwrap()
+    json(c, url).await.1
 }
 
 /// A mobile greeting of the Cantonese birthday message; returns (greeting id, status url).
@@ -265,11 +258,8 @@ async fn a_greeting_arrives_as_a_proper_mail_with_poster_link_and_attachment() {
             .output()
             .unwrap();
         let f = facegreet::png_io::read(&shot).unwrap();
-        let mut colours: Vec<[u8; 3]> = f.rgba.chunks(4).map(|p| [p[0], p[1], p[2]]).collect();
-        colours.sort_unstable();
-        colours.dedup();
         assert!(
-            colours.len() > 300,
+            colours(&f) > 300,
             "the mail renders as a picture, not a log line"
         );
         if let Ok(keep) = std::env::var("FACEGREET_KEEP_MAIL") {
@@ -383,14 +373,7 @@ async fn limits_answer_429_and_survive_a_restart_and_bad_input_is_explained() {
         tokio::time::sleep(Duration::from_millis(200)).await;
     }
     // The preview page says so, and has a CSRF-protected form.
-    let page = c
-        .get(format!("{base}/greetings/{gid}"))
-        .send()
-        .await
-        .unwrap()
-        .text()
-        .await
-        .unwrap();
+    let page = text(&c, &format!("{base}/greetings/{gid}")).await;
     assert!(page.contains("data/outbox/") && page.contains("name=\"csrf\""));
     let forged = c
         .post(format!("{base}/greetings/{gid}/send"))

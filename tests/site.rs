@@ -1,6 +1,9 @@
 //! The greeting site, started for real on an ephemeral port with a temporary data directory
 //! (SQLite file inside), walked through its pages and JSON API.
 
+mod common;
+
+use common::{client, create, json, message_id, text, wait_done};
 use facegreet::config::Config;
 use facegreet::serve::{start, Running};
 use serde_json::Value;
@@ -20,55 +23,6 @@ async fn server(dir: &std::path::Path, workers: usize, per_minute: u32) -> (Runn
     let r = start(cfg).await.expect("server starts");
     let base = format!("http://{}", r.addr);
     (r, base)
-}
-
-fn client() -> reqwest::Client {
-    reqwest::Client::builder()
-        .redirect(reqwest::redirect::Policy::none())
-        .build()
-        .unwrap()
-}
-
-async fn json(c: &reqwest::Client, url: &str) -> (u16, Value) {
-    let r = c.get(url).send().await.unwrap();
-    let s = r.status().as_u16();
-    (s, r.json().await.unwrap())
-}
-
-async fn create(c: &reqwest::Client, base: &str, body: Value) -> (u16, Value) {
-    let r = c
-        .post(format!("{base}/api/v1/greetings"))
-        .json(&body)
-        .send()
-        .await
-        .unwrap();
-    let s = r.status().as_u16();
-    (s, r.json().await.unwrap())
-}
-
-async fn wait_done(c: &reqwest::Client, url: &str, secs: u64) -> Value {
-    let t = Instant::now();
-    loop {
-        let (s, v) = json(c, url).await;
-        assert_eq!(s, 200, "{v}");
-        if v["state"] == "done" || v["state"] == "failed" {
-            return v;
-        }
-        assert!(
-            t.elapsed() < Duration::from_secs(secs),
-            "not done after {secs} s: {v}"
-        );
-        tokio::time::sleep(Duration::from_millis(200)).await;
-    }
-}
-
-async fn message_id(c: &reqwest::Client, base: &str, category: &str, lang: &str) -> i64 {
-    let (_, v) = json(
-        c,
-        &format!("{base}/api/v1/messages?category={category}&lang={lang}"),
-    )
-    .await;
-    v["messages"][0]["id"].as_i64().expect("a message")
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
@@ -111,36 +65,15 @@ async fn the_catalogue_is_browsable_as_pages_and_json() {
     let (_, ch) = json(&c, &format!("{base}/api/v1/characters")).await;
     assert_eq!(ch["characters"].as_array().unwrap().len(), 3);
 
-    let page = c
-        .get(format!("{base}/"))
-        .send()
-        .await
-        .unwrap()
-        .text()
-        .await
-        .unwrap();
+    let page = text(&c, &format!("{base}/")).await;
     assert!(page.contains("Get well") && page.contains("/categories/congratulations"));
-    let cat = c
-        .get(format!("{base}/categories/new-year?lang=cmn"))
-        .send()
-        .await
-        .unwrap()
-        .text()
-        .await
-        .unwrap();
+    let cat = text(&c, &format!("{base}/categories/new-year?lang=cmn")).await;
     assert!(
         cat.contains("新年快乐") && !cat.contains("Happy New Year"),
         "{cat}"
     );
     let id = message_id(&c, &base, "thanks", "fr").await;
-    let new = c
-        .get(format!("{base}/greetings/new?message={id}"))
-        .send()
-        .await
-        .unwrap()
-        .text()
-        .await
-        .unwrap();
+    let new = text(&c, &format!("{base}/greetings/new?message={id}")).await;
     assert!(
         new.contains("Merci")
             && new.contains("name=\"character_id\"")
@@ -170,14 +103,7 @@ async fn the_catalogue_is_browsable_as_pages_and_json() {
         )
         .await
         .unwrap();
-    let page = c
-        .get(format!("{base}/categories/love"))
-        .send()
-        .await
-        .unwrap()
-        .text()
-        .await
-        .unwrap();
+    let page = text(&c, &format!("{base}/categories/love")).await;
     assert!(
         page.contains("&#60;script&#62;alert(1)") && !page.contains("<script>alert"),
         "{page}"
@@ -226,7 +152,7 @@ async fn a_greeting_renders_shares_and_is_served_with_ranges_and_cache() {
     let head = r.bytes().await.unwrap();
     assert_eq!(&head[4..8], b"ftyp");
     // The recipient's page: the movie and the text, nothing else.
-    let page = c.get(&share).send().await.unwrap().text().await.unwrap();
+    let page = text(&c, &share).await;
     assert!(page.contains("<video"), "{page}");
     assert!(
         page.contains("Je t&#39;aime") || page.contains("Je t&#x27;aime"),
@@ -249,14 +175,11 @@ async fn a_greeting_renders_shares_and_is_served_with_ranges_and_cache() {
     assert_eq!(again["media"]["mp4"], done["media"]["mp4"]);
     assert_ne!(v2["share_url"], v["share_url"]);
     // The preview page has the player, downloads and the share link.
-    let preview = c
-        .get(format!("{base}/greetings/{}", v["id"].as_str().unwrap()))
-        .send()
-        .await
-        .unwrap()
-        .text()
-        .await
-        .unwrap();
+    let preview = text(
+        &c,
+        &format!("{base}/greetings/{}", v["id"].as_str().unwrap()),
+    )
+    .await;
     assert!(preview.contains("<video") && preview.contains(&share) && preview.contains("download"));
     // Retrying a finished render is a conflict.
     let r = c.post(format!("{status}/retry")).send().await.unwrap();

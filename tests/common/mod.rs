@@ -1,0 +1,81 @@
+//! Helpers shared by the integration tests that talk to a running server.
+#![allow(dead_code)]
+
+use serde_json::Value;
+use std::time::{Duration, Instant};
+
+pub(crate) fn client() -> reqwest::Client {
+    reqwest::Client::builder()
+        .redirect(reqwest::redirect::Policy::none())
+        .build()
+        .unwrap()
+}
+
+pub(crate) async fn json(c: &reqwest::Client, url: &str) -> (u16, Value) {
+    let r = c.get(url).send().await.unwrap();
+    let s = r.status().as_u16();
+    (s, r.json().await.unwrap())
+}
+
+/// POST JSON (with an optional `Idempotency-Key`); status and JSON answer.
+pub(crate) async fn post(
+    c: &reqwest::Client,
+    url: &str,
+    body: Value,
+    key: Option<&str>,
+) -> (u16, Value) {
+    let mut r = c.post(url).json(&body);
+    if let Some(k) = key {
+        r = r.header("Idempotency-Key", k);
+    }
+    let r = r.send().await.unwrap();
+    let s = r.status().as_u16();
+    (s, r.json().await.unwrap())
+}
+
+/// Create a greeting through the API.
+pub(crate) async fn create(c: &reqwest::Client, base: &str, body: Value) -> (u16, Value) {
+    post(c, &format!("{base}/api/v1/greetings"), body, None).await
+}
+
+/// A page's HTML.
+pub(crate) async fn text(c: &reqwest::Client, url: &str) -> String {
+    c.get(url).send().await.unwrap().text().await.unwrap()
+}
+
+/// Distinct colours in a picture: a rendered page or mail is hundreds, a blank one a few.
+pub(crate) fn colours(f: &raster::Frame) -> usize {
+    let mut v: Vec<u32> = f
+        .rgba
+        .chunks(4)
+        .map(|p| u32::from_le_bytes([p[0], p[1], p[2], 0]))
+        .collect();
+    v.sort_unstable();
+    v.dedup();
+    v.len()
+}
+
+pub(crate) async fn wait_done(c: &reqwest::Client, url: &str, secs: u64) -> Value {
+    let t = Instant::now();
+    loop {
+        let (s, v) = json(c, url).await;
+        assert_eq!(s, 200, "{v}");
+        if v["state"] == "done" || v["state"] == "failed" {
+            return v;
+        }
+        assert!(
+            t.elapsed() < Duration::from_secs(secs),
+            "not done after {secs} s: {v}"
+        );
+        tokio::time::sleep(Duration::from_millis(200)).await;
+    }
+}
+
+pub(crate) async fn message_id(c: &reqwest::Client, base: &str, category: &str, lang: &str) -> i64 {
+    let (_, v) = json(
+        c,
+        &format!("{base}/api/v1/messages?category={category}&lang={lang}"),
+    )
+    .await;
+    v["messages"][0]["id"].as_i64().expect("a message")
+}
