@@ -2,9 +2,10 @@
 
 use anyhow::{bail, Context};
 use facerig::characters;
-use facerig::{Landmarks, Mesh, Rig};
+use facerig::{Expression, ExpressionSpec, FacePose, Landmarks, Mesh, Rig};
 use glam::Vec3;
 use std::path::PathBuf;
+use std::sync::OnceLock;
 
 /// A head ready to animate.
 pub struct Head {
@@ -18,6 +19,68 @@ pub struct Head {
     pub landmarks: Landmarks,
     /// The rig placed on it.
     pub rig: Rig,
+    /// Index buffers of the levels of detail, built when first asked for.
+    lods: [OnceLock<Vec<u32>>; LOD_LEVELS.len()],
+}
+
+/// Levels of detail: (frames at least this many pixels tall, share of the triangles kept).
+/// Chosen so a visible triangle covers roughly 8–10 pixels at each size; measured in
+/// BENCHMARKS.md ("Levels of detail").
+const LOD_LEVELS: [(usize, f32); 3] = [(720, 1.0), (400, LOD_PC), (0, LOD_SMALL)];
+const LOD_PC: f32 = 0.40;
+const LOD_SMALL: f32 = 0.15;
+
+impl Head {
+    /// The triangles to draw for a `height`-pixel-tall picture: the full mesh for large
+    /// pictures, a simplified index buffer over the same vertices for smaller ones.
+    pub fn indices_for(&self, height: usize) -> &[u32] {
+        let Some(level) = LOD_LEVELS.iter().position(|(h, _)| height >= *h) else {
+            return &self.mesh.indices;
+        };
+        let share = LOD_LEVELS[level].1;
+        if share >= 1.0 {
+            return &self.mesh.indices;
+        }
+        self.lods[level].get_or_init(|| {
+            let target = (self.mesh.triangle_count() as f32 * share) as usize;
+            let posed = self.extreme_poses();
+            facerig::lod::simplify(&self.mesh, &posed, target)
+                .unwrap_or_else(|_| self.mesh.indices.clone())
+        })
+    }
+
+    /// The mesh in the six expressions, with the jaw open and with the eyes shut: the
+    /// simplifier keeps what moves differently.
+    fn extreme_poses(&self) -> Vec<Vec<Vec3>> {
+        let mut poses: Vec<FacePose> = Expression::ALL
+            .iter()
+            .filter(|e| **e != Expression::Neutral)
+            .map(|&e| {
+                crate::studio::expression_pose(ExpressionSpec {
+                    expression: e,
+                    intensity: 1.0,
+                })
+            })
+            .collect();
+        poses.push(FacePose {
+            jaw: 1.0,
+            ..FacePose::default()
+        });
+        poses.push(FacePose {
+            blink: 1.0,
+            ..FacePose::default()
+        });
+        poses.truncate(facerig::lod::MAX_POSES);
+        let mut disp = Vec::new();
+        poses
+            .iter()
+            .map(|p| {
+                let mut out = Vec::new();
+                self.rig.deform(p, &mut disp, &mut out);
+                out
+            })
+            .collect()
+    }
 }
 
 /// The scanned head's id.
@@ -82,5 +145,6 @@ pub fn load(id: &str) -> anyhow::Result<Head> {
         mesh,
         landmarks,
         rig,
+        lods: Default::default(),
     })
 }

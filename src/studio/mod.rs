@@ -22,6 +22,8 @@ pub struct HeadMotion {
 pub struct Studio<'a> {
     head: &'a Head,
     renderer: Renderer,
+    /// The level of detail drawn (indices into the full, deformed vertex array).
+    indices: &'a [u32],
     camera: Camera,
     pivot: Vec3,
     background: Background,
@@ -62,6 +64,7 @@ impl<'a> Studio<'a> {
         let pivot = Vec3::new(ears.x, bottom.y, ears.z);
         Ok(Self {
             head,
+            indices: head.indices_for(height),
             renderer,
             camera,
             pivot,
@@ -102,7 +105,7 @@ impl<'a> Studio<'a> {
             gloss: Some(&m.gloss),
             uvs: None,
             texture: None,
-            indices: &m.indices,
+            indices: self.indices,
             model,
         };
         self.renderer.render_into(

@@ -10,6 +10,7 @@ pub mod landmarks;
 pub mod linear;
 pub mod lipmap;
 pub mod lips;
+pub mod lod;
 pub mod mesh;
 pub mod muscles;
 pub mod optim;

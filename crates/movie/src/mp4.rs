@@ -27,13 +27,23 @@ pub struct Mp4Stats {
     pub mux: Duration,
 }
 
+/// The voice's AAC: encoded on its own thread while the first frames render (it used to hold
+/// up the start of every movie by 7–13 ms), then ready.
+enum Aac {
+    Pending(std::thread::JoinHandle<Result<AacUnits, MovieError>>),
+    Ready(Vec<Vec<u8>>),
+}
+
+/// Access units, and the time encoding them took.
+type AacUnits = (Vec<Vec<u8>>, Duration);
+
 /// Streams RGBA frames into an MP4 with the voice.
 pub struct Mp4Writer<W: Write> {
     enc: Encoder,
     mux: Muxer<W>,
     yuv: YUVBuffer,
     profile: VideoProfile,
-    aac: Vec<Vec<u8>>,
+    aac: Aac,
     aac_rate: u32,
     next_audio: usize,
     bitstream: Vec<u8>,
@@ -43,10 +53,13 @@ pub struct Mp4Writer<W: Write> {
 impl<W: Write> Mp4Writer<W> {
     /// Start a movie. The voice is encoded up front (it is small); frames follow.
     pub fn new(out: W, profile: VideoProfile, voice: &Voice) -> Result<Self, MovieError> {
-        let t = Instant::now();
         let voice = voice.aac_ready();
-        let aac = encode_aac(&voice, profile.audio_bps)?;
-        let audio = t.elapsed();
+        let rate = voice.rate;
+        let bps = profile.audio_bps;
+        let aac = Aac::Pending(std::thread::spawn(move || {
+            let t = Instant::now();
+            encode_aac(&voice, bps).map(|a| (a, t.elapsed()))
+        }));
         let config = EncoderConfig::new()
             .bitrate(BitRate::from_bps(profile.video_bps))
             .max_frame_rate(FrameRate::from_hz(profile.fps as f32))
@@ -66,7 +79,7 @@ impl<W: Write> Mp4Writer<W> {
                 profile.height as u32,
                 profile.fps as f64,
             )
-            .audio(AudioCodec::Aac(AacProfile::Lc), voice.rate, 1)
+            .audio(AudioCodec::Aac(AacProfile::Lc), rate, 1)
             .with_fast_start(true)
             .build()
             .map_err(|e| MovieError::Mux(e.to_string()))?;
@@ -76,13 +89,10 @@ impl<W: Write> Mp4Writer<W> {
             yuv: YUVBuffer::new(profile.width, profile.height),
             profile,
             aac,
-            aac_rate: voice.rate,
+            aac_rate: rate,
             next_audio: 0,
             bitstream: Vec::new(),
-            stats: Mp4Stats {
-                audio,
-                ..Mp4Stats::default()
-            },
+            stats: Mp4Stats::default(),
         })
     }
 
@@ -117,13 +127,25 @@ impl<W: Write> Mp4Writer<W> {
     }
 
     fn write_audio(&mut self, until: f64) -> Result<(), MovieError> {
-        while self.next_audio < self.aac.len() {
+        if let Aac::Pending(_) = self.aac {
+            if let Aac::Pending(job) = std::mem::replace(&mut self.aac, Aac::Ready(Vec::new())) {
+                let (units, took) = job
+                    .join()
+                    .map_err(|_| MovieError::Aac("the AAC encoder thread panicked".into()))??;
+                self.stats.audio = took;
+                self.aac = Aac::Ready(units);
+            }
+        }
+        let Aac::Ready(aac) = &self.aac else {
+            return Ok(());
+        };
+        while self.next_audio < aac.len() {
             let pts = self.next_audio as f64 * 1024.0 / self.aac_rate as f64;
             if pts >= until {
                 break;
             }
             self.mux
-                .write_audio(pts, &self.aac[self.next_audio])
+                .write_audio(pts, &aac[self.next_audio])
                 .map_err(|e| MovieError::Mux(e.to_string()))?;
             self.next_audio += 1;
             self.stats.audio_frames += 1;

@@ -12,6 +12,9 @@ const STRIP: usize = 16;
 /// 4× rotated-grid sample offsets inside a pixel (in 1/256 px).
 const MSAA4: [(i64, i64); 4] = [(96, 32), (224, 96), (32, 160), (160, 224)];
 const CENTRE: (i64, i64) = (128, 128);
+/// Triangles at most this many sub-pixels across (64 px) take the i32x4 coverage path: edge
+/// values within their box stay below 2·(65·256)² < 2³¹.
+const SMALL_TRI: i64 = 64 * SUB;
 
 /// Rendering refused.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
@@ -178,6 +181,10 @@ pub struct Renderer {
     threads: usize,
     /// Whether back faces are removed.
     pub cull_back: bool,
+    /// The i32x4 path for small triangles (off only in tests, to compare with the general one).
+    small_tris: bool,
+    /// Per-vertex lighting of matte surfaces (off only in tests, to compare with per pixel).
+    matte_per_vertex: bool,
     buffers: Mutex<Buffers>,
 }
 
@@ -198,6 +205,8 @@ struct Buffers {
     tris: Vec<Tri>,
     bins: Vec<Vec<u32>>,
     strips: Vec<Scratch>,
+    lit_list: Vec<u32>,
+    lit_mark: Vec<bool>,
 }
 
 /// A triangle ready for rasterization.
@@ -210,6 +219,8 @@ struct Tri {
     inv_w: [f32; 3],
     // Attribute slots into the vertex arrays.
     v: [u32; 3],
+    /// Lit per vertex (matte, untextured, studio lights): pixels interpolate `Varying::lit`.
+    matte: bool,
     minx: i32,
     maxx: i32,
     miny: i32,
@@ -225,7 +236,15 @@ struct Varying {
     color: Vec3A,
     gloss: f32,
     uv: Vec2,
+    /// Studio-lit colour at the vertex (matte surfaces only).
+    lit: Vec3A,
 }
+
+/// Surfaces with all vertex gloss below this are lit per vertex (Gouraud): their highlight is
+/// broad and faint (skin 0.08, hair 0.02), and a 640x480 face has triangles of ~8 px, so the
+/// difference is below one 8-bit level almost everywhere, at a third of the shading cost.
+/// Lips, eyes and teeth (0.45–1.0) keep per-pixel highlights.
+const MATTE_GLOSS: f32 = 0.2;
 
 /// `v / |v|` (or zero) with an inverse square root by bit trick and two Newton steps (relative
 /// error < 5e-6), cheaper than sqrt + divide.
@@ -291,6 +310,8 @@ impl Renderer {
             samples,
             threads: threads.max(1),
             cull_back: true,
+            small_tris: true,
+            matte_per_vertex: true,
             buffers: Mutex::default(),
         })
     }
@@ -344,6 +365,8 @@ impl Renderer {
             tris,
             bins,
             strips: scratch,
+            lit_list,
+            lit_mark,
         } = guard.as_deref_mut().unwrap_or(&mut local);
         vary.clear();
         clip.clear();
@@ -352,6 +375,11 @@ impl Renderer {
         let (wf, hf) = (self.width as f32, self.height as f32);
         let mut stats = RenderStats::default();
         let textured = meshes.iter().any(|m| m.texture.is_some());
+        let lights: Option<LightsA> = match shading {
+            Shading::Studio(l) => Some(l.into()),
+            Shading::Lambert { .. } => None,
+        };
+        let eye: Vec3A = camera.eye.into();
         let mut tex_of: Vec<Option<&Texture>> = Vec::new();
         for m in meshes {
             let n = m.positions.len();
@@ -374,6 +402,8 @@ impl Renderer {
                 return Err(RenderError::BadIndex(bad, n));
             }
             let base = vary.len();
+            // Studio-lit, untextured meshes light their matte parts per vertex.
+            let matte = self.matte_per_vertex && lights.is_some() && m.texture.is_none();
             let vp = camera.proj * camera.view * m.model;
             let nm = Mat3::from_mat4(m.model).inverse().transpose();
             clip.resize(base + n, Vec4::ZERO);
@@ -399,6 +429,7 @@ impl Renderer {
                         color: m.colors[i].into(),
                         gloss: m.gloss.map_or(0.0, |g| g[i]),
                         uv: m.uvs.map_or(Vec2::ZERO, |u| u[i]),
+                        lit: Vec3A::ZERO,
                     };
                 }
             };
@@ -426,14 +457,15 @@ impl Renderer {
             let base = base as u32;
             let results: Vec<(Vec<Tri>, Vec<[u32; 3]>, RenderStats)> = if m.indices.len() <= tchunk
             {
-                vec![self.setup(m.indices, base, clip, scr)]
+                vec![self.setup(m.indices, base, clip, scr, matte.then_some(&vary[..]))]
             } else {
                 let (clip, scr) = (&*clip, &*scr);
+                let mv = matte.then_some(&vary[..]);
                 std::thread::scope(|sc| {
                     let hs: Vec<_> = m
                         .indices
                         .chunks(tchunk)
-                        .map(|ix| sc.spawn(move || self.setup(ix, base, clip, scr)))
+                        .map(|ix| sc.spawn(move || self.setup(ix, base, clip, scr, mv)))
                         .collect();
                     hs.into_iter()
                         .map(|h| h.join().unwrap_or_else(|e| std::panic::resume_unwind(e)))
@@ -447,13 +479,37 @@ impl Renderer {
                 stats.submitted += st.submitted;
                 stats.culled += st.culled;
             }
-            self.clip_near(&pending, clip, scr, vary, tris, &mut stats);
+            self.clip_near(&pending, clip, scr, vary, matte, tris, &mut stats);
             if textured {
                 tex_of.resize(first_tri, None);
                 tex_of.resize(tris.len(), m.texture);
             }
         }
         stats.drawn = tris.len();
+        // Light the vertices of the matte triangles that survived culling (about a quarter
+        // of a head's vertices face the camera), 8 at a time.
+        if let Some(l) = &lights {
+            lit_list.clear();
+            lit_mark.clear();
+            lit_mark.resize(vary.len(), false);
+            for t in tris.iter().filter(|t| t.matte) {
+                for &i in &t.v {
+                    if !std::mem::replace(&mut lit_mark[i as usize], true) {
+                        lit_list.push(i);
+                    }
+                }
+            }
+            for chunk in lit_list.chunks(8) {
+                let mut a = [[0f32; 8]; 10];
+                for (k, &i) in chunk.iter().enumerate() {
+                    let va = &vary[i as usize];
+                    pack(&mut a, k, va.normal, eye - va.pos, va.color, va.gloss);
+                }
+                for (&i, c) in chunk.iter().zip(light8(l, &a)) {
+                    vary[i as usize].lit = c.into();
+                }
+            }
+        }
         // Bin triangles by strip.
         let strips = self.height.div_ceil(STRIP);
         bins.resize(strips, Vec::new());
@@ -468,16 +524,14 @@ impl Renderer {
             }
         }
         let ctx = Ctx {
+            small_tris: self.small_tris,
             w: self.width,
             h: self.height,
             samples: self.samples,
             tris,
             vary,
             tex_of: &tex_of,
-            lights: match shading {
-                Shading::Studio(l) => Some(l.into()),
-                Shading::Lambert { .. } => None,
-            },
+            lights,
             dir: match shading {
                 Shading::Lambert { dir, .. } => (*dir).into(),
                 Shading::Studio(_) => Vec3A::ZERO,
@@ -533,6 +587,7 @@ impl Renderer {
         base: u32,
         clip: &[Vec4],
         scr: &[Scr],
+        matte: Option<&[Varying]>,
     ) -> (Vec<Tri>, Vec<[u32; 3]>, RenderStats) {
         let mut out = Vec::with_capacity(indices.len() / 6);
         let mut pending = Vec::new();
@@ -561,7 +616,7 @@ impl Renderer {
                 continue;
             }
             if inside.iter().all(|&b| b) {
-                self.emit(v, scr, &mut out, &mut stats);
+                self.emit(v, scr, matte, &mut out, &mut stats);
             } else {
                 pending.push(v);
             }
@@ -570,12 +625,14 @@ impl Renderer {
     }
 
     /// Sutherland–Hodgman against z = −w; new vertices are appended to the arrays.
+    #[allow(clippy::too_many_arguments)]
     fn clip_near(
         &self,
         pending: &[[u32; 3]],
         clip: &mut Vec<Vec4>,
         scr: &mut Vec<Scr>,
         vary: &mut Vec<Varying>,
+        matte: bool,
         out: &mut Vec<Tri>,
         stats: &mut RenderStats,
     ) {
@@ -602,18 +659,28 @@ impl Renderer {
                         color: va.color.lerp(vb.color, s),
                         gloss: va.gloss + (vb.gloss - va.gloss) * s,
                         uv: va.uv.lerp(vb.uv, s),
+                        lit: va.lit.lerp(vb.lit, s),
                     });
                     poly.push(clip.len() as u32 - 1);
                 }
             }
             for k in 1..poly.len().saturating_sub(1) {
                 stats.clipped += 1;
-                self.emit([poly[0], poly[k], poly[k + 1]], scr, out, stats);
+                let matte = matte.then_some(&vary[..]);
+                self.emit([poly[0], poly[k], poly[k + 1]], scr, matte, out, stats);
             }
         }
     }
 
-    fn emit(&self, v: [u32; 3], scr: &[Scr], out: &mut Vec<Tri>, stats: &mut RenderStats) {
+    /// `matte`: the varyings, when this mesh may be lit per vertex.
+    fn emit(
+        &self,
+        v: [u32; 3],
+        scr: &[Scr],
+        matte: Option<&[Varying]>,
+        out: &mut Vec<Tri>,
+        stats: &mut RenderStats,
+    ) {
         let q = v.map(|i| scr[i as usize]);
         let x = q.map(|s| s.x);
         let y = q.map(|s| s.y);
@@ -648,6 +715,10 @@ impl Renderer {
             z,
             inv_w,
             v,
+            matte: matte.is_some_and(|va| {
+                v.iter()
+                    .all(|&i| va.get(i as usize).is_some_and(|a| a.gloss < MATTE_GLOSS))
+            }),
             minx,
             maxx,
             miny,
@@ -676,6 +747,13 @@ struct Job {
     b: [f32; 3],
     px: u32,
     weight: f32,
+}
+
+/// ⌊v⌋ without a libm call (baseline x86-64 has no SSE4.1 `roundps`); |v| < 2⁶².
+#[inline]
+fn floor_i64(v: f32) -> i64 {
+    let i = v as i64;
+    i - ((i as f32) > v) as i64
 }
 
 /// Whether [min(v), max(v)] holds a value ≡ `phase` (mod `period`).
@@ -712,6 +790,7 @@ struct Win {
 }
 
 struct Ctx<'a> {
+    small_tris: bool,
     w: usize,
     h: usize,
     samples: usize,
@@ -864,6 +943,11 @@ impl Ctx<'_> {
                     // Interior pixels (one triangle under all four samples) are the common case.
                     if ids[1] == ids[0] && ids[2] == ids[0] && ids[3] == ids[0] {
                         let b = centre(ids[0]);
+                        let t = &self.tris[ids[0] as usize];
+                        if t.matte {
+                            sc.acc[pi] = self.lit_at(t, b).into();
+                            continue;
+                        }
                         sc.jobs.push(Job {
                             tri: ids[0],
                             b,
@@ -944,6 +1028,14 @@ impl Ctx<'_> {
         let Scratch { jobs, acc, .. } = sc;
         match &self.lights {
             Some(l) => {
+                // Matte surfaces interpolate their vertex colours; the rest is lit here.
+                jobs.retain(|j| {
+                    let t = &self.tris[j.tri as usize];
+                    if t.matte {
+                        acc[j.px as usize] += Vec3::from(self.lit_at(t, j.b)) * j.weight;
+                    }
+                    !t.matte
+                });
                 for chunk in jobs.chunks(8) {
                     let c = self.shade8(l, chunk);
                     for (j, c) in chunk.iter().zip(c) {
@@ -963,83 +1055,13 @@ impl Ctx<'_> {
     /// Studio lighting (key, fill and rim, wrapped diffuse, gloss specular) for up to 8 jobs at
     /// once in SIMD lanes; the attribute gather stays scalar.
     fn shade8(&self, l: &LightsA, jobs: &[Job]) -> [Vec3; 8] {
-        use wide::f32x8;
         let mut a = [[0f32; 8]; 10];
         for (k, j) in jobs.iter().enumerate() {
             let (n, pos, alb, gloss) = self.interp(&self.tris[j.tri as usize], j.tri as usize, j.b);
-            let v = self.eye - pos;
-            let vals = [n.x, n.y, n.z, v.x, v.y, v.z, alb.x, alb.y, alb.z, gloss];
-            for (q, val) in vals.into_iter().enumerate() {
-                a[q][k] = val;
-            }
+            pack(&mut a, k, n, self.eye - pos, alb, gloss);
         }
-        let f = |q: usize| f32x8::from(a[q]);
-        let sp = |x: f32| f32x8::splat(x);
-        let zero = sp(0.0);
-        // Normalise (zero-safe: a zero vector stays zero).
-        let unit = |x: f32x8, y: f32x8, z: f32x8| {
-            let l2 = x * x + y * y + z * z;
-            let inv = sp(1.0) / l2.max(sp(1e-30)).sqrt();
-            (x * inv, y * inv, z * inv)
-        };
-        let (nx, ny, nz) = unit(f(0), f(1), f(2));
-        let (vx, vy, vz) = unit(f(3), f(4), f(5));
-        // A normal facing away from the eye is bent back to the silhouette (as in `shade`).
-        let ndv = nx * vx + ny * vy + nz * vz;
-        let bend = ndv.min(zero);
-        let (nx, ny, nz) = unit(nx - vx * bend, ny - vy * bend, nz - vz * bend);
-        let dot = |d: Vec3A| nx * sp(d.x) + ny * sp(d.y) + nz * sp(d.z);
-        let wrap = |ndl: f32x8| ((ndl + sp(0.25)) * sp(0.8)).max(zero);
-        let hemi_t = sp(0.5) + sp(0.5) * ny;
-        let kd = wrap(dot(l.key_dir));
-        let fd = wrap(dot(l.fill_dir));
-        let fr = sp(1.0) - (nx * vx + ny * vy + nz * vz).max(zero);
-        let fres = fr * fr * fr;
-        let rim = (dot(l.rim_dir).max(zero) * sp(0.6) + fres * sp(0.5)) * sp(0.5);
-        let gloss = f(9);
-        let ex = sp(16.0) + sp(112.0) * gloss;
-        let lobe = |hx: f32x8, hy: f32x8, hz: f32x8| {
-            let (hx, hy, hz) = unit(hx, hy, hz);
-            let ndh = (nx * hx + ny * hy + nz * hz).max(sp(1e-6));
-            (ex * ndh.ln() * sp(std::f32::consts::LOG2_E))
-                .max(sp(-126.0))
-                .exp2()
-        };
-        let spec = lobe(
-            sp(l.key_dir.x) + vx,
-            sp(l.key_dir.y) + vy,
-            sp(l.key_dir.z) + vz,
-        ) * (sp(0.06) + sp(0.5) * gloss * gloss);
-        // The fill's highlight only shows on glossy parts (lips, eyes).
-        let g2 = (gloss - sp(0.25)).max(zero) / (gloss - sp(0.25)).abs().max(sp(1e-9));
-        let spec2 = lobe(
-            sp(l.fill_dir.x) + vx,
-            sp(l.fill_dir.y) + vy,
-            sp(l.fill_dir.z) + vz,
-        ) * sp(0.2)
-            * gloss
-            * gloss
-            * g2;
-        let has_gloss = gloss.max(zero) / gloss.abs().max(sp(1e-9));
-        let chan = |c: usize| -> [f32; 8] {
-            let pick = |v: Vec3A| match c {
-                0 => v.x,
-                1 => v.y,
-                _ => v.z,
-            };
-            let diffuse = sp(pick(l.ground))
-                + (sp(pick(l.sky)) - sp(pick(l.ground))) * hemi_t
-                + sp(pick(l.key)) * kd
-                + sp(pick(l.fill)) * fd
-                + sp(pick(l.rim)) * rim;
-            let col = f(6 + c) * diffuse
-                + (sp(pick(l.key)) * spec + sp(pick(l.fill)) * spec2) * has_gloss;
-            col.to_array()
-        };
-        let (r, g, b) = (chan(0), chan(1), chan(2));
-        std::array::from_fn(|k| Vec3::new(r[k], g[k], b[k]))
+        light8(l, &a)
     }
-
     fn edges(t: &Tri) -> [Edge; 3] {
         [
             Edge::new(t.x[1], t.y[1], t.x[2], t.y[2]),
@@ -1104,6 +1126,11 @@ impl Ctx<'_> {
             return;
         }
         let inv_area = 1.0 / area;
+        let ext = |v: &[i64; 3]| v[0].max(v[1]).max(v[2]) - v[0].min(v[1]).min(v[2]);
+        if self.small_tris && ext(&t.x) <= SMALL_TRI && ext(&t.y) <= SMALL_TRI {
+            self.raster4_small(t, ti, &e, inv_area, win, sc);
+            return;
+        }
         let ys = (t.miny as usize).max(win.y0);
         let ye = (t.maxy as usize).min(win.y0 + win.rows - 1);
         // Edge values at each sample, relative to the pixel corner (incremental evaluation).
@@ -1151,6 +1178,101 @@ impl Ctx<'_> {
         }
     }
 
+    /// [`Ctx::raster4`] for triangles at most [`SMALL_TRI`] sub-pixels across (nearly all of
+    /// a face): every edge value in the box fits in an i32, so the four samples of a pixel are
+    /// tested as one i32x4 per edge and depth-tested as one f32x4; each row only visits the
+    /// pixels between the edges (a conservative span from the edge slopes), not the whole box.
+    /// Same integer tests and depth formula as the general path: identical output.
+    fn raster4_small(
+        &self,
+        t: &Tri,
+        ti: u32,
+        e: &[Edge; 3],
+        inv_area: f32,
+        win: &Win,
+        sc: &mut Scratch,
+    ) {
+        use wide::{f32x4, i32x4};
+        let ys = (t.miny as usize).max(win.y0);
+        let ye = (t.maxy as usize).min(win.y0 + win.rows - 1);
+        if ys > ye {
+            return;
+        }
+        // Per edge, the sample offsets relative to the pixel corner (exact in i32: |a|, |b| are
+        // at most SMALL_TRI and the offsets below one pixel).
+        let soff: [i32x4; 3] = std::array::from_fn(|j| {
+            i32x4::new(MSAA4.map(|(ox, oy)| (e[j].a * ox + e[j].b * oy) as i32))
+        });
+        let hi = soff.map(|o| o.reduce_max() as i64);
+        let step = [e[0].a * SUB, e[1].a * SUB, e[2].a * SUB];
+        let zoff = {
+            let o = soff.map(|v| v.to_array());
+            f32x4::new(std::array::from_fn(|k| {
+                (o[0][k] as f32 * t.z[0] + o[1][k] as f32 * t.z[1] + o[2][k] as f32 * t.z[2])
+                    * inv_area
+            }))
+        };
+        // Reciprocal steps for the span: pixels where base + hi ≥ 0 for every edge.
+        let inv_step = step.map(|s| if s != 0 { 1.0 / s as f32 } else { 0.0 });
+        let (minx, maxx) = (t.minx as i64, t.maxx as i64);
+        let neg1 = i32x4::splat(-1);
+        let z_floor = f32x4::splat(-1.0);
+        let idv = i32x4::splat(ti as i32);
+        let (depth, _) = sc.depth.as_chunks_mut::<4>();
+        let (ids, _) = sc.id.as_chunks_mut::<4>();
+        for py in ys..=ye {
+            let by = py as i64 * SUB;
+            let row_e = [
+                e[0].at(minx * SUB, by),
+                e[1].at(minx * SUB, by),
+                e[2].at(minx * SUB, by),
+            ];
+            // Conservative span [d0, d1] in pixels from minx (the exact test below decides).
+            let (mut d0, mut d1) = (0i64, maxx - minx);
+            for j in 0..3 {
+                let need = -(row_e[j] + hi[j]); // step·d ≥ need
+                match step[j].signum() {
+                    1 => d0 = d0.max(floor_i64(need as f32 * inv_step[j])),
+                    -1 => d1 = d1.min(-floor_i64(-(need as f32 * inv_step[j]))),
+                    _ if need > 0 => d1 = -1,
+                    _ => {}
+                }
+            }
+            if d0 > d1 {
+                continue;
+            }
+            let row = (py - win.y0) * win.bw;
+            let px0 = minx + d0;
+            let mut w = [0, 1, 2].map(|j| row_e[j] + step[j] * d0);
+            for px in px0..=minx + d1 {
+                let base = w;
+                w = [w[0] + step[0], w[1] + step[1], w[2] + step[2]];
+                let b32 = base.map(|b| b as i32);
+                let inside = (i32x4::splat(b32[0]) + soff[0])
+                    | (i32x4::splat(b32[1]) + soff[1])
+                    | (i32x4::splat(b32[2]) + soff[2]);
+                let cov = inside.simd_gt(neg1);
+                if cov.to_bitmask() == 0 {
+                    continue;
+                }
+                // Depth is affine on screen: once per pixel, then a constant offset per sample.
+                let zp = (b32[0] as f32 * t.z[0] + b32[1] as f32 * t.z[1] + b32[2] as f32 * t.z[2])
+                    * inv_area;
+                let zv = f32x4::splat(zp) + zoff;
+                let pi = row + px as usize - win.x0;
+                let dv = f32x4::new(depth[pi]);
+                let pass =
+                    bytemuck::cast::<i32x4, f32x4>(cov) & zv.simd_lt(dv) & zv.simd_ge(z_floor);
+                if pass.to_bitmask() == 0 {
+                    continue;
+                }
+                depth[pi] = pass.select(zv, dv).to_array();
+                let old = i32x4::new(ids[pi].map(|v| v as i32));
+                ids[pi] = pass.select(idv, old).to_array().map(|v| v as u32);
+            }
+        }
+    }
+
     /// Perspective-correct attributes at screen barycentrics `b`: normal (not normalised),
     /// world position, textured albedo, gloss.
     #[inline]
@@ -1172,11 +1294,100 @@ impl Ctx<'_> {
         (n, pos, albedo, gloss)
     }
 
+    /// The per-vertex lit colour at screen barycentrics `b` (perspective-correct).
+    #[inline]
+    fn lit_at(&self, t: &Tri, b: [f32; 3]) -> Vec3A {
+        let p = [b[0] * t.inv_w[0], b[1] * t.inv_w[1], b[2] * t.inv_w[2]];
+        let s = 1.0 / (p[0] + p[1] + p[2]);
+        let [va, vb, vc] = t.v.map(|i| self.vary[i as usize].lit);
+        (va * p[0] + vb * p[1] + vc * p[2]) * s
+    }
+
     /// Ambient + Lambert at screen barycentrics `b` (studio lights go through [`Ctx::shade8`]).
     fn shade_lambert(&self, t: &Tri, ti: usize, b: [f32; 3]) -> Vec3 {
         let (n, _, albedo, _) = self.interp(t, ti, b);
         (albedo * (self.ambient + unit(n).dot(self.dir).max(0.0))).into()
     }
+}
+
+/// Lane `k` of a [`light8`] input: normal (any length), surface → eye, albedo, gloss.
+#[inline]
+fn pack(a: &mut [[f32; 8]; 10], k: usize, n: Vec3A, v: Vec3A, alb: Vec3A, gloss: f32) {
+    let vals = [n.x, n.y, n.z, v.x, v.y, v.z, alb.x, alb.y, alb.z, gloss];
+    for (q, val) in vals.into_iter().enumerate() {
+        a[q][k] = val;
+    }
+}
+
+/// Studio lighting of 8 surface points at once (see [`pack`] for the layout).
+fn light8(l: &LightsA, a: &[[f32; 8]; 10]) -> [Vec3; 8] {
+    use wide::f32x8;
+    let f = |q: usize| f32x8::from(a[q]);
+
+    let sp = |x: f32| f32x8::splat(x);
+    let zero = sp(0.0);
+    // Normalise (zero-safe: a zero vector stays zero).
+    let unit = |x: f32x8, y: f32x8, z: f32x8| {
+        let l2 = x * x + y * y + z * z;
+        let inv = sp(1.0) / l2.max(sp(1e-30)).sqrt();
+        (x * inv, y * inv, z * inv)
+    };
+    let (nx, ny, nz) = unit(f(0), f(1), f(2));
+    let (vx, vy, vz) = unit(f(3), f(4), f(5));
+    // A normal facing away from the eye is bent back to the silhouette (as in `shade`).
+    let ndv = nx * vx + ny * vy + nz * vz;
+    let bend = ndv.min(zero);
+    let (nx, ny, nz) = unit(nx - vx * bend, ny - vy * bend, nz - vz * bend);
+    let dot = |d: Vec3A| nx * sp(d.x) + ny * sp(d.y) + nz * sp(d.z);
+    let wrap = |ndl: f32x8| ((ndl + sp(0.25)) * sp(0.8)).max(zero);
+    let hemi_t = sp(0.5) + sp(0.5) * ny;
+    let kd = wrap(dot(l.key_dir));
+    let fd = wrap(dot(l.fill_dir));
+    let fr = sp(1.0) - (nx * vx + ny * vy + nz * vz).max(zero);
+    let fres = fr * fr * fr;
+    let rim = (dot(l.rim_dir).max(zero) * sp(0.6) + fres * sp(0.5)) * sp(0.5);
+    let gloss = f(9);
+    let ex = sp(16.0) + sp(112.0) * gloss;
+    let lobe = |hx: f32x8, hy: f32x8, hz: f32x8| {
+        let (hx, hy, hz) = unit(hx, hy, hz);
+        let ndh = (nx * hx + ny * hy + nz * hz).max(sp(1e-6));
+        (ex * ndh.ln() * sp(std::f32::consts::LOG2_E))
+            .max(sp(-126.0))
+            .exp2()
+    };
+    let spec = lobe(
+        sp(l.key_dir.x) + vx,
+        sp(l.key_dir.y) + vy,
+        sp(l.key_dir.z) + vz,
+    ) * (sp(0.06) + sp(0.5) * gloss * gloss);
+    // The fill's highlight only shows on glossy parts (lips, eyes).
+    let g2 = (gloss - sp(0.25)).max(zero) / (gloss - sp(0.25)).abs().max(sp(1e-9));
+    let spec2 = lobe(
+        sp(l.fill_dir.x) + vx,
+        sp(l.fill_dir.y) + vy,
+        sp(l.fill_dir.z) + vz,
+    ) * sp(0.2)
+        * gloss
+        * gloss
+        * g2;
+    let has_gloss = gloss.max(zero) / gloss.abs().max(sp(1e-9));
+    let chan = |c: usize| -> [f32; 8] {
+        let pick = |v: Vec3A| match c {
+            0 => v.x,
+            1 => v.y,
+            _ => v.z,
+        };
+        let diffuse = sp(pick(l.ground))
+            + (sp(pick(l.sky)) - sp(pick(l.ground))) * hemi_t
+            + sp(pick(l.key)) * kd
+            + sp(pick(l.fill)) * fd
+            + sp(pick(l.rim)) * rim;
+        let col =
+            f(6 + c) * diffuse + (sp(pick(l.key)) * spec + sp(pick(l.fill)) * spec2) * has_gloss;
+        col.to_array()
+    };
+    let (r, g, b) = (chan(0), chan(1), chan(2));
+    std::array::from_fn(|k| Vec3::new(r[k], g[k], b[k]))
 }
 
 /// Studio lights in SIMD layout.
@@ -1229,6 +1440,113 @@ mod tests {
         assert!(spans_sample(&[33, 40, 96], 32, 64));
         assert!(!spans_sample(&[-30, -20, -25], 32, 64));
         assert!(spans_sample(&[-40, -20, -32], 32, 64));
+    }
+
+    /// A lumpy sphere of ~8k small triangles, skin-like (matte) on top, glossy below.
+    fn ball() -> (Vec<Vec3>, Vec<Vec3>, Vec<Vec3>, Vec<f32>, Vec<u32>) {
+        let (rings, segs) = (48u32, 96u32);
+        let (mut p, mut n, mut c, mut g, mut ix) = (vec![], vec![], vec![], vec![], vec![]);
+        for r in 0..=rings {
+            let th = std::f32::consts::PI * r as f32 / rings as f32;
+            for k in 0..=segs {
+                let ph = std::f32::consts::TAU * k as f32 / segs as f32;
+                let d = Vec3::new(th.sin() * ph.cos(), th.cos(), th.sin() * ph.sin());
+                let bump = 1.0 + 0.04 * (5.0 * ph).sin() * (7.0 * th).sin();
+                p.push(d * bump);
+                n.push(d);
+                c.push(Vec3::new(0.8, 0.5 + 0.3 * d.y, 0.4));
+                g.push(if d.y > -0.3 { 0.08 } else { 0.6 });
+            }
+        }
+        for r in 0..rings {
+            for k in 0..segs {
+                let a = r * (segs + 1) + k;
+                let b = a + segs + 1;
+                ix.extend([a, a + 1, b, a + 1, b + 1, b]);
+            }
+        }
+        (p, n, c, g, ix)
+    }
+
+    fn draw_ball(r: &Renderer) -> Frame {
+        let (p, n, c, g, ix) = ball();
+        let mesh = MeshRef {
+            positions: &p,
+            normals: &n,
+            colors: &c,
+            gloss: Some(&g),
+            uvs: None,
+            texture: None,
+            indices: &ix,
+            model: Mat4::from_rotation_y(0.3),
+        };
+        let cam = Camera::look_at(
+            Vec3::new(0.2, 0.3, 3.2),
+            Vec3::ZERO,
+            0.8,
+            4.0 / 3.0,
+            0.1,
+            20.0,
+        );
+        let bg = Background::Gradient(Vec3::new(0.3, 0.4, 0.6), Vec3::splat(0.05));
+        let (f, stats) = r
+            .render(&cam, &[mesh], &Shading::Studio(Lights::default()), &bg)
+            .expect("renders");
+        assert!(stats.drawn > 2500, "{stats:?}");
+        f
+    }
+
+    #[test]
+    fn the_small_triangle_path_gives_the_same_image_as_the_general_one() {
+        let fast = Renderer::new(320, 240, 4, 1).expect("renderer");
+        let mut general = fast.clone();
+        general.small_tris = false;
+        let (a, b) = (draw_ball(&fast), draw_ball(&general));
+        let differ = a.rgba.iter().zip(&b.rgba).filter(|(x, y)| x != y).count();
+        assert_eq!(differ, 0, "{differ} bytes differ");
+    }
+
+    #[test]
+    fn matte_surfaces_lit_per_vertex_look_like_per_pixel_lighting() {
+        let fast = Renderer::new(320, 240, 4, 1).expect("renderer");
+        let mut exact = fast.clone();
+        exact.matte_per_vertex = false;
+        let (a, b) = (draw_ball(&fast), draw_ball(&exact));
+        let (mut se, mut worst, mut n) = (0.0f64, 0u8, 0usize);
+        for (x, y) in a.rgba.iter().zip(&b.rgba) {
+            let d = x.abs_diff(*y);
+            worst = worst.max(d);
+            se += (d as f64).powi(2);
+            n += 1;
+        }
+        if std::env::var("DUMP").is_ok() {
+            let dump = |f: &Frame, n: &str| std::fs::write(n, &f.rgba).ok();
+            dump(&a, "/tmp/ball_fast.rgba");
+            dump(&b, "/tmp/ball_exact.rgba");
+        }
+        let psnr = 10.0 * (255.0f64.powi(2) / (se / n as f64).max(1e-12)).log10();
+        assert!(psnr >= 50.0, "PSNR {psnr:.1} dB");
+        assert!(worst <= 4, "worst {worst} levels");
+        assert_ne!(a, b, "the per-vertex path was not taken");
+    }
+
+    #[test]
+    fn floor_matches_libm() {
+        for v in [
+            0.0f32,
+            0.5,
+            -0.5,
+            1.0,
+            -1.0,
+            2.999,
+            -2.999,
+            1e6,
+            -1e6 - 0.5,
+            7.0,
+            -7.0,
+        ] {
+            assert_eq!(floor_i64(v), v.floor() as i64, "{v}");
+        }
     }
 
     #[test]
