@@ -11,7 +11,7 @@
 //! (vertex displacements as attributes), so vertices that move differently (lip edges,
 //! lids, the jaw line) are not merged even where the rest shape is flat.
 
-use crate::mesh::Mesh;
+use crate::mesh::{Mesh, Part};
 use glam::Vec3;
 use meshopt::{SimplifyOptions, VertexDataAdapter};
 
@@ -32,17 +32,22 @@ pub const MAX_POSES: usize = 8;
 
 /// Weight of a colour difference of 1 (linear RGB) against a position error of the whole
 /// mesh extent; colour borders (lips, brows, iris) stay where they are.
-const COLOR_WEIGHT: f32 = 0.6;
+const COLOR_WEIGHT: f32 = 3.0;
 /// Gloss marks lips and eyes.
 const GLOSS_WEIGHT: f32 = 0.3;
-/// Parts never merge (they move by different rules).
-const PART_WEIGHT: f32 = 4.0;
+/// Normals keep the shading (the nose bridge's highlight, the brow ridge).
+const NORMAL_WEIGHT: f32 = 0.5;
 /// A displacement error is weighed like a position error (both relative to the extent).
 const MOTION_WEIGHT: f32 = 1.0;
 
 /// An index buffer with about `target_triangles` triangles over the vertices of `mesh`.
 /// `posed` are the mesh's positions in extreme poses (same vertex order). Returns the
 /// original indices when the target is not below the mesh's count.
+///
+/// Each part is simplified on its own (parts move by different rules and never merge). The
+/// eyes keep more: iris and pupil are colour detail on few vertices, and people look at the
+/// eyes first (at a flat 40 % the pupils were gone); the lids keep a little more for the
+/// blink's edge. The skin and the rest share what is left of the budget.
 pub fn simplify(
     mesh: &Mesh,
     posed: &[Vec<Vec3>],
@@ -55,53 +60,115 @@ pub fn simplify(
     if let Some((k, p)) = posed.iter().enumerate().find(|(_, p)| p.len() != n) {
         return Err(LodError::PoseLength(k, p.len(), n));
     }
-    if target_triangles >= mesh.triangle_count() || n == 0 {
+    let total = mesh.triangle_count();
+    if target_triangles >= total || n == 0 {
         return Ok(mesh.indices.clone());
     }
-    let flat: Vec<f32> = mesh
-        .positions
-        .iter()
-        .flat_map(|p| [p.x, p.y, p.z])
-        .collect();
-    let Ok(adapter) = VertexDataAdapter::new(meshopt::typed_to_bytes(&flat), 12, 0) else {
-        return Ok(mesh.indices.clone());
-    };
-    // Attributes are not rescaled by the simplifier; positions are (to the mesh extent).
-    let (lo, hi) = mesh.bounds();
-    let extent = (hi - lo).max_element().max(1e-9);
-    let per = 5 + 3 * posed.len();
-    let mut attrs = Vec::with_capacity(n * per);
-    for i in 0..n {
-        let c = mesh.colors[i];
-        attrs.extend([c.x, c.y, c.z, mesh.gloss[i], mesh.parts[i] as u8 as f32]);
-        for p in posed {
-            let d = (p[i] - mesh.positions[i]) / extent;
-            attrs.extend([d.x, d.y, d.z]);
+    let share = target_triangles as f32 / total as f32;
+    // Triangles by part (of their first vertex; parts are not mixed within a triangle).
+    let mut groups: Vec<(Part, Vec<u32>)> = Vec::new();
+    for t in mesh.indices.chunks_exact(3) {
+        let part = mesh.parts.get(t[0] as usize).copied().unwrap_or(Part::Skin);
+        match groups.iter_mut().find(|(p, _)| *p == part) {
+            Some((_, ix)) => ix.extend_from_slice(t),
+            None => groups.push((part, t.to_vec())),
         }
     }
-    let mut weights = vec![
-        COLOR_WEIGHT,
-        COLOR_WEIGHT,
-        COLOR_WEIGHT,
-        GLOSS_WEIGHT,
-        PART_WEIGHT,
-    ];
-    weights.extend(std::iter::repeat_n(MOTION_WEIGHT, 3 * posed.len()));
-    let locks = vec![false; n];
-    let out = meshopt::simplify_with_attributes_and_locks(
-        &mesh.indices,
-        &adapter,
-        &attrs,
-        &weights,
-        per * 4,
-        &locks,
-        target_triangles * 3,
-        // No error cap: the budget decides (the caller picks it from the picture size).
-        1.0,
-        SimplifyOptions::None,
-        None,
-    );
+    let boosted = |p: Part| match p {
+        Part::EyeL | Part::EyeR => Some((share * EYE_BOOST).min(1.0)),
+        Part::LidUpperL | Part::LidUpperR | Part::LidLowerL | Part::LidLowerR => {
+            Some((share * LID_BOOST).min(1.0))
+        }
+        _ => None,
+    };
+    let fixed: usize = groups
+        .iter()
+        .filter_map(|(p, ix)| boosted(*p).map(|s| (ix.len() as f32 / 3.0 * s) as usize))
+        .sum();
+    let rest: usize = groups
+        .iter()
+        .filter(|(p, _)| boosted(*p).is_none())
+        .map(|(_, ix)| ix.len() / 3)
+        .sum();
+    let rest_share = (target_triangles.saturating_sub(fixed) as f32 / rest.max(1) as f32).min(1.0);
+    let attrs = Attributes::new(mesh, posed);
+    let mut out = Vec::with_capacity(target_triangles * 3 + 3);
+    for (part, ix) in &groups {
+        let s = boosted(*part).unwrap_or(rest_share);
+        let want = ((ix.len() / 3) as f32 * s).round() as usize;
+        if want * 3 >= ix.len() {
+            out.extend_from_slice(ix);
+        } else {
+            out.extend(attrs.simplify(ix, want.max(1)));
+        }
+    }
     Ok(out)
+}
+
+/// How much more of the eyes than of the whole is kept.
+const EYE_BOOST: f32 = 2.5;
+/// How much more of the lids.
+const LID_BOOST: f32 = 1.5;
+
+/// Positions and weighted attributes in meshoptimizer's layout.
+struct Attributes {
+    flat: Vec<f32>,
+    attrs: Vec<f32>,
+    weights: Vec<f32>,
+    locks: Vec<bool>,
+}
+
+impl Attributes {
+    fn new(mesh: &Mesh, posed: &[Vec<Vec3>]) -> Self {
+        let n = mesh.positions.len();
+        let flat = mesh
+            .positions
+            .iter()
+            .flat_map(|p| [p.x, p.y, p.z])
+            .collect();
+        // Attributes are not rescaled by the simplifier; positions are (to the extent).
+        let (lo, hi) = mesh.bounds();
+        let extent = (hi - lo).max_element().max(1e-9);
+        let per = 7 + 3 * posed.len();
+        let mut attrs = Vec::with_capacity(n * per);
+        for i in 0..n {
+            let (c, nn) = (mesh.colors[i], mesh.normals[i]);
+            attrs.extend([c.x, c.y, c.z, mesh.gloss[i], nn.x, nn.y, nn.z]);
+            for p in posed {
+                let d = (p[i] - mesh.positions[i]) / extent;
+                attrs.extend([d.x, d.y, d.z]);
+            }
+        }
+        let (cw, gw, nw) = (COLOR_WEIGHT, GLOSS_WEIGHT, NORMAL_WEIGHT);
+        let mut weights = vec![cw, cw, cw, gw, nw, nw, nw];
+        weights.extend(std::iter::repeat_n(MOTION_WEIGHT, 3 * posed.len()));
+        Self {
+            flat,
+            attrs,
+            weights,
+            locks: vec![false; n],
+        }
+    }
+
+    fn simplify(&self, indices: &[u32], target_triangles: usize) -> Vec<u32> {
+        let Ok(adapter) = VertexDataAdapter::new(meshopt::typed_to_bytes(&self.flat), 12, 0) else {
+            return indices.to_vec();
+        };
+        meshopt::simplify_with_attributes_and_locks(
+            indices,
+            &adapter,
+            &self.attrs,
+            &self.weights,
+            self.weights.len() * 4,
+            &self.locks,
+            target_triangles * 3,
+            // No error cap: the budget decides (the caller picks it from the picture size).
+            1.0,
+            // One part of a larger buffer at a time.
+            SimplifyOptions::Sparse,
+            None,
+        )
+    }
 }
 
 #[cfg(test)]
