@@ -27,7 +27,7 @@ pub struct Head {
 /// Chosen so a visible triangle covers roughly 8–10 pixels at each size; measured in
 /// BENCHMARKS.md ("Levels of detail").
 const LOD_LEVELS: [(usize, f32); 3] = [(720, 1.0), (400, LOD_PC), (0, LOD_SMALL)];
-const LOD_PC: f32 = 0.40;
+const LOD_PC: f32 = 0.30;
 const LOD_SMALL: f32 = 0.15;
 
 impl Head {

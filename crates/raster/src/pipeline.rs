@@ -207,6 +207,8 @@ struct Buffers {
     strips: Vec<Scratch>,
     lit_list: Vec<u32>,
     lit_mark: Vec<bool>,
+    /// Studio-lit colour per vertex (only those of matte triangles are computed).
+    vlit: Vec<Vec3A>,
 }
 
 /// A triangle ready for rasterization.
@@ -221,10 +223,37 @@ struct Tri {
     v: [u32; 3],
     /// Lit per vertex (matte, untextured, studio lights): pixels interpolate `Varying::lit`.
     matte: bool,
+    /// Screen barycentrics as planes over pixel centres relative to (`minx`, `miny`):
+    /// `b_j = p[j][0]·u + p[j][1]·v + p[j][2]` (float: only shading reads them).
+    plane: [[f32; 3]; 3],
     minx: i32,
     maxx: i32,
     miny: i32,
     maxy: i32,
+}
+
+impl Tri {
+    /// Barycentrics at the centre of pixel (`px`, `py`), unclamped.
+    #[inline]
+    fn bary(&self, px: usize, py: usize) -> [f32; 3] {
+        let u = px as f32 - self.minx as f32;
+        let v = py as f32 - self.miny as f32;
+        self.plane.map(|p| p[0] * u + p[1] * v + p[2])
+    }
+
+    /// [`Tri::bary`] clamped into the triangle (centroid-like, so a triangle that covers only
+    /// an edge sample is not extrapolated).
+    #[inline]
+    fn bary_clamped(&self, px: usize, py: usize) -> [f32; 3] {
+        let b = self.bary(px, py).map(|b| b.max(0.0));
+        let s = b[0] + b[1] + b[2];
+        if s > 0.0 {
+            let k = 1.0 / s;
+            [b[0] * k, b[1] * k, b[2] * k]
+        } else {
+            [1.0 / 3.0; 3]
+        }
+    }
 }
 
 /// Post-vertex-stage attributes.
@@ -236,8 +265,6 @@ struct Varying {
     color: Vec3A,
     gloss: f32,
     uv: Vec2,
-    /// Studio-lit colour at the vertex (matte surfaces only).
-    lit: Vec3A,
 }
 
 /// Surfaces with all vertex gloss below this are lit per vertex (Gouraud): their highlight is
@@ -367,6 +394,7 @@ impl Renderer {
             strips: scratch,
             lit_list,
             lit_mark,
+            vlit,
         } = guard.as_deref_mut().unwrap_or(&mut local);
         vary.clear();
         clip.clear();
@@ -429,7 +457,6 @@ impl Renderer {
                         color: m.colors[i].into(),
                         gloss: m.gloss.map_or(0.0, |g| g[i]),
                         uv: m.uvs.map_or(Vec2::ZERO, |u| u[i]),
-                        lit: Vec3A::ZERO,
                     };
                 }
             };
@@ -492,6 +519,7 @@ impl Renderer {
             lit_list.clear();
             lit_mark.clear();
             lit_mark.resize(vary.len(), false);
+            vlit.resize(vary.len(), Vec3A::ZERO);
             for t in tris.iter().filter(|t| t.matte) {
                 for &i in &t.v {
                     if !std::mem::replace(&mut lit_mark[i as usize], true) {
@@ -506,7 +534,7 @@ impl Renderer {
                     pack(&mut a, k, va.normal, eye - va.pos, va.color, va.gloss);
                 }
                 for (&i, c) in chunk.iter().zip(light8(l, &a)) {
-                    vary[i as usize].lit = c.into();
+                    vlit[i as usize] = c.into();
                 }
             }
         }
@@ -530,6 +558,7 @@ impl Renderer {
             samples: self.samples,
             tris,
             vary,
+            vlit,
             tex_of: &tex_of,
             lights,
             dir: match shading {
@@ -659,7 +688,6 @@ impl Renderer {
                         color: va.color.lerp(vb.color, s),
                         gloss: va.gloss + (vb.gloss - va.gloss) * s,
                         uv: va.uv.lerp(vb.uv, s),
-                        lit: va.lit.lerp(vb.lit, s),
                     });
                     poly.push(clip.len() as u32 - 1);
                 }
@@ -709,12 +737,30 @@ impl Renderer {
             stats.culled += 1;
             return;
         }
+        let plane = {
+            let e = [
+                Edge::new(x[1], y[1], x[2], y[2]),
+                Edge::new(x[2], y[2], x[0], y[0]),
+                Edge::new(x[0], y[0], x[1], y[1]),
+            ];
+            let inv_area = 1.0 / area.abs() as f64;
+            let (cx, cy) = (minx as i64 * SUB + CENTRE.0, miny as i64 * SUB + CENTRE.1);
+            e.map(|e| {
+                [
+                    (e.a * SUB) as f64 * inv_area,
+                    (e.b * SUB) as f64 * inv_area,
+                    e.at(cx, cy) as f64 * inv_area,
+                ]
+                .map(|v| v as f32)
+            })
+        };
         out.push(Tri {
             x,
             y,
             z,
             inv_w,
             v,
+            plane,
             matte: matte.is_some_and(|va| {
                 v.iter()
                     .all(|&i| va.get(i as usize).is_some_and(|a| a.gloss < MATTE_GLOSS))
@@ -736,6 +782,8 @@ struct Scratch {
     bary: Vec<[f32; 2]>,
     /// Shading work of the strip.
     jobs: Vec<Job>,
+    /// The jobs lit per pixel (not matte).
+    lit: Vec<Job>,
     /// Linear colour per window pixel.
     acc: Vec<Vec3>,
 }
@@ -767,20 +815,6 @@ fn spans_sample(v: &[i64; 3], phase: i64, period: i64) -> bool {
 /// No triangle: the background shows.
 const NONE: u32 = u32::MAX;
 
-/// Barycentrics at the centre of pixel (`px`, `py`), clamped into the triangle (centroid-like,
-/// so a triangle that covers only an edge sample is not extrapolated).
-fn centre_bary(e: &[Edge; 3], px: usize, py: usize) -> [f32; 3] {
-    let (sx, sy) = (px as i64 * SUB + CENTRE.0, py as i64 * SUB + CENTRE.1);
-    let b = e.map(|e| e.at(sx, sy).max(0) as f32);
-    let s = b[0] + b[1] + b[2];
-    if s > 0.0 {
-        let k = 1.0 / s;
-        [b[0] * k, b[1] * k, b[2] * k]
-    } else {
-        [1.0 / 3.0; 3]
-    }
-}
-
 /// The columns and rows of one strip that have buffers.
 struct Win {
     x0: usize,
@@ -796,6 +830,7 @@ struct Ctx<'a> {
     samples: usize,
     tris: &'a [Tri],
     vary: &'a [Varying],
+    vlit: &'a [Vec3A],
     tex_of: &'a [Option<&'a Texture>],
     /// Studio lights, or none for Lambert + ambient.
     lights: Option<LightsA>,
@@ -923,7 +958,7 @@ impl Ctx<'_> {
             }
             sc.acc.clear();
             sc.acc.resize(npx, Vec3::ZERO);
-            let mut cache = (NONE, [Edge { a: 0, b: 0, c: 0 }; 3]);
+            let enc = |c: Vec3A| [self.lut.get(c.x), self.lut.get(c.y), self.lut.get(c.z)];
             for r in 0..rows {
                 let py = y0 + r;
                 for x in 0..win.bw {
@@ -934,18 +969,15 @@ impl Ctx<'_> {
                         continue;
                     }
                     let px = win.x0 + x;
-                    let mut centre = |id: u32| {
-                        if cache.0 != id {
-                            cache = (id, Self::edges(&self.tris[id as usize]));
-                        }
-                        centre_bary(&cache.1, px, py)
-                    };
-                    // Interior pixels (one triangle under all four samples) are the common case.
+                    // Interior pixels (one triangle under all four samples) are the common
+                    // case; their centre lies inside the samples' hull, so inside the triangle.
                     if ids[1] == ids[0] && ids[2] == ids[0] && ids[3] == ids[0] {
-                        let b = centre(ids[0]);
                         let t = &self.tris[ids[0] as usize];
+                        let b = t.bary(px, py);
                         if t.matte {
-                            sc.acc[pi] = self.lit_at(t, b).into();
+                            // Final already: straight to the frame.
+                            let o = r * row_bytes + px * 4;
+                            out[o..o + 3].copy_from_slice(&enc(self.lit_at(t, b)));
                             continue;
                         }
                         sc.jobs.push(Job {
@@ -987,12 +1019,11 @@ impl Ctx<'_> {
                         match near {
                             Some(&(_, job)) => sc.jobs[job].weight += w,
                             None => {
-                                let b = centre(id);
                                 done[nd] = (id, sc.jobs.len());
                                 nd += 1;
                                 sc.jobs.push(Job {
                                     tri: id,
-                                    b,
+                                    b: t.bary_clamped(px, py),
                                     px: pi as u32,
                                     weight: w,
                                 });
@@ -1003,40 +1034,43 @@ impl Ctx<'_> {
             }
             self.run_jobs(sc);
         }
-        // Encode every pixel something covered.
-        for r in 0..rows {
-            for x in 0..win.bw {
-                let pi = r * win.bw + x;
-                let covered = if ns == 1 {
-                    sc.id[pi] != NONE
-                } else {
-                    sc.id[pi * 4..pi * 4 + 4].iter().any(|&i| i != NONE)
-                };
-                if covered {
-                    let c = sc.acc[pi];
-                    let o = r * row_bytes + (win.x0 + x) * 4;
-                    out[o] = self.lut.get(c.x);
-                    out[o + 1] = self.lut.get(c.y);
-                    out[o + 2] = self.lut.get(c.z);
+        // Encode what the jobs shaded (in 4×, pixels finished above are already written).
+        let mut put = |pi: usize, c: Vec3| {
+            let (r, x) = (pi / win.bw, pi % win.bw);
+            let o = r * row_bytes + (win.x0 + x) * 4;
+            out[o] = self.lut.get(c.x);
+            out[o + 1] = self.lut.get(c.y);
+            out[o + 2] = self.lut.get(c.z);
+        };
+        if ns == 1 {
+            for pi in 0..win.bw * rows {
+                if sc.id[pi] != NONE {
+                    put(pi, sc.acc[pi]);
                 }
+            }
+        } else {
+            for j in &sc.jobs {
+                put(j.px as usize, sc.acc[j.px as usize]);
             }
         }
     }
 
     /// Shade all queued jobs into the accumulator: 8 at a time with studio lights.
     fn run_jobs(&self, sc: &mut Scratch) {
-        let Scratch { jobs, acc, .. } = sc;
+        let Scratch { jobs, lit, acc, .. } = sc;
         match &self.lights {
             Some(l) => {
                 // Matte surfaces interpolate their vertex colours; the rest is lit here.
-                jobs.retain(|j| {
+                lit.clear();
+                for j in jobs.iter() {
                     let t = &self.tris[j.tri as usize];
                     if t.matte {
                         acc[j.px as usize] += Vec3::from(self.lit_at(t, j.b)) * j.weight;
+                    } else {
+                        lit.push(*j);
                     }
-                    !t.matte
-                });
-                for chunk in jobs.chunks(8) {
+                }
+                for chunk in lit.chunks(8) {
                     let c = self.shade8(l, chunk);
                     for (j, c) in chunk.iter().zip(c) {
                         acc[j.px as usize] += c * j.weight;
@@ -1294,13 +1328,13 @@ impl Ctx<'_> {
         (n, pos, albedo, gloss)
     }
 
-    /// The per-vertex lit colour at screen barycentrics `b` (perspective-correct).
+    /// The per-vertex lit colour at screen barycentrics `b`. Affine, not perspective-correct:
+    /// a face triangle spans ~1 % of the head's distance in depth, so the difference is far
+    /// below one level, and it saves a division per pixel.
     #[inline]
     fn lit_at(&self, t: &Tri, b: [f32; 3]) -> Vec3A {
-        let p = [b[0] * t.inv_w[0], b[1] * t.inv_w[1], b[2] * t.inv_w[2]];
-        let s = 1.0 / (p[0] + p[1] + p[2]);
-        let [va, vb, vc] = t.v.map(|i| self.vary[i as usize].lit);
-        (va * p[0] + vb * p[1] + vc * p[2]) * s
+        let [va, vb, vc] = t.v.map(|i| self.vlit[i as usize]);
+        va * b[0] + vb * b[1] + vc * b[2]
     }
 
     /// Ambient + Lambert at screen barycentrics `b` (studio lights go through [`Ctx::shade8`]).
