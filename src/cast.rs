@@ -19,8 +19,72 @@ pub struct Head {
     pub landmarks: Landmarks,
     /// The rig placed on it.
     pub rig: Rig,
-    /// Index buffers of the levels of detail, built when first asked for.
-    lods: [OnceLock<Vec<u32>>; LOD_LEVELS.len()],
+    /// The levels of detail, built when first asked for.
+    lods: [OnceLock<Lod>; LOD_LEVELS.len()],
+}
+
+/// A level of detail as the renderer takes it: only the vertices it draws, compacted.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Lod {
+    /// The full-mesh vertex behind each vertex here (empty: the full mesh itself).
+    pub vertices: Vec<u32>,
+    /// Triangles over the vertices here.
+    pub indices: Vec<u32>,
+    /// Albedo per vertex here.
+    pub colors: Vec<Vec3>,
+    /// Gloss per vertex here.
+    pub gloss: Vec<f32>,
+    /// The full mesh's triangles that touch a kept vertex: the normals drawn are those of the
+    /// full surface, and only these triangles contribute to them.
+    pub normal_indices: Vec<u32>,
+}
+
+impl Lod {
+    fn full(mesh: &Mesh) -> Self {
+        Self {
+            vertices: Vec::new(),
+            indices: mesh.indices.clone(),
+            colors: mesh.colors.clone(),
+            gloss: mesh.gloss.clone(),
+            normal_indices: mesh.indices.clone(),
+        }
+    }
+
+    /// Compact `indices` (over the full mesh's vertices) into a level.
+    fn compact(mesh: &Mesh, indices: &[u32]) -> Self {
+        let mut slot = vec![u32::MAX; mesh.positions.len()];
+        let mut vertices = Vec::new();
+        let indices = indices
+            .iter()
+            .map(|&i| {
+                let s = &mut slot[i as usize];
+                if *s == u32::MAX {
+                    *s = vertices.len() as u32;
+                    vertices.push(i);
+                }
+                *s
+            })
+            .collect();
+        let normal_indices = mesh
+            .indices
+            .chunks_exact(3)
+            .filter(|t| t.iter().any(|&i| slot[i as usize] != u32::MAX))
+            .flatten()
+            .copied()
+            .collect();
+        Self {
+            colors: vertices.iter().map(|&i| mesh.colors[i as usize]).collect(),
+            gloss: vertices.iter().map(|&i| mesh.gloss[i as usize]).collect(),
+            vertices,
+            indices,
+            normal_indices,
+        }
+    }
+
+    /// Whether this is the full mesh (no gathering needed).
+    pub fn is_full(&self) -> bool {
+        self.vertices.is_empty()
+    }
 }
 
 /// Levels of detail: (frames at least this many pixels tall, share of the triangles kept).
@@ -31,21 +95,24 @@ const LOD_PC: f32 = 0.30;
 const LOD_SMALL: f32 = 0.15;
 
 impl Head {
-    /// The triangles to draw for a `height`-pixel-tall picture: the full mesh for large
-    /// pictures, a simplified index buffer over the same vertices for smaller ones.
-    pub fn indices_for(&self, height: usize) -> &[u32] {
-        let Some(level) = LOD_LEVELS.iter().position(|(h, _)| height >= *h) else {
-            return &self.mesh.indices;
-        };
-        let share = LOD_LEVELS[level].1;
-        if share >= 1.0 {
-            return &self.mesh.indices;
-        }
+    /// What to draw for a `height`-pixel-tall picture: the full mesh for large pictures, a
+    /// simplified one over a subset of its vertices for smaller ones.
+    pub fn lod_for(&self, height: usize) -> &Lod {
+        let level = LOD_LEVELS
+            .iter()
+            .position(|(h, _)| height >= *h)
+            .unwrap_or(LOD_LEVELS.len() - 1);
         self.lods[level].get_or_init(|| {
+            let share = LOD_LEVELS[level].1;
+            if share >= 1.0 {
+                return Lod::full(&self.mesh);
+            }
             let target = (self.mesh.triangle_count() as f32 * share) as usize;
             let posed = self.extreme_poses();
-            facerig::lod::simplify(&self.mesh, &posed, target)
-                .unwrap_or_else(|_| self.mesh.indices.clone())
+            match facerig::lod::simplify(&self.mesh, &posed, target) {
+                Ok(ix) => Lod::compact(&self.mesh, &ix),
+                Err(_) => Lod::full(&self.mesh),
+            }
         })
     }
 

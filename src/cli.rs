@@ -346,7 +346,7 @@ fn run(cmd: Cmd) -> anyhow::Result<()> {
             let t = std::time::Instant::now();
             let rig = greeting::Rigged::new(&head);
             // Part of loading a character: its level of detail for this picture size.
-            head.indices_for(format.profile().height);
+            head.lod_for(format.profile().height);
             let setup = t.elapsed().as_secs_f64();
             let dir = std::env::temp_dir().join(format!("facegreet-bench-{}", std::process::id()));
             std::fs::create_dir_all(&dir)?;

@@ -185,6 +185,7 @@ pub fn render_frames(
     let cv = Condvar::new();
     let times = Mutex::new((Duration::ZERO, Duration::ZERO));
     let failure: Mutex<Option<anyhow::Error>> = Mutex::new(None);
+    let spare: Mutex<Vec<Frame>> = Mutex::new(Vec::new());
     std::thread::scope(|sc| -> anyhow::Result<()> {
         for _ in 0..threads {
             sc.spawn(|| {
@@ -211,11 +212,17 @@ pub fn render_frames(
                         let t0 = Instant::now();
                         st.pose(&pose);
                         let t1 = Instant::now();
-                        let mut f = Frame {
-                            width: 0,
-                            height: 0,
-                            rgba: Vec::new(),
-                        };
+                        // A frame the encoder is done with, or a new one (a fresh 1.2 MB buffer
+                        // a frame cost page faults and zeroing).
+                        let mut f = spare
+                            .lock()
+                            .ok()
+                            .and_then(|mut v| v.pop())
+                            .unwrap_or(Frame {
+                                width: 0,
+                                height: 0,
+                                rgba: Vec::new(),
+                            });
                         let motion = HeadMotion {
                             yaw: drive.head[0] as f32,
                             pitch: drive.head[1] as f32,
@@ -262,6 +269,9 @@ pub fn render_frames(
             };
             let Some(frame) = frame else { break };
             let r = sink(done, &frame);
+            if let Ok(mut v) = spare.lock() {
+                v.push(frame);
+            }
             let mut g = state.lock().map_err(|_| anyhow::anyhow!("poisoned"))?;
             g.0 = done + 1;
             if r.is_err() {

@@ -1,6 +1,6 @@
 //! Framing, lighting and drawing a head: stills, contact sheets and the render benchmark.
 
-use crate::cast::Head;
+use crate::cast::{Head, Lod};
 use crate::font;
 use facerig::mesh::compute_normals;
 use facerig::{Expression, ExpressionSpec, FacePose};
@@ -22,8 +22,8 @@ pub struct HeadMotion {
 pub struct Studio<'a> {
     head: &'a Head,
     renderer: Renderer,
-    /// The level of detail drawn (indices into the full, deformed vertex array).
-    indices: &'a [u32],
+    /// The level of detail drawn.
+    lod: &'a Lod,
     camera: Camera,
     pivot: Vec3,
     background: Background,
@@ -31,6 +31,9 @@ pub struct Studio<'a> {
     disp: Vec<Vec3>,
     positions: Vec<Vec3>,
     normals: Vec<Vec3>,
+    /// Positions and normals of the level's vertices (gathered; unused for the full mesh).
+    lod_positions: Vec<Vec3>,
+    lod_normals: Vec<Vec3>,
 }
 
 /// The default backdrop: a soft warm-to-cool vertical gradient (linear RGB).
@@ -64,7 +67,7 @@ impl<'a> Studio<'a> {
         let pivot = Vec3::new(ears.x, bottom.y, ears.z);
         Ok(Self {
             head,
-            indices: head.indices_for(height),
+            lod: head.lod_for(height),
             renderer,
             camera,
             pivot,
@@ -73,6 +76,8 @@ impl<'a> Studio<'a> {
             disp: Vec::new(),
             positions: Vec::new(),
             normals: Vec::new(),
+            lod_positions: Vec::new(),
+            lod_normals: Vec::new(),
         })
     }
 
@@ -88,24 +93,38 @@ impl<'a> Studio<'a> {
             .rig
             .deform(pose, &mut self.disp, &mut self.positions);
         let d = t.elapsed().as_secs_f64();
-        compute_normals(&self.positions, &self.head.mesh.indices, &mut self.normals);
+        compute_normals(&self.positions, &self.lod.normal_indices, &mut self.normals);
+        if !self.lod.is_full() {
+            let v = &self.lod.vertices;
+            self.lod_positions.clear();
+            self.lod_positions
+                .extend(v.iter().map(|&i| self.positions[i as usize]));
+            self.lod_normals.clear();
+            self.lod_normals
+                .extend(v.iter().map(|&i| self.normals[i as usize]));
+        }
         d
     }
 
     /// Draw the last posed mesh.
     pub fn draw(&self, motion: HeadMotion, frame: &mut Frame) -> anyhow::Result<()> {
-        let m = &self.head.mesh;
+        let lod = self.lod;
+        let (positions, normals) = if lod.is_full() {
+            (&self.positions, &self.normals)
+        } else {
+            (&self.lod_positions, &self.lod_normals)
+        };
         let model = Mat4::from_translation(self.pivot)
             * Mat4::from_euler(glam::EulerRot::YXZ, motion.yaw, motion.pitch, motion.roll)
             * Mat4::from_translation(-self.pivot);
         let mesh = MeshRef {
-            positions: &self.positions,
-            normals: &self.normals,
-            colors: &m.colors,
-            gloss: Some(&m.gloss),
+            positions,
+            normals,
+            colors: &lod.colors,
+            gloss: Some(&lod.gloss),
             uvs: None,
             texture: None,
-            indices: self.indices,
+            indices: &lod.indices,
             model,
         };
         self.renderer.render_into(
