@@ -1173,9 +1173,7 @@ impl Ctx<'_> {
         let step = [e[0].a * SUB, e[1].a * SUB, e[2].a * SUB];
         let hi = [0, 1, 2].map(|j| soff.iter().map(|o| o[j]).max().unwrap_or(0));
         let lo = [0, 1, 2].map(|j| soff.iter().map(|o| o[j]).min().unwrap_or(0));
-        let zoff = soff.map(|o| {
-            (o[0] as f32 * t.z[0] + o[1] as f32 * t.z[1] + o[2] as f32 * t.z[2]) * inv_area
-        });
+        let zs = t.z.map(|z| z * inv_area);
         for py in ys..=ye {
             let row = (py - win.y0) * win.bw;
             let by = py as i64 * SUB;
@@ -1189,10 +1187,6 @@ impl Ctx<'_> {
                     continue;
                 }
                 let all_in = (0..3).all(|j| base[j] + lo[j] >= 0);
-                // Depth is affine on screen: once per pixel, then a constant offset per sample.
-                let zp =
-                    (base[0] as f32 * t.z[0] + base[1] as f32 * t.z[1] + base[2] as f32 * t.z[2])
-                        * inv_area;
                 let pi = (row + px - win.x0) * 4;
                 for k in 0..4 {
                     let ws = [
@@ -1201,7 +1195,9 @@ impl Ctx<'_> {
                         base[2] + soff[k][2],
                     ];
                     if all_in || (ws[0] | ws[1] | ws[2]) >= 0 {
-                        let z = zp + zoff[k];
+                        // The same expression as the small-triangle path, lane by lane.
+                        let z = (ws[0] as f32 * zs[0] + ws[1] as f32 * zs[1])
+                            + ws[2] as f32 * zs[2];
                         if z < sc.depth[pi + k] && z >= -1.0 {
                             sc.depth[pi + k] = z;
                             sc.id[pi + k] = ti;
@@ -1239,13 +1235,9 @@ impl Ctx<'_> {
         });
         let hi = soff.map(|o| o.reduce_max() as i64);
         let step = [e[0].a * SUB, e[1].a * SUB, e[2].a * SUB];
-        let zoff = {
-            let o = soff.map(|v| v.to_array());
-            f32x4::new(std::array::from_fn(|k| {
-                (o[0][k] as f32 * t.z[0] + o[1][k] as f32 * t.z[1] + o[2][k] as f32 * t.z[2])
-                    * inv_area
-            }))
-        };
+        // Depth is affine on screen: z = Σ e_j·z_j / area at each sample.
+        let zs = t.z.map(|z| f32x4::splat(z * inv_area));
+        let stepv = step.map(|s| i32x4::splat(s as i32));
         // Reciprocal steps for the span: pixels where base + hi ≥ 0 for every edge.
         let inv_step = step.map(|s| if s != 0 { 1.0 / s as f32 } else { 0.0 });
         let (minx, maxx) = (t.minx as i64, t.maxx as i64);
@@ -1276,23 +1268,19 @@ impl Ctx<'_> {
                 continue;
             }
             let row = (py - win.y0) * win.bw;
-            let px0 = minx + d0;
-            let mut w = [0, 1, 2].map(|j| row_e[j] + step[j] * d0);
-            for px in px0..=minx + d1 {
-                let base = w;
-                w = [w[0] + step[0], w[1] + step[1], w[2] + step[2]];
-                let b32 = base.map(|b| b as i32);
-                let inside = (i32x4::splat(b32[0]) + soff[0])
-                    | (i32x4::splat(b32[1]) + soff[1])
-                    | (i32x4::splat(b32[2]) + soff[2]);
-                let cov = inside.simd_gt(neg1);
+            // Edge values at the four samples of the first pixel, stepped a pixel at a time.
+            let mut ev: [i32x4; 3] = std::array::from_fn(|j| {
+                i32x4::splat((row_e[j] + step[j] * d0) as i32) + soff[j]
+            });
+            for px in minx + d0..=minx + d1 {
+                let [e0, e1, e2] = ev;
+                ev = [e0 + stepv[0], e1 + stepv[1], e2 + stepv[2]];
+                let cov = (e0 | e1 | e2).simd_gt(neg1);
                 if cov.to_bitmask() == 0 {
                     continue;
                 }
-                // Depth is affine on screen: once per pixel, then a constant offset per sample.
-                let zp = (b32[0] as f32 * t.z[0] + b32[1] as f32 * t.z[1] + b32[2] as f32 * t.z[2])
-                    * inv_area;
-                let zv = f32x4::splat(zp) + zoff;
+                let zv = (e0.round_float() * zs[0] + e1.round_float() * zs[1])
+                    + e2.round_float() * zs[2];
                 let pi = row + px as usize - win.x0;
                 let dv = f32x4::new(depth[pi]);
                 let pass =
@@ -1301,8 +1289,8 @@ impl Ctx<'_> {
                     continue;
                 }
                 depth[pi] = pass.select(zv, dv).to_array();
-                let old = i32x4::new(ids[pi].map(|v| v as i32));
-                ids[pi] = pass.select(idv, old).to_array().map(|v| v as u32);
+                let old = bytemuck::cast::<[u32; 4], i32x4>(ids[pi]);
+                ids[pi] = bytemuck::cast(pass.select(idv, old));
             }
         }
     }
