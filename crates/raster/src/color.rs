@@ -36,6 +36,18 @@ impl SrgbLut {
         SrgbLut(t)
     }
 
+    /// Three channels at once (the clamp and scale in SIMD lanes).
+    #[inline]
+    pub(crate) fn get3(&self, c: glam::Vec3A) -> [u8; 3] {
+        let q = c.clamp(glam::Vec3A::ZERO, glam::Vec3A::ONE) * 4095.0 + 0.5;
+        // In 0.5..=4095.5 after the clamp (NaN clamps to 0 in `as`): always in range.
+        [
+            self.0[(q.x as usize).min(4095)],
+            self.0[(q.y as usize).min(4095)],
+            self.0[(q.z as usize).min(4095)],
+        ]
+    }
+
     #[inline]
     pub(crate) fn get(&self, c: f32) -> u8 {
         let i = (c.clamp(0.0, 1.0) * 4095.0 + 0.5) as usize;

@@ -245,7 +245,12 @@ impl Tri {
     /// an edge sample is not extrapolated).
     #[inline]
     fn bary_clamped(&self, px: usize, py: usize) -> [f32; 3] {
-        let b = self.bary(px, py).map(|b| b.max(0.0));
+        let b = self.bary(px, py);
+        if b[0] >= 0.0 && b[1] >= 0.0 && b[2] >= 0.0 {
+            // The centre is inside: the three already sum to one.
+            return b;
+        }
+        let b = b.map(|b| b.max(0.0));
         let s = b[0] + b[1] + b[2];
         if s > 0.0 {
             let k = 1.0 / s;
@@ -958,7 +963,6 @@ impl Ctx<'_> {
             }
             sc.acc.clear();
             sc.acc.resize(npx, Vec3::ZERO);
-            let enc = |c: Vec3A| [self.lut.get(c.x), self.lut.get(c.y), self.lut.get(c.z)];
             for r in 0..rows {
                 let py = y0 + r;
                 for x in 0..win.bw {
@@ -977,7 +981,7 @@ impl Ctx<'_> {
                         if t.matte {
                             // Final already: straight to the frame.
                             let o = r * row_bytes + px * 4;
-                            out[o..o + 3].copy_from_slice(&enc(self.lit_at(t, b)));
+                            out[o..o + 3].copy_from_slice(&self.lut.get3(self.lit_at(t, b)));
                             continue;
                         }
                         sc.jobs.push(Job {
@@ -1038,9 +1042,7 @@ impl Ctx<'_> {
         let mut put = |pi: usize, c: Vec3| {
             let (r, x) = (pi / win.bw, pi % win.bw);
             let o = r * row_bytes + (win.x0 + x) * 4;
-            out[o] = self.lut.get(c.x);
-            out[o + 1] = self.lut.get(c.y);
-            out[o + 2] = self.lut.get(c.z);
+            out[o..o + 3].copy_from_slice(&self.lut.get3(c.into()));
         };
         if ns == 1 {
             for pi in 0..win.bw * rows {
