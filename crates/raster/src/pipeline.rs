@@ -1007,6 +1007,23 @@ impl Ctx<'_> {
                     groups[..ng].sort_by_key(|g| std::cmp::Reverse(g.1));
                     // Neighbours on one smooth surface (sharing a vertex) shade alike: one shade
                     // serves them. Occlusion edges (no shared vertex) are shaded on both sides.
+                    // Most edge pixels lie inside one matte surface: all groups share a vertex
+                    // with the first, which gives the one shade, final at once.
+                    let first = groups[0].0;
+                    if first != NONE {
+                        let t0 = &self.tris[first as usize];
+                        let one_surface = t0.matte
+                            && groups[1..ng].iter().all(|&(id, _)| {
+                                id != NONE
+                                    && self.tris[id as usize].v.iter().any(|v| t0.v.contains(v))
+                            });
+                        if one_surface {
+                            let c = self.lit_at(t0, t0.bary_clamped(px, py));
+                            let o = r * row_bytes + px * 4;
+                            out[o..o + 3].copy_from_slice(&self.lut.get3(c));
+                            continue;
+                        }
+                    }
                     let mut done: [(u32, usize); 4] = [(NONE, 0); 4];
                     let mut nd = 0;
                     for &(id, count) in &groups[..ng] {
@@ -1198,8 +1215,8 @@ impl Ctx<'_> {
                     ];
                     if all_in || (ws[0] | ws[1] | ws[2]) >= 0 {
                         // The same expression as the small-triangle path, lane by lane.
-                        let z = (ws[0] as f32 * zs[0] + ws[1] as f32 * zs[1])
-                            + ws[2] as f32 * zs[2];
+                        let z =
+                            (ws[0] as f32 * zs[0] + ws[1] as f32 * zs[1]) + ws[2] as f32 * zs[2];
                         if z < sc.depth[pi + k] && z >= -1.0 {
                             sc.depth[pi + k] = z;
                             sc.id[pi + k] = ti;
@@ -1248,13 +1265,16 @@ impl Ctx<'_> {
         let idv = i32x4::splat(ti as i32);
         let (depth, _) = sc.depth.as_chunks_mut::<4>();
         let (ids, _) = sc.id.as_chunks_mut::<4>();
+        let row_step = [e[0].b * SUB, e[1].b * SUB, e[2].b * SUB];
+        let by = ys as i64 * SUB;
+        let mut next_e = [
+            e[0].at(minx * SUB, by),
+            e[1].at(minx * SUB, by),
+            e[2].at(minx * SUB, by),
+        ];
         for py in ys..=ye {
-            let by = py as i64 * SUB;
-            let row_e = [
-                e[0].at(minx * SUB, by),
-                e[1].at(minx * SUB, by),
-                e[2].at(minx * SUB, by),
-            ];
+            let row_e = next_e;
+            next_e = [0, 1, 2].map(|j| row_e[j] + row_step[j]);
             // Conservative span [d0, d1] in pixels from minx (the exact test below decides).
             let (mut d0, mut d1) = (0i64, maxx - minx);
             for j in 0..3 {
@@ -1271,9 +1291,8 @@ impl Ctx<'_> {
             }
             let row = (py - win.y0) * win.bw;
             // Edge values at the four samples of the first pixel, stepped a pixel at a time.
-            let mut ev: [i32x4; 3] = std::array::from_fn(|j| {
-                i32x4::splat((row_e[j] + step[j] * d0) as i32) + soff[j]
-            });
+            let mut ev: [i32x4; 3] =
+                std::array::from_fn(|j| i32x4::splat((row_e[j] + step[j] * d0) as i32) + soff[j]);
             for px in minx + d0..=minx + d1 {
                 let [e0, e1, e2] = ev;
                 ev = [e0 + stepv[0], e1 + stepv[1], e2 + stepv[2]];
