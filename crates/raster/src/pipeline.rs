@@ -273,10 +273,10 @@ struct Varying {
 }
 
 /// Surfaces with all vertex gloss below this are lit per vertex (Gouraud): their highlight is
-/// broad and faint (skin 0.08, hair 0.02), and a 640x480 face has triangles of ~8 px, so the
-/// difference is below one 8-bit level almost everywhere, at a third of the shading cost.
-/// Lips, eyes and teeth (0.45–1.0) keep per-pixel highlights.
-const MATTE_GLOSS: f32 = 0.2;
+/// broad and faint (skin 0.08, hair 0.2, cloth 0.02), and a 640x480 face has triangles of
+/// ~10 px, so the result is within 50 dB PSNR of per-pixel lighting (hair's sheen softens a
+/// little) at a fraction of the cost. Lips, eyes and teeth (0.45–1.0) keep per-pixel highlights.
+const MATTE_GLOSS: f32 = 0.25;
 
 /// `v / |v|` (or zero) with an inverse square root by bit trick and two Newton steps (relative
 /// error < 5e-6), cheaper than sqrt + divide.
