@@ -1207,12 +1207,8 @@ impl Ctx<'_> {
                 }
                 let all_in = (0..3).all(|j| base[j] + lo[j] >= 0);
                 let pi = (row + px - win.x0) * 4;
-                for k in 0..4 {
-                    let ws = [
-                        base[0] + soff[k][0],
-                        base[1] + soff[k][1],
-                        base[2] + soff[k][2],
-                    ];
+                for (k, o) in soff.iter().enumerate() {
+                    let ws = [base[0] + o[0], base[1] + o[1], base[2] + o[2]];
                     if all_in || (ws[0] | ws[1] | ws[2]) >= 0 {
                         // The same expression as the small-triangle path, lane by lane.
                         let z =
