@@ -1482,7 +1482,10 @@ mod tests {
     }
 
     /// A lumpy sphere of ~8k small triangles, skin-like (matte) on top, glossy below.
-    fn ball() -> (Vec<Vec3>, Vec<Vec3>, Vec<Vec3>, Vec<f32>, Vec<u32>) {
+    /// Positions, normals, colours, gloss, indices.
+    type Geometry = (Vec<Vec3>, Vec<Vec3>, Vec<Vec3>, Vec<f32>, Vec<u32>);
+
+    fn ball() -> Geometry {
         let (rings, segs) = (48u32, 96u32);
         let (mut p, mut n, mut c, mut g, mut ix) = (vec![], vec![], vec![], vec![], vec![]);
         for r in 0..=rings {
