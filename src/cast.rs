@@ -40,7 +40,8 @@ pub struct Lod {
 }
 
 impl Lod {
-    fn full(mesh: &Mesh) -> Self {
+    /// All of `mesh`.
+    pub fn full(mesh: &Mesh) -> Self {
         Self {
             vertices: Vec::new(),
             indices: mesh.indices.clone(),
@@ -214,4 +215,53 @@ pub fn load(id: &str) -> anyhow::Result<Head> {
         rig,
         lods: Default::default(),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::studio::{expression_pose, HeadMotion, Studio};
+
+    fn psnr(a: &[u8], b: &[u8]) -> f64 {
+        let se: f64 = a
+            .iter()
+            .zip(b)
+            .map(|(x, y)| (*x as f64 - *y as f64).powi(2))
+            .sum();
+        10.0 * (255.0f64.powi(2) / (se / a.len() as f64).max(1e-12)).log10()
+    }
+
+    /// The level drawn at each movie size looks like the full mesh (measured on the frame) and
+    /// keeps the budget it is chosen for.
+    #[test]
+    fn levels_of_detail_look_like_the_full_mesh() {
+        let head = load("ada").expect("ada loads");
+        let full = Lod::full(&head.mesh);
+        for (w, h, share, min_db) in [(640, 480, LOD_PC, 38.0), (320, 240, LOD_SMALL, 33.0)] {
+            let lod = head.lod_for(h);
+            let tris = lod.indices.len() / 3;
+            let want = head.mesh.triangle_count() as f32 * share;
+            assert!(
+                (tris as f32) < want * 1.05,
+                "{tris} triangles at {h} px for {want}"
+            );
+            assert!(lod.vertices.len() < head.mesh.positions.len() / 2);
+            for e in [Expression::Neutral, Expression::Surprise] {
+                let pose = expression_pose(ExpressionSpec {
+                    expression: e,
+                    intensity: 1.0,
+                });
+                let motion = HeadMotion::default();
+                let mut a = Studio::new(&head, w, h, 4, 1).expect("studio");
+                let mut b = Studio::new(&head, w, h, 4, 1)
+                    .expect("studio")
+                    .with_lod(&full);
+                let (fa, fb) = (a.still(&pose, motion), b.still(&pose, motion));
+                let (fa, fb) = (fa.expect("draws"), fb.expect("draws"));
+                let db = psnr(&fa.rgba, &fb.rgba);
+                eprintln!("{e:?} at {w}x{h}: {db:.1} dB, {tris} triangles");
+                assert!(db >= min_db, "{e:?} at {w}x{h}: {db:.1} dB");
+            }
+        }
+    }
 }

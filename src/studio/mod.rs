@@ -137,6 +137,12 @@ impl<'a> Studio<'a> {
         Ok(())
     }
 
+    /// Draw another level of detail of the same head (the default follows the picture height).
+    pub fn with_lod(mut self, lod: &'a Lod) -> Self {
+        self.lod = lod;
+        self
+    }
+
     /// Pose and draw in one go.
     pub fn still(&mut self, pose: &FacePose, motion: HeadMotion) -> anyhow::Result<Frame> {
         self.pose(pose);
