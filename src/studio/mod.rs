@@ -189,7 +189,9 @@ pub fn contact_sheet(head: &Head, cell_w: usize, cell_h: usize) -> anyhow::Resul
     for px in sheet.rgba.chunks_exact_mut(4) {
         px.copy_from_slice(&[24, 26, 32, 255]);
     }
-    let mut studio = Studio::new(head, cell_w, cell_h, 4, default_threads())?;
+    // Seven stills are cheap: the sheet shows the full mesh, whatever the cell size.
+    let full = Lod::full(&head.mesh);
+    let mut studio = Studio::new(head, cell_w, cell_h, 4, default_threads())?.with_lod(&full);
     let title = format!(
         "{} - {} muscles, {} triangles",
         head.name,
