@@ -14,7 +14,8 @@ use std::str::FromStr;
 use std::time::Duration;
 
 /// Bumped when the renderer's output changes, so old cached renders are not reused.
-pub const RENDERER_VERSION: u32 = 1;
+/// 2: levels of detail by picture size and per-vertex lighting of matte surfaces.
+pub const RENDERER_VERSION: u32 = 2;
 
 static MIGRATOR: sqlx::migrate::Migrator = sqlx::migrate!("./migrations");
 
