@@ -258,6 +258,37 @@ fn features(x: f32, y: f32, sp: &CharacterSpec) -> f32 {
     dz
 }
 
+/// The lips' outer outline (spec §8.3 shape at rest) as a row of vertices: in each front column
+/// the row nearest the outline is moved onto it (at most half a row), so the lip colour's
+/// border runs along mesh edges instead of stepping from column to column (with the outline
+/// cutting across cells, the upper lip's border was a sawtooth). `None`: leave the row.
+fn lip_outline_row(
+    row_y: &[f32],
+    r: usize,
+    mouth_row: usize,
+    x: f32,
+    cos_phi: f32,
+    ls: &LipShape,
+) -> Option<f32> {
+    if cos_phi < 0.5 || x.abs() as f64 >= ls.w || r == mouth_row || r == mouth_row + 1 {
+        return None;
+    }
+    let tt = x as f64;
+    // Rows of the upper lip are above the slit (0..=mouth_row), the lower lip's below it. The
+    // slit's own rows are candidates but never move: near the corners the outline meets them.
+    let (target, rows) = if r < mouth_row {
+        (MOUTH_Y + ls.upper_y(tt) as f32, 0..mouth_row + 1)
+    } else {
+        (MOUTH_Y + ls.lower_y(tt) as f32, mouth_row + 1..row_y.len())
+    };
+    let nearest = rows.min_by(|&a, &b| {
+        (row_y[a] - target)
+            .abs()
+            .total_cmp(&(row_y[b] - target).abs())
+    })?;
+    (nearest == r).then_some(target)
+}
+
 /// Row parameters t, densest across the face, with the mouth row duplicated.
 fn row_params(n: usize) -> (Vec<f32>, usize) {
     // Integrate a density that is 3.2× higher between brow and chin.
@@ -333,6 +364,7 @@ fn build_head(sp: &CharacterSpec, grid_rows: usize, cols: usize) -> Mesh {
     let lipc = srgb_to_linear(sp.lips);
     let cloth = srgb_to_linear(sp.cloth);
     let ls = lip_shape(sp);
+    let row_y: Vec<f32> = ts.iter().map(|&t| profile(t, sp).0).collect();
     let mut m = Mesh::default();
     for (r, &t) in ts.iter().enumerate() {
         let (y0, w, f, b) = profile(t, sp);
@@ -342,7 +374,8 @@ fn build_head(sp: &CharacterSpec, grid_rows: usize, cols: usize) -> Mesh {
             let depth = if c >= 0.0 { f } else { b };
             let x = w * s;
             let mut z = depth * c;
-            let y = y0;
+            let outline = lip_outline_row(&row_y, r, mouth_row, x, c, &ls);
+            let y = outline.unwrap_or(y0);
             let front = smooth(0.05, 0.55, c);
             if y > -9.0 {
                 z += features(x, y, sp) * front;
@@ -370,16 +403,31 @@ fn build_head(sp: &CharacterSpec, grid_rows: usize, cols: usize) -> Mesh {
             let mut gloss = 0.08;
             let dy = (y - MOUTH_Y) as f64;
             let tt = (x as f64).clamp(-ls.w, ls.w);
-            let on_lip = front > 0.5 && (x.abs() as f64) < ls.w && {
-                if r <= mouth_row {
-                    dy >= 0.0 && dy <= ls.upper_y(tt)
+            // How far inside the lip outline (negative: outside), vertically, or from the
+            // corner. The lip colour ramps over one row around the outline, so the border runs
+            // along the outline between vertices instead of snapping to whole cells.
+            let inside = {
+                let v = if r <= mouth_row {
+                    ls.upper_y(tt) - dy
                 } else {
-                    dy <= 0.0 && dy >= ls.lower_y(tt)
-                }
+                    dy - ls.lower_y(tt)
+                };
+                v.min(ls.w - x.abs() as f64)
             };
-            if on_lip {
-                col = lipc;
-                gloss = 0.45;
+            let spacing = {
+                let (a, b) = (r.saturating_sub(1), (r + 1).min(rows - 1));
+                ((row_y[a] - row_y[b]).abs() / (b - a).max(1) as f32).max(1e-3) as f64
+            };
+            let lip = if front > 0.5 && outline.is_some() {
+                0.5
+            } else if front > 0.5 {
+                (0.5 + inside / spacing).clamp(0.0, 1.0) as f32
+            } else {
+                0.0
+            };
+            if lip > 0.0 {
+                col = col.lerp(lipc, lip);
+                gloss += (0.45 - gloss) * lip;
             }
             // Eyebrows.
             let ax = x.abs();
