@@ -88,12 +88,13 @@ impl Lod {
     }
 }
 
-/// Levels of detail: (frames at least this many pixels tall, share of the triangles kept).
-/// Chosen so a visible triangle covers roughly 8–10 pixels at each size; measured in
-/// BENCHMARKS.md ("Levels of detail").
-const LOD_LEVELS: [(usize, f32); 3] = [(720, 1.0), (400, LOD_PC), (0, LOD_SMALL)];
-const LOD_PC: f32 = 0.30;
-const LOD_SMALL: f32 = 0.15;
+/// Levels of detail: (pictures at least this many pixels tall, triangles to draw at most).
+/// A budget, not a share, so a head that is already light (the 17.7k-triangle scan) keeps more
+/// of itself than the 38k-triangle cast. Chosen so a visible triangle covers ~10 pixels at each
+/// size (30 % and 15 % of the cast); measured in BENCHMARKS.md ("Levels of detail").
+const LOD_LEVELS: [(usize, usize); 3] = [(720, usize::MAX), (400, LOD_PC), (0, LOD_SMALL)];
+const LOD_PC: usize = 11_500;
+const LOD_SMALL: usize = 5_750;
 
 impl Head {
     /// What to draw for a `height`-pixel-tall picture: the full mesh for large pictures, a
@@ -104,11 +105,10 @@ impl Head {
             .position(|(h, _)| height >= *h)
             .unwrap_or(LOD_LEVELS.len() - 1);
         self.lods[level].get_or_init(|| {
-            let share = LOD_LEVELS[level].1;
-            if share >= 1.0 {
+            let target = LOD_LEVELS[level].1;
+            if target >= self.mesh.triangle_count() {
                 return Lod::full(&self.mesh);
             }
-            let target = (self.mesh.triangle_count() as f32 * share) as usize;
             let posed = self.extreme_poses();
             match facerig::lod::simplify(&self.mesh, &posed, target) {
                 Ok(ix) => Lod::compact(&self.mesh, &ix),
@@ -237,12 +237,11 @@ mod tests {
     fn levels_of_detail_look_like_the_full_mesh() {
         let head = load("ada").expect("ada loads");
         let full = Lod::full(&head.mesh);
-        for (w, h, share, min_db) in [(640, 480, LOD_PC, 38.0), (320, 240, LOD_SMALL, 33.0)] {
+        for (w, h, want, min_db) in [(640, 480, LOD_PC, 38.0), (320, 240, LOD_SMALL, 33.0)] {
             let lod = head.lod_for(h);
             let tris = lod.indices.len() / 3;
-            let want = head.mesh.triangle_count() as f32 * share;
             assert!(
-                (tris as f32) < want * 1.05,
+                tris <= want + want / 20,
                 "{tris} triangles at {h} px for {want}"
             );
             assert!(lod.vertices.len() < head.mesh.positions.len() / 2);
