@@ -7,6 +7,11 @@ use std::io::Write;
 /// Sum of |ΔR|+|ΔG|+|ΔB| (sRGB levels) below which a pixel counts as unchanged.
 const KEEP: i32 = 15;
 
+/// 4×4 Bayer thresholds: an ordered dither of ±4 levels before the palette lookup (whose
+/// cache works on 32 levels per channel) turns the backdrop's gradient bands into a fine,
+/// fixed pattern. Fixed per pixel, so a still background stays unchanged between frames.
+const BAYER: [[i16; 4]; 4] = [[0, 8, 2, 10], [12, 4, 14, 6], [3, 11, 1, 9], [15, 7, 13, 5]];
+
 /// Palette index kept for "unchanged since the last frame".
 const TRANSPARENT: u8 = 255;
 
@@ -72,7 +77,12 @@ impl<W: Write> GifWriter<W> {
         });
         let mut idx: Vec<u8> = rgba
             .chunks_exact(4)
-            .map(|p| pal.index(p[0], p[1], p[2]))
+            .enumerate()
+            .map(|(i, p)| {
+                let d = BAYER[(i / w) % 4][(i % w) % 4] / 2 - 4;
+                let q = |v: u8| (v as i16 + d).clamp(0, 255) as u8;
+                pal.index(q(p[0]), q(p[1]), q(p[2]))
+            })
             .collect();
         if !first {
             // A pixel whose new colour is within a few levels of what is already shown keeps
