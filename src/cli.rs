@@ -473,12 +473,14 @@ fn render_cmd(
     };
     let rep = greeting::render(&rig, &msg, expression, format, out, threads, &progress)?;
     bar.finish_and_clear();
+    let drawn = head.lod_for(format.profile().height).indices.len() / 3;
     println!(
-        "wrote {} ({} bytes, {:.2} s, {} frames, {:.2} s wall: deform {:.0} ms, raster {:.0} ms, encode {:.0} ms, mux {:.0} ms)",
+        "wrote {} ({} bytes, {:.2} s, {} frames of {} triangles, {:.2} s wall: deform {:.0} ms, raster {:.0} ms, encode {:.0} ms, mux {:.0} ms)",
         out.display(),
         rep.bytes,
         rep.duration,
         rep.frames,
+        drawn,
         rep.wall.as_secs_f64(),
         rep.deform.as_secs_f64() * 1e3,
         rep.raster.as_secs_f64() * 1e3,
