@@ -438,9 +438,8 @@ fn build_head(sp: &CharacterSpec, grid_rows: usize, cols: usize) -> Mesh {
                 * smooth(5.6, 5.0, ax)
                 * front;
             col = col.lerp(hair, 0.9 * brow);
-            if brow > 0.2 {
-                p.z += 0.1 * brow;
-            }
+            // Raised with the mask itself: a threshold here left a step along the brow's edge.
+            p.z += 0.1 * brow;
             // Nostrils.
             let nost = gauss(ax - 0.62 * sp.nose, 0.22) * gauss(y + 1.45, 0.16) * front;
             col = col.lerp(skin * 0.45, 0.7 * nost);
