@@ -1549,6 +1549,13 @@ mod tests {
     }
 
     #[test]
+    fn small_triangles_and_vertex_lighting_do_not_depend_on_the_thread_count() {
+        let one = draw_ball(&Renderer::new(320, 240, 4, 1).expect("renderer"));
+        let three = draw_ball(&Renderer::new(320, 240, 4, 3).expect("renderer"));
+        assert!(one == three, "1 and 3 threads differ");
+    }
+
+    #[test]
     fn matte_surfaces_lit_per_vertex_look_like_per_pixel_lighting() {
         let fast = Renderer::new(320, 240, 4, 1).expect("renderer");
         let mut exact = fast.clone();
