@@ -15,6 +15,9 @@ RUN apt-get update -qq && apt-get install -y -qq --no-install-recommends libespe
 COPY --from=build /src/target/release/facegreet /usr/local/bin/facegreet
 COPY --from=build /src/assets /usr/local/share/facegreet/assets
 ENV FACEGREET_ASSETS=/usr/local/share/facegreet/assets
+# Renders start short-lived threads; glibc gives each a malloc arena that keeps its freed memory.
+# Two arenas halve the server's peak RSS under load (160 -> 83 MiB for 20 greetings at once).
+ENV MALLOC_ARENA_MAX=2
 USER facegreet
 VOLUME /data
 EXPOSE 8080
