@@ -15,8 +15,8 @@ RUN apt-get update -qq && apt-get install -y -qq --no-install-recommends libespe
 COPY --from=build /src/target/release/facegreet /usr/local/bin/facegreet
 COPY --from=build /src/assets /usr/local/share/facegreet/assets
 ENV FACEGREET_ASSETS=/usr/local/share/facegreet/assets
-# Renders start short-lived threads; glibc gives each a malloc arena that keeps its freed memory.
-# Two arenas halve the server's peak RSS under load (160 -> 83 MiB for 20 greetings at once).
+# Service renders run on the blocking pool's threads; any short-lived thread would get its own
+# glibc malloc arena that keeps what it freed. Two arenas cap that (see BENCHMARKS.md, the site).
 ENV MALLOC_ARENA_MAX=2
 USER facegreet
 VOLUME /data

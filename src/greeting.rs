@@ -179,6 +179,29 @@ pub fn render_frames(
     mut sink: impl FnMut(usize, &Frame) -> anyhow::Result<()>,
 ) -> anyhow::Result<(Duration, Duration)> {
     let threads = threads.clamp(1, 64);
+    if threads == 1 {
+        // One thread: render and hand over in turn on the caller's thread (the service's
+        // blocking-pool threads persist; short-lived threads each cost a malloc arena).
+        let mut st = Studio::new(rig.head, w, h, SAMPLES, 1)?;
+        let mut f = Frame {
+            width: 0,
+            height: 0,
+            rgba: Vec::new(),
+        };
+        let (mut d, mut r) = (Duration::ZERO, Duration::ZERO);
+        for i in 0..n {
+            let drive = perf.at(i as f64 / fps);
+            let pose = compose(&drive, &rig.mouth, &rig.gains);
+            let t0 = Instant::now();
+            st.pose(&pose);
+            let t1 = Instant::now();
+            st.draw(motion_of(&drive), &mut f)?;
+            d += t1 - t0;
+            r += t1.elapsed();
+            sink(i, &f)?;
+        }
+        return Ok((d, r));
+    }
     let window = 2 * threads;
     let next = AtomicUsize::new(0);
     let state = Mutex::new((0usize, BTreeMap::<usize, Frame>::new(), false));
@@ -223,12 +246,7 @@ pub fn render_frames(
                                 height: 0,
                                 rgba: Vec::new(),
                             });
-                        let motion = HeadMotion {
-                            yaw: drive.head[0] as f32,
-                            pitch: drive.head[1] as f32,
-                            roll: drive.head[2] as f32,
-                        };
-                        st.draw(motion, &mut f)?;
+                        st.draw(motion_of(&drive), &mut f)?;
                         d += t1 - t0;
                         r += t1.elapsed();
                         let mut g = state.lock().map_err(|_| anyhow::anyhow!("poisoned"))?;
@@ -291,6 +309,14 @@ pub fn render_frames(
     Ok(t)
 }
 
+fn motion_of(drive: &facerig::tracks::Drive) -> HeadMotion {
+    HeadMotion {
+        yaw: drive.head[0] as f32,
+        pitch: drive.head[1] as f32,
+        roll: drive.head[2] as f32,
+    }
+}
+
 /// The caller's progress callback asked to stop (shutdown); nothing was written.
 #[derive(Debug, thiserror::Error)]
 #[error("render cancelled")]
@@ -335,7 +361,9 @@ pub fn render(
         match format {
             Format::Pc | Format::Mobile => {
                 let n = perf.frames(fps);
-                let mut w = movie::Mp4Writer::new(buf, p, &msg.voice)?;
+                // With one thread (the service's workers) the voice is encoded in line; with more
+                // it overlaps the first frames on a thread of its own.
+                let mut w = movie::Mp4Writer::with_audio_thread(buf, p, &msg.voice, threads > 1)?;
                 let (d, r) =
                     render_frames(rig, &perf, p.width, p.height, fps, n, threads, |i, f| {
                         w.push(&f.rgba)?;

@@ -51,15 +51,31 @@ pub struct Mp4Writer<W: Write> {
 }
 
 impl<W: Write> Mp4Writer<W> {
-    /// Start a movie. The voice is encoded up front (it is small); frames follow.
+    /// Start a movie; the voice is encoded on a thread of its own while frames arrive.
     pub fn new(out: W, profile: VideoProfile, voice: &Voice) -> Result<Self, MovieError> {
+        Self::with_audio_thread(out, profile, voice, true)
+    }
+
+    /// Start a movie; `threaded`: encode the voice on its own thread (else here, up front).
+    pub fn with_audio_thread(
+        out: W,
+        profile: VideoProfile,
+        voice: &Voice,
+        threaded: bool,
+    ) -> Result<Self, MovieError> {
         let voice = voice.aac_ready();
         let rate = voice.rate;
         let bps = profile.audio_bps;
-        let aac = Aac::Pending(std::thread::spawn(move || {
+        let job = move || {
             let t = Instant::now();
             encode_aac(&voice, bps).map(|a| (a, t.elapsed()))
-        }));
+        };
+        let (aac, audio) = if threaded {
+            (Aac::Pending(std::thread::spawn(job)), Duration::ZERO)
+        } else {
+            let (units, took) = job()?;
+            (Aac::Ready(units), took)
+        };
         let config = EncoderConfig::new()
             .bitrate(BitRate::from_bps(profile.video_bps))
             .max_frame_rate(FrameRate::from_hz(profile.fps as f32))
@@ -92,7 +108,10 @@ impl<W: Write> Mp4Writer<W> {
             aac_rate: rate,
             next_audio: 0,
             bitstream: Vec::new(),
-            stats: Mp4Stats::default(),
+            stats: Mp4Stats {
+                audio,
+                ..Mp4Stats::default()
+            },
         })
     }
 
