@@ -1,4 +1,4 @@
-# Mirrors .ci/run's packages: nasm at build time (faster openh264), eSpeak NG at run time.
+# Mirrors .ci/run's packages: g++ (in rust:1-bookworm) and nasm at build time (faster openh264), eSpeak NG at run time.
 # (ffmpeg and chromium are only for the tests, so they are not in the image.)
 # Build stage: the release binary.
 FROM rust:1-bookworm AS build

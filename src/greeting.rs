@@ -183,24 +183,13 @@ pub fn render_frames(
         // One thread: render and hand over in turn on the caller's thread (the service's
         // blocking-pool threads persist; short-lived threads each cost a malloc arena).
         let mut st = Studio::new(rig.head, w, h, SAMPLES, 1)?;
-        let mut f = Frame {
-            width: 0,
-            height: 0,
-            rgba: Vec::new(),
-        };
-        let (mut d, mut r) = (Duration::ZERO, Duration::ZERO);
+        let mut f = empty_frame();
+        let mut times = (Duration::ZERO, Duration::ZERO);
         for i in 0..n {
-            let drive = perf.at(i as f64 / fps);
-            let pose = compose(&drive, &rig.mouth, &rig.gains);
-            let t0 = Instant::now();
-            st.pose(&pose);
-            let t1 = Instant::now();
-            st.draw(motion_of(&drive), &mut f)?;
-            d += t1 - t0;
-            r += t1.elapsed();
+            render_one(rig, perf, &mut st, i as f64 / fps, &mut f, &mut times)?;
             sink(i, &f)?;
         }
-        return Ok((d, r));
+        return Ok(times);
     }
     let window = 2 * threads;
     let next = AtomicUsize::new(0);
@@ -214,7 +203,7 @@ pub fn render_frames(
             sc.spawn(|| {
                 let res = (|| -> anyhow::Result<()> {
                     let mut st = Studio::new(rig.head, w, h, SAMPLES, 1)?;
-                    let (mut d, mut r) = (Duration::ZERO, Duration::ZERO);
+                    let mut dr = (Duration::ZERO, Duration::ZERO);
                     loop {
                         let i = next.fetch_add(1, Ordering::SeqCst);
                         if i >= n {
@@ -230,32 +219,21 @@ pub fn render_frames(
                                 break;
                             }
                         }
-                        let drive = perf.at(i as f64 / fps);
-                        let pose = compose(&drive, &rig.mouth, &rig.gains);
-                        let t0 = Instant::now();
-                        st.pose(&pose);
-                        let t1 = Instant::now();
                         // A frame the encoder is done with, or a new one (a fresh 1.2 MB buffer
                         // a frame cost page faults and zeroing).
                         let mut f = spare
                             .lock()
                             .ok()
                             .and_then(|mut v| v.pop())
-                            .unwrap_or(Frame {
-                                width: 0,
-                                height: 0,
-                                rgba: Vec::new(),
-                            });
-                        st.draw(motion_of(&drive), &mut f)?;
-                        d += t1 - t0;
-                        r += t1.elapsed();
+                            .unwrap_or_else(empty_frame);
+                        render_one(rig, perf, &mut st, i as f64 / fps, &mut f, &mut dr)?;
                         let mut g = state.lock().map_err(|_| anyhow::anyhow!("poisoned"))?;
                         g.1.insert(i, f);
                         cv.notify_all();
                     }
                     if let Ok(mut t) = times.lock() {
-                        t.0 += d;
-                        t.1 += r;
+                        t.0 += dr.0;
+                        t.1 += dr.1;
                     }
                     Ok(())
                 })();
@@ -309,12 +287,37 @@ pub fn render_frames(
     Ok(t)
 }
 
-fn motion_of(drive: &facerig::tracks::Drive) -> HeadMotion {
-    HeadMotion {
+fn empty_frame() -> Frame {
+    Frame {
+        width: 0,
+        height: 0,
+        rgba: Vec::new(),
+    }
+}
+
+/// Pose and draw the performance at `t` into `f`; adds (deform, raster) time to `times`.
+fn render_one(
+    rig: &Rigged<'_>,
+    perf: &Performance,
+    st: &mut Studio<'_>,
+    t: f64,
+    f: &mut Frame,
+    times: &mut (Duration, Duration),
+) -> anyhow::Result<()> {
+    let drive = perf.at(t);
+    let pose = compose(&drive, &rig.mouth, &rig.gains);
+    let t0 = Instant::now();
+    st.pose(&pose);
+    let t1 = Instant::now();
+    let motion = HeadMotion {
         yaw: drive.head[0] as f32,
         pitch: drive.head[1] as f32,
         roll: drive.head[2] as f32,
-    }
+    };
+    st.draw(motion, f)?;
+    times.0 += t1 - t0;
+    times.1 += t1.elapsed();
+    Ok(())
 }
 
 /// The caller's progress callback asked to stop (shutdown); nothing was written.

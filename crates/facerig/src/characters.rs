@@ -418,9 +418,8 @@ fn build_head(sp: &CharacterSpec, grid_rows: usize, cols: usize) -> Mesh {
                 let (a, b) = (r.saturating_sub(1), (r + 1).min(rows - 1));
                 ((row_y[a] - row_y[b]).abs() / (b - a).max(1) as f32).max(1e-3) as f64
             };
-            let lip = if front > 0.5 && outline.is_some() {
-                0.5
-            } else if front > 0.5 {
+            // (A vertex moved onto the outline has inside = 0: half lip, half skin.)
+            let lip = if front > 0.5 {
                 (0.5 + inside / spacing).clamp(0.0, 1.0) as f32
             } else {
                 0.0

@@ -742,30 +742,13 @@ impl Renderer {
             stats.culled += 1;
             return;
         }
-        let plane = {
-            let e = [
-                Edge::new(x[1], y[1], x[2], y[2]),
-                Edge::new(x[2], y[2], x[0], y[0]),
-                Edge::new(x[0], y[0], x[1], y[1]),
-            ];
-            let inv_area = 1.0 / area.abs() as f64;
-            let (cx, cy) = (minx as i64 * SUB + CENTRE.0, miny as i64 * SUB + CENTRE.1);
-            e.map(|e| {
-                [
-                    (e.a * SUB) as f64 * inv_area,
-                    (e.b * SUB) as f64 * inv_area,
-                    e.at(cx, cy) as f64 * inv_area,
-                ]
-                .map(|v| v as f32)
-            })
-        };
-        out.push(Tri {
+        let mut t = Tri {
             x,
             y,
             z,
             inv_w,
             v,
-            plane,
+            plane: [[0.0; 3]; 3],
             matte: matte.is_some_and(|va| {
                 v.iter()
                     .all(|&i| va.get(i as usize).is_some_and(|a| a.gloss < MATTE_GLOSS))
@@ -774,7 +757,19 @@ impl Renderer {
             maxx,
             miny,
             maxy,
+        };
+        // The same edges the coverage test uses, as float planes over pixel centres.
+        let inv_area = 1.0 / area.abs() as f64;
+        let (cx, cy) = (minx as i64 * SUB + CENTRE.0, miny as i64 * SUB + CENTRE.1);
+        t.plane = Ctx::edges(&t).map(|e| {
+            [
+                (e.a * SUB) as f64 * inv_area,
+                (e.b * SUB) as f64 * inv_area,
+                e.at(cx, cy) as f64 * inv_area,
+            ]
+            .map(|v| v as f32)
         });
+        out.push(t);
     }
 }
 
