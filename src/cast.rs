@@ -205,6 +205,44 @@ pub fn load_mesh(id: &str) -> anyhow::Result<(String, Mesh, Landmarks)> {
 /// Load a head and place its rig.
 pub fn load(id: &str) -> anyhow::Result<Head> {
     let (name, mesh, landmarks) = load_mesh(id)?;
+    place(id, name, mesh, landmarks)
+}
+
+/// Load a character's head from where its row points: a built-in generator (with its own
+/// landmarks unless the row has others) or a stored GLB (whose landmarks the row must have).
+/// `glb_path` finds a media key's file.
+pub fn load_source(
+    id: &str,
+    source: &crate::domain::HeadSource,
+    landmarks: Option<&str>,
+    glb_path: impl Fn(&str) -> PathBuf,
+) -> anyhow::Result<Head> {
+    use crate::domain::HeadSource;
+    let given = landmarks
+        .map(Landmarks::from_json)
+        .transpose()
+        .with_context(|| format!("the landmarks of `{id}`"))?;
+    let (name, mesh, own) = match source {
+        HeadSource::Builtin(gen) => {
+            let spec = characters::find(gen)
+                .with_context(|| format!("`{id}` points at an unknown built-in head `{gen}`"))?;
+            let c = characters::generate(&spec);
+            (spec.name.to_string(), c.mesh, Some(c.landmarks))
+        }
+        HeadSource::Glb(key) => {
+            let skin = Vec3::new(0.80, 0.55, 0.43);
+            let mesh = crate::gltf_io::import(&glb_path(key), skin)
+                .with_context(|| format!("the head of `{id}`"))?;
+            (id.to_string(), mesh, None)
+        }
+    };
+    let landmarks = given
+        .or(own)
+        .with_context(|| format!("`{id}` has a stored head but no landmarks"))?;
+    place(id, name, mesh, landmarks)
+}
+
+fn place(id: &str, name: String, mesh: Mesh, landmarks: Landmarks) -> anyhow::Result<Head> {
     let rig =
         Rig::build(&mesh, &landmarks).with_context(|| format!("placing the rig on `{id}`"))?;
     Ok(Head {

@@ -344,7 +344,6 @@ fn run(cmd: Cmd) -> anyhow::Result<()> {
             let msg = greeting::load_message(&message)?;
             let head = cast::load(&character)?;
             let t = std::time::Instant::now();
-            let rig = greeting::Rigged::new(&head);
             // Part of loading a character: its level of detail for this picture size.
             head.lod_for(format.profile().height);
             let setup = t.elapsed().as_secs_f64();
@@ -355,7 +354,7 @@ fn run(cmd: Cmd) -> anyhow::Result<()> {
             let mut reps = Vec::new();
             for _ in 0..runs.max(1) {
                 reps.push(greeting::render(
-                    &rig,
+                    &head,
                     &msg,
                     None,
                     format,
@@ -458,7 +457,6 @@ fn render_cmd(
         (None, None) => bail!("give --message FILE or --text T --lang L"),
     };
     let head = cast::load(character)?;
-    let rig = greeting::Rigged::new(&head);
     let bar = indicatif::ProgressBar::new(0);
     bar.set_style(
         indicatif::ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} frames {eta}")
@@ -471,7 +469,7 @@ fn render_cmd(
         bar.set_position(done as u64);
         true
     };
-    let rep = greeting::render(&rig, &msg, expression, format, out, threads, &progress)?;
+    let rep = greeting::render(&head, &msg, expression, format, out, threads, &progress)?;
     bar.finish_and_clear();
     let drawn = head.lod_for(format.profile().height).indices.len() / 3;
     println!(

@@ -25,6 +25,53 @@ pub struct Config {
     pub create_per_minute: u32,
     /// Mail settings; none → from the environment (`FACEGREET_SMTP_URL`, …).
     pub mail: Option<crate::mail::MailConfig>,
+    /// Reverse proxies whose `X-Forwarded-For` is believed (`FACEGREET_TRUSTED_PROXIES`, a
+    /// comma-separated list of addresses or CIDR ranges). Empty: the peer address is the client.
+    pub trusted_proxies: Vec<ipnet::IpNet>,
+    /// Connection timeouts and the shutdown bound.
+    pub timeouts: Timeouts,
+}
+
+/// How long the server waits for clients.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Timeouts {
+    /// A request's headers must arrive within this.
+    pub header: std::time::Duration,
+    /// A request's body must arrive within this.
+    pub body: std::time::Duration,
+    /// A connection with no traffic either way is closed after this.
+    pub idle: std::time::Duration,
+    /// After the first signal, open connections get this long to finish.
+    pub shutdown: std::time::Duration,
+}
+
+impl Default for Timeouts {
+    fn default() -> Self {
+        use std::time::Duration;
+        Self {
+            header: Duration::from_secs(10),
+            body: Duration::from_secs(30),
+            idle: Duration::from_secs(60),
+            shutdown: Duration::from_secs(5),
+        }
+    }
+}
+
+/// Parse `FACEGREET_TRUSTED_PROXIES`: addresses (`10.0.0.1`) or ranges (`10.0.0.0/8`).
+pub fn parse_proxies(s: &str) -> anyhow::Result<Vec<ipnet::IpNet>> {
+    s.split(',')
+        .map(str::trim)
+        .filter(|p| !p.is_empty())
+        .map(|p| {
+            p.parse::<ipnet::IpNet>()
+                .or_else(|_| p.parse::<std::net::IpAddr>().map(ipnet::IpNet::from))
+                .map_err(|_| {
+                    anyhow::anyhow!(
+                        "FACEGREET_TRUSTED_PROXIES: `{p}` is not an address or CIDR range"
+                    )
+                })
+        })
+        .collect()
 }
 
 impl Default for Config {
@@ -38,6 +85,8 @@ impl Default for Config {
             demo: true,
             create_per_minute: 30,
             mail: None,
+            trusted_proxies: Vec::new(),
+            timeouts: Timeouts::default(),
         }
     }
 }
@@ -119,6 +168,16 @@ impl Config {
                 .parse()
                 .context("FACEGREET_CREATE_PER_MINUTE is not a number")?;
         }
+        if let Some(v) = env("FACEGREET_TRUSTED_PROXIES") {
+            c.trusted_proxies = parse_proxies(&v)?;
+        }
+        if let Some(v) = env("FACEGREET_SHUTDOWN_SECS") {
+            let secs: f64 = v
+                .trim()
+                .parse()
+                .context("FACEGREET_SHUTDOWN_SECS is not a number")?;
+            c.timeouts.shutdown = std::time::Duration::from_secs_f64(secs.clamp(0.1, 600.0));
+        }
         if let Some(v) = env("FACEGREET_DEMO") {
             c.demo = !matches!(v.as_str(), "0" | "false" | "no");
         }
@@ -166,6 +225,13 @@ mod tests {
         let none = |_: &str| None;
         let d = Config::load(Some(&dir.path().join("nope.toml")), &none, None, None);
         assert!(d.is_err());
+        let env = |k: &str| {
+            (k == "FACEGREET_TRUSTED_PROXIES").then(|| "10.0.0.0/8, 192.0.2.7".to_string())
+        };
+        let p = Config::load(Some(&f), &env, None, None).unwrap();
+        assert_eq!(p.trusted_proxies.len(), 2);
+        assert!(p.trusted_proxies[1].contains(&"192.0.2.7".parse::<std::net::IpAddr>().unwrap()));
+        assert!(parse_proxies("10.0.0.0/8, nonsense").is_err());
         std::fs::write(&f, "wrokers = 3\n").unwrap();
         assert!(Config::load(Some(&f), &none, None, None).is_err());
     }

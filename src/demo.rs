@@ -1,6 +1,8 @@
 //! The demo catalogue loaded into an empty database: the built-in cast, the demo messages of
 //! `assets/messages/` (with their voices) and the categories, plus thumbnail renders.
 
+use crate::domain::{HeadSource, RenderFormat};
+use crate::store::catalogue::{NewCharacter, NewMessage, Seed};
 use crate::store::Store;
 use anyhow::Context;
 use facerig::tracks::Message;
@@ -47,48 +49,71 @@ pub fn assets_dir() -> Option<PathBuf> {
     c.into_iter().find(|p| p.join("messages").is_dir())
 }
 
-/// Load everything; returns the number of messages.
-pub async fn load(store: &Store) -> anyhow::Result<usize> {
-    for (i, (slug, title, blurb)) in CATEGORIES.iter().enumerate() {
-        store.add_category(slug, title, blurb, i as i64).await?;
+/// Load the demo catalogue into an empty database, in one transaction (a crash half-way
+/// leaves nothing). The cast is generated and the voices stored on the blocking pool. Returns
+/// the number of messages, or `None` when the catalogue was already there.
+pub async fn load(store: &Store) -> anyhow::Result<Option<usize>> {
+    if !store.categories().await?.is_empty() {
+        return Ok(None);
     }
-    let mut chars = Vec::new();
-    for c in facerig::characters::cast() {
-        let mesh = facerig::characters::generate(&c).mesh;
-        let id = store
-            .add_character(c.id, c.name, mesh.triangle_count() as i64)
-            .await?;
-        chars.push(id);
-    }
-    let dir =
-        assets_dir().context("demo assets (assets/messages) not found; set FACEGREET_ASSETS")?;
-    let mut entries: Vec<PathBuf> = std::fs::read_dir(dir.join("messages"))?
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.join("message.json").exists())
-        .collect();
-    entries.sort();
-    let cats = store.categories().await?;
-    let mut n = 0;
-    for p in entries {
-        let text = std::fs::read_to_string(p.join("message.json"))?;
-        let m = Message::from_json(&text).map_err(|e| anyhow::anyhow!("{}: {e}", p.display()))?;
-        let Some(cat) = cats.iter().find(|c| c.slug == m.category) else {
-            tracing::warn!(
-                "{}: unknown category `{}`, skipped",
-                p.display(),
-                m.category
-            );
-            continue;
+    let media = std::sync::Arc::clone(store.media());
+    let (seed, voices) = tokio::task::spawn_blocking(move || -> anyhow::Result<_> {
+        let mut seed = Seed {
+            categories: CATEGORIES
+                .iter()
+                .map(|(a, b, c)| (a.to_string(), b.to_string(), c.to_string()))
+                .collect(),
+            ..Seed::default()
         };
-        let wav = std::fs::read(p.join(&m.voice))?;
-        let voice = store.put_media(&wav, "audio/wav").await?;
-        store.add_language(&m.lang, language_name(&m.lang)).await?;
-        store
-            .add_message(&m.id, cat.id, &m.lang, &m.text, m.duration, &voice, &text)
-            .await?;
-        n += 1;
-    }
-    Ok(n)
+        for c in facerig::characters::cast() {
+            let mesh = facerig::characters::generate(&c).mesh;
+            seed.characters.push(NewCharacter {
+                slug: c.id.to_string(),
+                name: c.name.to_string(),
+                head_source: HeadSource::Builtin(c.id.to_string()),
+                landmarks: None,
+                triangles: mesh.triangle_count() as i64,
+            });
+        }
+        let dir = assets_dir()
+            .context("demo assets (assets/messages) not found; set FACEGREET_ASSETS")?;
+        let mut entries: Vec<PathBuf> = std::fs::read_dir(dir.join("messages"))?
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| p.join("message.json").exists())
+            .collect();
+        entries.sort();
+        let mut voices = Vec::new();
+        for p in entries {
+            let text = std::fs::read_to_string(p.join("message.json"))?;
+            let m =
+                Message::from_json(&text).map_err(|e| anyhow::anyhow!("{}: {e}", p.display()))?;
+            if !CATEGORIES.iter().any(|c| c.0 == m.category) {
+                tracing::warn!(
+                    "{}: unknown category `{}`, skipped",
+                    p.display(),
+                    m.category
+                );
+                continue;
+            }
+            let wav = std::fs::read(p.join(&m.voice))?;
+            let (voice_key, len) = media.put_bytes(&wav, "wav")?;
+            voices.push((voice_key.clone(), len));
+            seed.messages.push(NewMessage {
+                slug: m.id.clone(),
+                category: m.category.clone(),
+                lang: (m.lang.clone(), language_name(&m.lang).to_string()),
+                text: m.text.clone(),
+                duration: m.duration,
+                voice_key,
+                tracks: text,
+            });
+        }
+        Ok((seed, voices))
+    })
+    .await??;
+    store.record_media(&voices, "audio/wav").await?;
+    let n = seed.messages.len();
+    Ok(store.seed_catalogue(&seed).await?.then_some(n))
 }
 
 /// Queue thumbnails: one per category (first message, first character) and one portrait per
@@ -110,7 +135,9 @@ pub async fn queue_thumbnails(store: &Store) -> anyhow::Result<()> {
                 .into_iter()
                 .next())
         {
-            store.ensure_render(first, &m, "thumb", 0).await?;
+            store
+                .ensure_render(first, &m, RenderFormat::Thumb, 0)
+                .await?;
         }
     }
     if let Some(m) = store
@@ -120,7 +147,7 @@ pub async fn queue_thumbnails(store: &Store) -> anyhow::Result<()> {
         .next()
     {
         for c in &chars {
-            store.ensure_render(c, &m, "thumb", 1).await?;
+            store.ensure_render(c, &m, RenderFormat::Thumb, 1).await?;
         }
     }
     Ok(())

@@ -5,7 +5,6 @@
 use crate::cast::Head;
 use crate::studio::{HeadMotion, Studio};
 use anyhow::{bail, Context};
-use facerig::lipmap::{calibrate, LipGains, MouthFrame};
 use facerig::tracks::{
     compose, ExpressionTrack, Life, Message, Performance, Phoneme, PhonemeTrack, FORMAT_TAG,
     FORMAT_VERSION,
@@ -141,27 +140,6 @@ pub struct RenderReport {
     pub wall: Duration,
 }
 
-/// Per head: what the mouth looks like at rest and the lip gains (§8.6), found once.
-pub struct Rigged<'a> {
-    /// The head.
-    pub head: &'a Head,
-    /// Mouth frame.
-    pub mouth: MouthFrame,
-    /// Lip gains.
-    pub gains: LipGains,
-}
-
-impl<'a> Rigged<'a> {
-    /// Calibrate the lips of a head.
-    pub fn new(head: &'a Head) -> Self {
-        Rigged {
-            head,
-            mouth: MouthFrame::from_landmarks(&head.landmarks),
-            gains: calibrate(&head.rig),
-        }
-    }
-}
-
 /// Samples per pixel for every format (4× MSAA: these are what people see).
 const SAMPLES: usize = 4;
 
@@ -169,7 +147,7 @@ const SAMPLES: usize = 4;
 /// `threads` workers render ahead at most `2·threads` frames of the encoder.
 #[allow(clippy::too_many_arguments)]
 pub fn render_frames(
-    rig: &Rigged<'_>,
+    head: &Head,
     perf: &Performance,
     w: usize,
     h: usize,
@@ -182,11 +160,11 @@ pub fn render_frames(
     if threads == 1 {
         // One thread: render and hand over in turn on the caller's thread (the service's
         // blocking-pool threads persist; short-lived threads each cost a malloc arena).
-        let mut st = Studio::new(rig.head, w, h, SAMPLES, 1)?;
+        let mut st = Studio::new(head, w, h, SAMPLES, 1)?;
         let mut f = empty_frame();
         let mut times = (Duration::ZERO, Duration::ZERO);
         for i in 0..n {
-            render_one(rig, perf, &mut st, i as f64 / fps, &mut f, &mut times)?;
+            render_one(head, perf, &mut st, i as f64 / fps, &mut f, &mut times)?;
             sink(i, &f)?;
         }
         return Ok(times);
@@ -202,7 +180,7 @@ pub fn render_frames(
         for _ in 0..threads {
             sc.spawn(|| {
                 let res = (|| -> anyhow::Result<()> {
-                    let mut st = Studio::new(rig.head, w, h, SAMPLES, 1)?;
+                    let mut st = Studio::new(head, w, h, SAMPLES, 1)?;
                     let mut dr = (Duration::ZERO, Duration::ZERO);
                     loop {
                         let i = next.fetch_add(1, Ordering::SeqCst);
@@ -226,7 +204,7 @@ pub fn render_frames(
                             .ok()
                             .and_then(|mut v| v.pop())
                             .unwrap_or_else(empty_frame);
-                        render_one(rig, perf, &mut st, i as f64 / fps, &mut f, &mut dr)?;
+                        render_one(head, perf, &mut st, i as f64 / fps, &mut f, &mut dr)?;
                         let mut g = state.lock().map_err(|_| anyhow::anyhow!("poisoned"))?;
                         g.1.insert(i, f);
                         cv.notify_all();
@@ -297,7 +275,7 @@ fn empty_frame() -> Frame {
 
 /// Pose and draw the performance at `t` into `f`; adds (deform, raster) time to `times`.
 fn render_one(
-    rig: &Rigged<'_>,
+    head: &Head,
     perf: &Performance,
     st: &mut Studio<'_>,
     t: f64,
@@ -305,7 +283,7 @@ fn render_one(
     times: &mut (Duration, Duration),
 ) -> anyhow::Result<()> {
     let drive = perf.at(t);
-    let pose = compose(&drive, &rig.mouth, &rig.gains);
+    let pose = compose(&drive, &head.rig.mouth, &head.rig.lip_gains);
     let t0 = Instant::now();
     st.pose(&pose);
     let t1 = Instant::now();
@@ -340,7 +318,7 @@ fn go_on(
 /// Render a message as `format` into `out` (written atomically). `progress(done, total)`
 /// returns whether to go on.
 pub fn render(
-    rig: &Rigged<'_>,
+    head: &Head,
     msg: &LoadedMessage,
     expression: Option<ExpressionTrack>,
     format: Format,
@@ -368,10 +346,10 @@ pub fn render(
                 // it overlaps the first frames on a thread of its own.
                 let mut w = movie::Mp4Writer::with_audio_thread(buf, p, &msg.voice, threads > 1)?;
                 let (d, r) =
-                    render_frames(rig, &perf, p.width, p.height, fps, n, threads, |i, f| {
+                    render_frames(head, &perf, p.width, p.height, fps, n, threads, |i, f| {
                         w.push(&f.rgba)?;
-                        progress(i + 1, n);
-                        Ok(())
+                        // Stop between frames when asked (shutdown, a lost lease).
+                        go_on(progress, i + 1, n)
                     })?;
                 let (s, mut file) = w.finish()?;
                 std::io::Write::flush(&mut file)?;
@@ -383,12 +361,11 @@ pub fn render(
                 let mut g = movie::GifWriter::new(buf, p.width, p.height, p.fps)?;
                 let mut enc = Duration::ZERO;
                 let (d, r) =
-                    render_frames(rig, &perf, p.width, p.height, fps, n, threads, |i, f| {
+                    render_frames(head, &perf, p.width, p.height, fps, n, threads, |i, f| {
                         let t = Instant::now();
                         g.push(&f.rgba)?;
                         enc += t.elapsed();
-                        progress(i + 1, n);
-                        Ok(())
+                        go_on(progress, i + 1, n)
                     })?;
                 let mut w = g.finish()?;
                 std::io::Write::flush(&mut w)?;
@@ -401,7 +378,7 @@ pub fn render(
                 let mut shot = None;
                 // Two frames at a rate that puts the second at t.
                 let rate = 1.0 / t.max(1e-3);
-                let (d, r) = render_frames(rig, &perf, p.width, p.height, rate, 2, 1, |i, f| {
+                let (d, r) = render_frames(head, &perf, p.width, p.height, rate, 2, 1, |i, f| {
                     if i == 1 {
                         shot = Some(f.clone());
                     }

@@ -1,19 +1,23 @@
 //! facegreet: greeting movies of a talking 3D face, rendered on the CPU.
 //!
-//! This crate is the edge: the command line and (later) the web service. The pure core lives
-//! in `crates/` (`facerig` for the face, `raster` for pixels).
+//! This package is the edge: the command line and the web service, in layers. `domain`
+//! (parsed types) ← `app` (use cases) ← `web` (HTTP); `store` holds all SQL and the media
+//! files; `jobs` runs background work under leases; `mail` is the outbox. The pure core lives
+//! in `crates/` (`facerig` for the face, `raster` for pixels, `movie` for files).
 
+pub mod app;
 pub mod atomic;
 pub mod cast;
 pub mod cli;
 pub mod config;
 pub mod demo;
+pub mod domain;
 pub mod font;
 pub mod gltf_io;
 pub mod greeting;
+pub mod jobs;
 pub mod mail;
 pub mod png_io;
-pub mod queue;
 pub mod serve;
 pub mod store;
 pub mod studio;

@@ -6,6 +6,7 @@
 
 use crate::store::deliveries::DeliveryRow;
 use crate::store::Store;
+use askama::Template;
 use lettre::message::header::ContentType;
 use lettre::message::{Attachment, Mailbox, MultiPart, SinglePart};
 use lettre::{AsyncFileTransport, AsyncSmtpTransport, AsyncTransport, Message, Tokio1Executor};
@@ -99,20 +100,27 @@ impl Transport {
     }
 }
 
-/// Escape text for HTML.
-pub fn html_escape(s: &str) -> String {
-    let mut o = String::with_capacity(s.len());
-    for c in s.chars() {
-        match c {
-            '&' => o.push_str("&amp;"),
-            '<' => o.push_str("&lt;"),
-            '>' => o.push_str("&gt;"),
-            '"' => o.push_str("&quot;"),
-            '\'' => o.push_str("&#39;"),
-            _ => o.push(c),
-        }
-    }
-    o
+/// The mail's HTML part (askama escapes every value; the note stays text, links in it are
+/// not made clickable).
+#[derive(askama::Template)]
+#[template(path = "mail/greeting.html")]
+struct MailHtml<'a> {
+    subject: &'a str,
+    who: &'a str,
+    note: &'a str,
+    share_url: &'a str,
+    lang: &'a str,
+    text: &'a str,
+}
+
+/// The mail's plain-text part.
+#[derive(askama::Template)]
+#[template(path = "mail/greeting.txt", escape = "none")]
+struct MailText<'a> {
+    who: &'a str,
+    note: &'a str,
+    share_url: &'a str,
+    text: &'a str,
 }
 
 /// Everything one mail says.
@@ -140,50 +148,33 @@ pub struct Letter<'a> {
 /// Compose: multipart/mixed (when there is an attachment) of multipart/related (the
 /// multipart/alternative text + HTML, and the poster inline by `cid:`), then the MP4.
 pub fn compose(from: &Mailbox, l: &Letter<'_>) -> anyhow::Result<Message> {
-    let who = if l.from_name.trim().is_empty() {
-        "Someone".to_string()
-    } else {
-        l.from_name.trim().to_string()
-    };
+    // Names are checked when a send is queued; rows from before that check are checked here.
+    let who = crate::domain::PersonName::parse(l.from_name, "from_name")
+        .ok()
+        .flatten()
+        .map_or_else(|| "Someone".to_string(), |n| n.to_string());
     let subject = format!("{who} sent you a greeting");
     let sender = Mailbox::new(Some(format!("{who} via facegreet")), from.email.clone());
     let to: Mailbox =
         l.to.parse()
             .map_err(|e| anyhow::anyhow!("bad recipient `{}`: {e}", l.to))?;
-    let mut text = format!("{who} sent you a greeting.\n\n");
-    if !l.note.trim().is_empty() {
-        text += &format!("{}\n\n", l.note.trim());
+    let note = l.note.trim();
+    let html = MailHtml {
+        subject: &subject,
+        who: &who,
+        note,
+        share_url: l.share_url,
+        lang: l.lang,
+        text: l.text,
     }
-    text += &format!("“{}”\n\nWatch it here: {}\n", l.text, l.share_url);
-    let note_html = if l.note.trim().is_empty() {
-        String::new()
-    } else {
-        format!(
-            r#"<p style="margin:0 0 18px;font-size:17px;line-height:1.5;color:#1d2330;white-space:pre-wrap">{}</p>"#,
-            html_escape(l.note.trim())
-        )
-    };
-    let html = format!(
-        r#"<!doctype html><html><head><meta charset="utf-8"><meta name="viewport" content="width=device-width"><title>{subject_e}</title></head>
-<body style="margin:0;padding:0;background:#f6f4ef;font-family:system-ui,-apple-system,'Segoe UI','Noto Sans','Noto Sans CJK SC',sans-serif">
-<table role="presentation" width="100%" cellpadding="0" cellspacing="0" style="background:#f6f4ef"><tr><td align="center" style="padding:24px 12px">
-<table role="presentation" width="100%" cellpadding="0" cellspacing="0" style="max-width:560px;background:#ffffff;border-radius:16px;overflow:hidden">
-<tr><td style="background:#1d2330;padding:16px 24px;color:#ffffff;font-size:20px;font-weight:700">facegreet</td></tr>
-<tr><td style="padding:24px">
-<h1 style="margin:0 0 16px;font-size:24px;color:#1d2330">{who_e} sent you a greeting</h1>
-{note_html}
-<a href="{url_e}" style="display:block;text-decoration:none"><img src="cid:poster" width="512" alt="Play the greeting" style="display:block;width:100%;max-width:512px;height:auto;border-radius:12px;border:0"></a>
-<p lang="{lang_e}" style="margin:18px 0;padding-left:14px;border-left:4px solid #d6336c;font-size:20px;line-height:1.4;color:#1d2330">{text_e}</p>
-<p style="margin:24px 0 8px"><a href="{url_e}" style="display:inline-block;background:#d6336c;color:#ffffff;text-decoration:none;padding:12px 22px;border-radius:999px;font-size:17px">▶ Watch the greeting</a></p>
-</td></tr>
-<tr><td style="padding:14px 24px;color:#5b6475;font-size:13px">Sent with facegreet. You got this because {who_e} typed your address; we do not keep it for anything else.</td></tr>
-</table></td></tr></table></body></html>"#,
-        subject_e = html_escape(&subject),
-        who_e = html_escape(&who),
-        url_e = html_escape(l.share_url),
-        lang_e = html_escape(l.lang),
-        text_e = html_escape(l.text),
-    );
+    .render()?;
+    let text = MailText {
+        who: &who,
+        note,
+        share_url: l.share_url,
+        text: l.text,
+    }
+    .render()?;
     let alternative = MultiPart::alternative()
         .singlepart(SinglePart::plain(text))
         .singlepart(SinglePart::html(html));
@@ -214,7 +205,11 @@ pub struct Outbox {
     transport: Transport,
     public_url: String,
     wake: tokio::sync::Notify,
+    owner: String,
 }
+
+/// How long a claimed delivery stays ours (a send takes seconds; the SMTP timeout is 20 s).
+const LEASE: Duration = Duration::from_secs(60);
 
 impl Outbox {
     /// Build the sender.
@@ -230,6 +225,7 @@ impl Outbox {
             transport,
             public_url,
             wake: tokio::sync::Notify::new(),
+            owner: crate::jobs::owner_id(),
         })
     }
 
@@ -248,24 +244,31 @@ impl Outbox {
         self.wake.notify_one();
     }
 
-    /// Run until `stop` turns true.
+    /// Run until `stop` turns true: claim due deliveries one at a time under a lease (a
+    /// crashed sender's rows are claimed again once its lease expires, or at the next start).
+    /// Delivery is at least once: a crash between the SMTP server's acceptance and our record
+    /// of it sends the mail again, with the same Message-ID so readers can fold the copies.
     pub async fn run(self: Arc<Self>, mut stop: tokio::sync::watch::Receiver<bool>) {
-        if let Err(e) = self.store.requeue_sending().await {
-            tracing::error!("outbox: {e:#}");
-        }
         loop {
             if *stop.borrow() {
                 break;
             }
-            match self.store.due_deliveries(20).await {
-                Ok(due) => {
-                    for d in due {
+            loop {
+                if *stop.borrow() {
+                    break;
+                }
+                match self.store.claim_delivery(&self.owner, LEASE).await {
+                    Ok(Some(d)) => {
                         if let Err(e) = self.deliver(&d).await {
                             tracing::error!(delivery = %d.id, "outbox: {e:#}");
                         }
                     }
+                    Ok(None) => break,
+                    Err(e) => {
+                        tracing::error!("outbox: {e:#}");
+                        break;
+                    }
                 }
-                Err(e) => tracing::error!("outbox: {e:#}"),
             }
             tokio::select! {
                 _ = self.wake.notified() => {},
@@ -276,33 +279,35 @@ impl Outbox {
     }
 
     async fn deliver(&self, d: &DeliveryRow) -> anyhow::Result<()> {
-        if !self.store.start_sending(&d.id).await? {
-            return Ok(());
-        }
         let now = crate::store::now();
         let Some(g) = self.store.greeting(&d.greeting_id).await? else {
             return self
                 .store
-                .fail_delivery(&d.id, "the greeting no longer exists")
+                .fail_delivery(&d.id, &self.owner, "the greeting no longer exists")
                 .await;
         };
         let Some(r) = self.store.render(g.render_id).await? else {
             return self
                 .store
-                .fail_delivery(&d.id, "the movie is missing")
+                .fail_delivery(&d.id, &self.owner, "the movie is missing")
                 .await;
         };
-        match r.state.as_str() {
-            "done" => {}
-            "failed" => {
+        match r.state {
+            crate::domain::RenderState::Done => {}
+            crate::domain::RenderState::Failed => {
                 let why = format!(
                     "the movie could not be made: {}",
                     r.error.unwrap_or_else(|| "unknown error".into())
                 );
-                return self.store.fail_delivery(&d.id, &why).await;
+                return self.store.fail_delivery(&d.id, &self.owner, &why).await;
             }
             // Still rendering: look again shortly (not counted as an attempt).
-            _ => return self.store.postpone_delivery(&d.id, now + 1).await,
+            _ => {
+                return self
+                    .store
+                    .postpone_delivery(&d.id, &self.owner, now + 1)
+                    .await
+            }
         }
         let m = self
             .store
@@ -310,15 +315,15 @@ impl Outbox {
             .await?
             .ok_or_else(|| anyhow::anyhow!("message {} missing", g.message_id))?;
         let poster = match &r.poster_key {
-            Some(k) => tokio::fs::read(self.store.media_path(k)).await?,
+            Some(k) => self.store.read_media(k).await?,
             None => Vec::new(),
         };
-        let attachment = match (&r.mp4_key, g.format.as_str()) {
-            (Some(k), "mobile") => {
+        let attachment = match (&r.mp4_key, g.format) {
+            (Some(k), crate::domain::Format::Mobile) => {
                 let p = self.store.media_path(k);
                 let len = tokio::fs::metadata(&p).await?.len();
                 if len <= self.cfg.attach_limit {
-                    Some(tokio::fs::read(&p).await?)
+                    Some(self.store.read_media(k).await?)
                 } else {
                     None
                 }
@@ -340,7 +345,12 @@ impl Outbox {
         };
         let msg = match compose(&self.cfg.from, &letter) {
             Ok(m) => m,
-            Err(e) => return self.store.fail_delivery(&d.id, &format!("{e:#}")).await,
+            Err(e) => {
+                return self
+                    .store
+                    .fail_delivery(&d.id, &self.owner, &format!("{e:#}"))
+                    .await
+            }
         };
         let sent = match &self.transport {
             Transport::Smtp(t) => t.send(msg).await.map(|_| ()).map_err(|e| {
@@ -356,12 +366,16 @@ impl Outbox {
         match sent {
             Ok(()) => {
                 tracing::info!(delivery = %d.id, "sent");
-                self.store.delivered(&d.id, &message_id).await
+                self.store.delivered(&d.id, &self.owner, &message_id).await
             }
             Err((why, true)) => {
                 tracing::warn!(delivery = %d.id, "refused for good: {why}");
                 self.store
-                    .fail_delivery(&d.id, &format!("the mail server refused it: {why}"))
+                    .fail_delivery(
+                        &d.id,
+                        &self.owner,
+                        &format!("the mail server refused it: {why}"),
+                    )
                     .await
             }
             Err((why, false)) => {
@@ -369,7 +383,11 @@ impl Outbox {
                 if attempts >= self.cfg.max_attempts {
                     return self
                         .store
-                        .fail_delivery(&d.id, &format!("gave up after {attempts} tries: {why}"))
+                        .fail_delivery(
+                            &d.id,
+                            &self.owner,
+                            &format!("gave up after {attempts} tries: {why}"),
+                        )
                         .await;
                 }
                 let delay = self
@@ -380,7 +398,7 @@ impl Outbox {
                 tracing::info!(delivery = %d.id, "will retry in {delay:?}: {why}");
                 let at = now + delay.as_secs().max(1) as i64;
                 self.store
-                    .retry_delivery(&d.id, &format!("will retry: {why}"), at)
+                    .retry_delivery(&d.id, &self.owner, &format!("will retry: {why}"), at)
                     .await
             }
         }
@@ -396,8 +414,8 @@ mod tests {
         let from: Mailbox = "facegreet <greetings@example.org>".parse().unwrap();
         let l = Letter {
             to: "Mei <mei@example.org>",
-            from_name: "Sam <b>",
-            note: "See you <script>soon</script> & bye",
+            from_name: "Sam & Co",
+            note: "See you <script>soon</script> & bye at https://evil.example",
             text: "生日快樂！",
             lang: "yue",
             share_url: "http://x/g/abc",
@@ -417,24 +435,50 @@ mod tests {
         let m = mail_parser::MessageParser::default()
             .parse(&bytes[..])
             .unwrap();
-        assert_eq!(m.subject(), Some("Sam <b> sent you a greeting"));
+        assert_eq!(m.subject(), Some("Sam & Co sent you a greeting"));
+        // The service's own address is the sender.
+        assert!(raw.contains("<greetings@example.org>"), "{raw}");
         let html = m.body_html(0).unwrap();
         assert!(html.contains("cid:poster") && html.contains("生日快樂"));
         assert!(
-            html.contains("&lt;script&gt;soon") && !html.contains("<script>"),
+            html.contains("&#60;script&#62;soon") && !html.contains("<script>"),
             "{html}"
         );
-        assert!(html.contains("Sam &lt;b&gt;"));
+        assert!(
+            html.contains("Sam &#38; Co") || html.contains("Sam &amp; Co"),
+            "{html}"
+        );
+        // A URL in the note stays text: the only links are ours.
+        assert!(html.contains("https://evil.example") && !html.contains("href=\"https://evil"));
         let text = m.body_text(0).unwrap();
         assert!(text.contains("http://x/g/abc") && text.contains("<script>soon"));
         assert_eq!(m.attachments().count(), 2);
     }
 
     #[test]
-    fn html_escape_covers_the_five() {
-        assert_eq!(
-            html_escape(r#"<a href="x">'&'</a>"#),
-            "&lt;a href=&quot;x&quot;&gt;&#39;&amp;&#39;&lt;/a&gt;"
-        );
+    fn a_stored_name_that_poses_as_an_address_or_a_header_is_not_used() {
+        let from: Mailbox = "facegreet <greetings@example.org>".parse().unwrap();
+        for bad in [
+            "PayPal <security@paypal.com>",
+            "=?utf-8?q?x=0D=0ABcc:_a@b.c?=",
+        ] {
+            let l = Letter {
+                to: "mei@example.org",
+                from_name: bad,
+                note: "",
+                text: "hi",
+                lang: "en",
+                share_url: "http://x/g/abc",
+                poster: vec![],
+                attachment: None,
+                message_id: "<1.2@example.org>".into(),
+            };
+            let bytes = compose(&from, &l).unwrap().formatted();
+            let m = mail_parser::MessageParser::default()
+                .parse(&bytes[..])
+                .unwrap();
+            assert_eq!(m.subject(), Some("Someone sent you a greeting"), "{bad}");
+            assert!(!String::from_utf8_lossy(&bytes).contains("Bcc"));
+        }
     }
 }

@@ -1,13 +1,21 @@
-//! `facegreet serve`: data directory, database, demo catalogue, render workers, HTTP, and a
-//! graceful shutdown that puts interrupted renders back in the queue.
+//! `facegreet serve`: data directory, database, demo catalogue, job workers, mail, HTTP, and a
+//! bounded graceful shutdown. The accept loop is our own (hyper-util) so that every connection
+//! has a header timeout, an idle timeout, and a deadline at shutdown: a client that sends half
+//! a request and waits cannot hold the process.
+
+mod idle;
 
 use crate::config::Config;
-use crate::queue::Queue;
+use crate::jobs::{Jobs, JobsConfig};
 use crate::store::Store;
-use crate::web::{self, AppState, Limiter};
+use crate::web::{self, AppState};
 use anyhow::Context;
+use axum::extract::ConnectInfo;
+use hyper_util::rt::{TokioExecutor, TokioIo, TokioTimer};
 use std::net::SocketAddr;
 use std::sync::Arc;
+use std::time::Duration;
+use tower::Service;
 
 /// A running service (for tests: the bound address and a stop handle).
 pub struct Running {
@@ -28,19 +36,34 @@ impl Running {
 /// Start everything; returns once listening.
 pub async fn start(cfg: Config) -> anyhow::Result<Running> {
     let store = Store::open(&cfg.database_url(), &cfg.data_dir).await?;
-    if cfg.demo && store.is_empty().await? {
-        let n = crate::demo::load(&store).await?;
-        tracing::info!("loaded the demo catalogue: {n} messages");
+    let tmp = cfg.data_dir.join("tmp");
+    let t2 = tmp.clone();
+    let cleaned = tokio::task::spawn_blocking(move || Jobs::clean_temp_files(&t2)).await??;
+    if cleaned > 0 {
+        tracing::info!("removed {cleaned} temp files left by stopped processes");
     }
     if cfg.demo {
+        if let Some(n) = crate::demo::load(&store).await? {
+            tracing::info!("loaded the demo catalogue: {n} messages");
+        }
         crate::demo::queue_thumbnails(&store).await?;
     }
-    let resumed = store.requeue_interrupted().await?;
+    let host = crate::jobs::host_name();
+    let resumed = store
+        .release_dead_owners(&host, crate::jobs::process_alive)
+        .await?;
     if resumed > 0 {
-        tracing::info!("{resumed} interrupted renders queued again");
+        tracing::info!("{resumed} jobs of stopped processes queued again");
     }
-    let queue = Queue::new(store.clone(), cfg.data_dir.join("tmp"));
-    let workers = queue.start(cfg.workers);
+    let jobs = Jobs::new(
+        store.clone(),
+        JobsConfig {
+            lease: Duration::from_secs(10),
+            max_attempts: 5,
+            tmp,
+        },
+    );
+    let workers = jobs.start(cfg.workers);
     let listener = tokio::net::TcpListener::bind(cfg.addr)
         .await
         .with_context(|| format!("binding {}", cfg.addr))?;
@@ -49,7 +72,7 @@ pub async fn start(cfg: Config) -> anyhow::Result<Running> {
         .public_url
         .clone()
         .unwrap_or_else(|| format!("http://{addr}"));
-    let (stop, mut stopped) = tokio::sync::watch::channel(false);
+    let (stop, stopped) = tokio::sync::watch::channel(false);
     let env = |k: &str| std::env::var(k).ok();
     let mail_cfg = match cfg.mail.clone() {
         Some(m) => m,
@@ -65,34 +88,108 @@ pub async fn start(cfg: Config) -> anyhow::Result<Running> {
     }
     let outbox = crate::mail::Outbox::new(store.clone(), mail_cfg, transport, public_url.clone());
     let sender = tokio::spawn(Arc::clone(&outbox).run(stopped.clone()));
-    let csrf_secret = store.secret("csrf").await?;
-    let state = AppState {
+    let gc = tokio::spawn(collect_garbage(store.clone(), stopped.clone()));
+    let state = AppState::new(
+        store.clone(),
+        Arc::clone(&jobs),
         outbox,
-        csrf_secret,
-        store,
-        queue: Arc::clone(&queue),
         public_url,
-        limiter: Arc::new(Limiter::new(cfg.create_per_minute)),
-        pages: Arc::default(),
-        shutdown: stopped.clone(),
-    };
-    let app = web::router(state).into_make_service_with_connect_info::<SocketAddr>();
+        &cfg,
+        stopped.clone(),
+    )
+    .await?;
+    let app = web::router(state);
+    let timeouts = cfg.timeouts;
     let done = tokio::spawn(async move {
-        let signal = async move {
-            let _ = stopped.wait_for(|s| *s).await;
+        let mut signal = stopped.clone();
+        let first = async move {
+            let _ = signal.wait_for(|s| *s).await;
         };
-        axum::serve(listener, app)
-            .with_graceful_shutdown(signal)
-            .await
-            .context("serving")?;
-        queue.stop();
-        for w in workers {
-            let _ = w.await;
+        serve(listener, app, first, jobs.clone(), timeouts).await;
+        // Workers were told to stop at the first signal; they hand their jobs back within a
+        // heartbeat. Bounded all the same.
+        let wait = async {
+            for w in workers {
+                let _ = w.await;
+            }
+            let _ = sender.await;
+        };
+        if tokio::time::timeout(timeouts.shutdown, wait).await.is_err() {
+            tracing::warn!("workers did not stop within {:?}", timeouts.shutdown);
         }
-        let _ = sender.await;
+        gc.abort();
         Ok(())
     });
     Ok(Running { addr, stop, done })
+}
+
+/// Accept connections until `stop`, then stop the workers at once, stop accepting, give open
+/// connections `timeouts.shutdown` to finish, and close the rest.
+async fn serve(
+    listener: tokio::net::TcpListener,
+    app: axum::Router,
+    stop: impl std::future::Future<Output = ()>,
+    jobs: Arc<Jobs>,
+    timeouts: crate::config::Timeouts,
+) {
+    let graceful = hyper_util::server::graceful::GracefulShutdown::new();
+    let mut builder = hyper_util::server::conn::auto::Builder::new(TokioExecutor::new());
+    builder
+        .http1()
+        .timer(TokioTimer::new())
+        .header_read_timeout(timeouts.header);
+    builder.http2().timer(TokioTimer::new());
+    tokio::pin!(stop);
+    loop {
+        let (stream, peer) = tokio::select! {
+            conn = listener.accept() => match conn {
+                Ok(c) => c,
+                Err(e) => {
+                    // Out of file descriptors and the like: wait a little, keep serving.
+                    tracing::warn!("accept: {e}");
+                    tokio::time::sleep(Duration::from_millis(50)).await;
+                    continue;
+                }
+            },
+            _ = &mut stop => break,
+        };
+        let app = app.clone();
+        let svc =
+            hyper::service::service_fn(move |mut req: hyper::Request<hyper::body::Incoming>| {
+                req.extensions_mut().insert(ConnectInfo(peer));
+                let mut app = app.clone();
+                async move { app.call(req.map(axum::body::Body::new)).await }
+            });
+        let io = TokioIo::new(idle::IdleTimeout::new(stream, timeouts.idle));
+        let conn = builder.serve_connection_with_upgrades(io, svc).into_owned();
+        let conn = graceful.watch(conn);
+        tokio::spawn(async move {
+            let _ = conn.await;
+        });
+    }
+    jobs.stop();
+    drop(listener);
+    tokio::select! {
+        _ = graceful.shutdown() => {},
+        _ = tokio::time::sleep(timeouts.shutdown) => {
+            tracing::warn!("connections still open after {:?}; closing them", timeouts.shutdown);
+        }
+    }
+}
+
+/// Every 10 minutes: media no row refers to, older than an hour, is removed.
+async fn collect_garbage(store: Store, mut stop: tokio::sync::watch::Receiver<bool>) {
+    loop {
+        tokio::select! {
+            _ = tokio::time::sleep(Duration::from_secs(600)) => {},
+            _ = stop.wait_for(|s| *s) => return,
+        }
+        match store.collect_garbage(Duration::from_secs(3600)).await {
+            Ok(0) => {}
+            Ok(n) => tracing::info!("removed {n} unreferenced media files"),
+            Err(e) => tracing::warn!("media garbage collection: {e:#}"),
+        }
+    }
 }
 
 /// Run until Ctrl-C or SIGTERM.
@@ -100,7 +197,7 @@ pub async fn run(cfg: Config) -> anyhow::Result<()> {
     let running = start(cfg).await?;
     println!("facegreet is listening on http://{}", running.addr);
     shutdown_signal().await;
-    tracing::info!("shutting down: finishing requests, re-queueing running renders");
+    tracing::info!("shutting down: no new jobs, running ones handed back, finishing requests");
     running.shutdown().await
 }
 

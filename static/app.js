@@ -1,3 +1,8 @@
+// Share links select themselves on click (no inline handlers: the CSP forbids them).
+document.addEventListener("click", function (e) {
+  var t = e.target;
+  if (t && t.classList && t.classList.contains("select-all")) t.select();
+});
 // Live progress on the preview page: server-sent events, falling back to polling the JSON API.
 (function () {
   var el = document.getElementById("player");

@@ -2,7 +2,7 @@
 //! them): codec, size, rate, frame count, audio, duration, size limits, PSNR against our own
 //! frames, and lip sync against the voice.
 
-use facegreet::greeting::{self, LoadedMessage, Rigged};
+use facegreet::greeting::{self, LoadedMessage};
 use facerig::tracks::{Message, Performance, Phoneme};
 use movie::Format;
 use std::path::{Path, PathBuf};
@@ -93,9 +93,8 @@ fn num(v: &serde_json::Value) -> f64 {
 
 fn render(msg: &LoadedMessage, character: &str, f: Format, dir: &Path) -> PathBuf {
     let head = facegreet::cast::load(character).unwrap();
-    let rig = Rigged::new(&head);
     let out = dir.join(format!("{}.{}", f.name(), f.extension()));
-    greeting::render(&rig, msg, None, f, &out, 2, &|_, _| true).unwrap();
+    greeting::render(&head, msg, None, f, &out, 2, &|_, _| true).unwrap();
     out
 }
 
@@ -199,12 +198,11 @@ fn decoded_pc_frames_match_our_rendered_frames_above_35_db() {
     let fsz = 640 * 480 * 3;
     let decoded: Vec<&[u8]> = out.stdout.chunks_exact(fsz).collect();
     let head = facegreet::cast::load("ada").unwrap();
-    let rig = Rigged::new(&head);
     let perf = Performance::new(&msg.message, None).unwrap();
     let n = perf.frames(25.0);
     assert_eq!(decoded.len(), n);
     let mut worst = f64::INFINITY;
-    greeting::render_frames(&rig, &perf, 640, 480, 25.0, n, 2, |i, f| {
+    greeting::render_frames(&head, &perf, 640, 480, 25.0, n, 2, |i, f| {
         if i % 8 == 3 {
             let rgb: Vec<u8> = f
                 .rgba

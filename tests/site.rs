@@ -19,6 +19,7 @@ async fn server(dir: &std::path::Path, workers: usize, per_minute: u32) -> (Runn
         demo: true,
         create_per_minute: per_minute,
         mail: None,
+        ..Config::default()
     };
     let r = start(cfg).await.expect("server starts");
     let base = format!("http://{}", r.addr);
@@ -91,16 +92,17 @@ async fn the_catalogue_is_browsable_as_pages_and_json() {
     .unwrap();
     let love = store.category("love").await.unwrap().unwrap();
     let m = store.messages(Some("love"), None).await.unwrap().remove(0);
+    assert_eq!(love.slug, "love");
     store
-        .add_message(
-            "evil",
-            love.id,
-            "en",
-            "<script>alert(1)</script>",
-            1.0,
-            &m.voice_key,
-            &m.tracks,
-        )
+        .add_message(&facegreet::store::catalogue::NewMessage {
+            slug: "evil".into(),
+            category: "love".into(),
+            lang: ("en".into(), "English".into()),
+            text: "<script>alert(1)</script>".into(),
+            duration: 1.0,
+            voice_key: m.voice_key.clone(),
+            tracks: m.tracks.clone(),
+        })
         .await
         .unwrap();
     let page = text(&c, &format!("{base}/categories/love")).await;

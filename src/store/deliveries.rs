@@ -1,7 +1,9 @@
-//! The outbox (issue 5): deliveries, persistent per-day counters, settings.
+//! The outbox: deliveries (one mail to one recipient) under a lease like jobs, the record of
+//! each send request (idempotency), persistent per-day counters, and settings.
 
-use super::{now, Store};
+use super::{now, now_ms, random_hex, Store};
 use serde::Serialize;
+use std::time::Duration;
 
 /// One email to one recipient.
 #[derive(Debug, Clone, Serialize, sqlx::FromRow)]
@@ -30,13 +32,51 @@ pub struct DeliveryRow {
 
 const COLS: &str = "id, greeting_id, recipient, state, attempts, error, from_name, note, next_attempt_at, message_id";
 
+/// A send request, checked and queued all or nothing.
+#[derive(Debug, Clone)]
+pub struct SendBatch<'a> {
+    /// The greeting.
+    pub greeting_id: &'a str,
+    /// The client's key (scoped to the greeting here).
+    pub key: &'a str,
+    /// SHA-256 of what was asked.
+    pub request_hash: &'a str,
+    /// The client's address (limits).
+    pub ip: &'a str,
+    /// (address, limit key) per recipient, deduplicated.
+    pub recipients: Vec<(String, String)>,
+    /// Sender's name.
+    pub from_name: &'a str,
+    /// Note.
+    pub note: &'a str,
+    /// Mails per client address per day.
+    pub per_ip_day: u32,
+    /// Mails per recipient per day.
+    pub per_recipient_day: u32,
+}
+
+/// What became of a send request.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum SendOutcome {
+    /// Queued (now or by an earlier request with the same key): the delivery ids.
+    Accepted(Vec<String>),
+    /// Refused by a limit (now or before, with the same key): nothing was queued.
+    Refused {
+        /// HTTP status.
+        status: u16,
+        /// Why.
+        message: String,
+    },
+    /// The key was used for a different request that was accepted.
+    KeyReused,
+}
+
 impl Store {
     /// A random secret kept in the database (created on first use).
     pub async fn secret(&self, name: &str) -> anyhow::Result<String> {
-        let fresh = super::random_hex(32);
         sqlx::query("INSERT OR IGNORE INTO settings (key, value) VALUES (?, ?)")
             .bind(name)
-            .bind(&fresh)
+            .bind(random_hex(32))
             .execute(&self.pool)
             .await?;
         Ok(
@@ -47,62 +87,149 @@ impl Store {
         )
     }
 
-    /// Count one use of (scope, subject) today; false when that goes over `limit`.
-    pub async fn count_today(
-        &self,
-        scope: &str,
-        subject: &str,
-        limit: u32,
-    ) -> anyhow::Result<bool> {
+    /// Check every limit, then queue every delivery, in one transaction: either all the
+    /// recipients are mailed or none is. A repeated key answers what it answered before.
+    pub async fn queue_send(&self, b: &SendBatch<'_>) -> anyhow::Result<SendOutcome> {
+        let key = format!("{}:{}", b.greeting_id, b.key);
         let day = now() / 86_400;
-        let n: i64 = sqlx::query_scalar(
-            "INSERT INTO send_counts (scope, subject, day, count) VALUES (?, ?, ?, 1)
-             ON CONFLICT (scope, subject, day) DO UPDATE SET count = count + 1
-             RETURNING count",
+        let mut tx = self.pool.begin().await?;
+        // A write first: it takes the write lock, so two identical requests serialise here.
+        sqlx::query("UPDATE send_requests SET created_at = created_at WHERE idempotency_key = ?")
+            .bind(&key)
+            .execute(&mut *tx)
+            .await?;
+        let before: Option<(String, String, i64, String)> = sqlx::query_as(
+            "SELECT request_hash, outcome, status, body FROM send_requests WHERE idempotency_key = ?",
         )
-        .bind(scope)
-        .bind(subject)
-        .bind(day)
-        .fetch_one(&self.pool)
+        .bind(&key)
+        .fetch_optional(&mut *tx)
         .await?;
-        Ok(n <= limit as i64)
-    }
-
-    /// The delivery for (idempotency key, recipient), created if new. Returns it and whether it
-    /// was created now.
-    pub async fn ensure_delivery(
-        &self,
-        greeting_id: &str,
-        recipient: &str,
-        from_name: &str,
-        note: &str,
-        key: &str,
-    ) -> anyhow::Result<(DeliveryRow, bool)> {
-        let idem = format!("{greeting_id}:{key}:{}", recipient.to_lowercase());
+        if let Some((hash, outcome, status, body)) = before {
+            match (outcome.as_str(), hash == b.request_hash) {
+                ("accepted", true) => {
+                    tx.rollback().await?;
+                    return Ok(SendOutcome::Accepted(
+                        serde_json::from_str(&body).unwrap_or_default(),
+                    ));
+                }
+                ("accepted", false) => {
+                    tx.rollback().await?;
+                    return Ok(SendOutcome::KeyReused);
+                }
+                (_, true) => {
+                    tx.rollback().await?;
+                    return Ok(SendOutcome::Refused {
+                        status: status as u16,
+                        message: body,
+                    });
+                }
+                // Refused before and now asked differently (the form was corrected): nothing
+                // was sent under this key, so it is a new request.
+                _ => {
+                    sqlx::query("DELETE FROM send_requests WHERE idempotency_key = ?")
+                        .bind(&key)
+                        .execute(&mut *tx)
+                        .await?;
+                }
+            }
+        }
+        let count = |scope: &'static str, subject: String| {
+            sqlx::query_scalar::<_, i64>(
+                "SELECT COALESCE((SELECT count FROM send_counts WHERE scope = ? AND subject = ? AND day = ?), 0)",
+            )
+            .bind(scope)
+            .bind(subject)
+            .bind(day)
+        };
+        let n = b.recipients.len() as i64;
+        let mut refusal = None;
+        let ip_used = count("ip", b.ip.to_string()).fetch_one(&mut *tx).await?;
+        if ip_used + n > b.per_ip_day as i64 {
+            let left = (b.per_ip_day as i64 - ip_used).max(0);
+            refusal = Some(format!(
+                "Your address may send {} greetings a day and has {left} left today; nothing was sent.",
+                b.per_ip_day
+            ));
+        }
+        if refusal.is_none() {
+            for (addr, k) in &b.recipients {
+                let used = count("rcpt", k.clone()).fetch_one(&mut *tx).await?;
+                if used + 1 > b.per_recipient_day as i64 {
+                    refusal = Some(format!(
+                        "{addr} has already received {} greetings today; nothing was sent. Try again tomorrow.",
+                        b.per_recipient_day
+                    ));
+                    break;
+                }
+            }
+        }
+        if let Some(message) = refusal {
+            sqlx::query(
+                "INSERT INTO send_requests (idempotency_key, greeting_id, request_hash, outcome, status, body, created_at)
+                 VALUES (?, ?, ?, 'refused', 429, ?, ?)",
+            )
+            .bind(&key)
+            .bind(b.greeting_id)
+            .bind(b.request_hash)
+            .bind(&message)
+            .bind(now())
+            .execute(&mut *tx)
+            .await?;
+            tx.commit().await?;
+            return Ok(SendOutcome::Refused {
+                status: 429,
+                message,
+            });
+        }
+        let bump = "INSERT INTO send_counts (scope, subject, day, count) VALUES (?, ?, ?, ?)
+                    ON CONFLICT (scope, subject, day) DO UPDATE SET count = count + excluded.count";
+        sqlx::query(bump)
+            .bind("ip")
+            .bind(b.ip)
+            .bind(day)
+            .bind(n)
+            .execute(&mut *tx)
+            .await?;
+        let mut ids = Vec::new();
         let t = now();
-        let created = sqlx::query(
-            "INSERT OR IGNORE INTO deliveries (id, greeting_id, recipient, state, from_name, note, idempotency_key, next_attempt_at, created_at, updated_at)
-             VALUES (?, ?, ?, 'queued', ?, ?, ?, 0, ?, ?)",
+        for (addr, k) in &b.recipients {
+            sqlx::query(bump)
+                .bind("rcpt")
+                .bind(k)
+                .bind(day)
+                .bind(1)
+                .execute(&mut *tx)
+                .await?;
+            let id = random_hex(8);
+            sqlx::query(
+                "INSERT INTO deliveries (id, greeting_id, recipient, state, from_name, note, idempotency_key, next_attempt_at, created_at, updated_at)
+                 VALUES (?, ?, ?, 'queued', ?, ?, ?, 0, ?, ?)",
+            )
+            .bind(&id)
+            .bind(b.greeting_id)
+            .bind(addr)
+            .bind(b.from_name)
+            .bind(b.note)
+            .bind(format!("{key}:{k}"))
+            .bind(t)
+            .bind(t)
+            .execute(&mut *tx)
+            .await?;
+            ids.push(id);
+        }
+        sqlx::query(
+            "INSERT INTO send_requests (idempotency_key, greeting_id, request_hash, outcome, status, body, created_at)
+             VALUES (?, ?, ?, 'accepted', 202, ?, ?)",
         )
-        .bind(super::random_hex(8))
-        .bind(greeting_id)
-        .bind(recipient)
-        .bind(from_name)
-        .bind(note)
-        .bind(&idem)
+        .bind(&key)
+        .bind(b.greeting_id)
+        .bind(b.request_hash)
+        .bind(serde_json::to_string(&ids)?)
         .bind(t)
-        .bind(t)
-        .execute(&self.pool)
-        .await?
-        .rows_affected()
-            == 1;
-        let row = sqlx::query_as(&format!(
-            "SELECT {COLS} FROM deliveries WHERE idempotency_key = ?"
-        ))
-        .bind(&idem)
-        .fetch_one(&self.pool)
+        .execute(&mut *tx)
         .await?;
-        Ok((row, created))
+        tx.commit().await?;
+        Ok(SendOutcome::Accepted(ids))
     }
 
     /// One delivery.
@@ -125,84 +252,99 @@ impl Store {
         .await?)
     }
 
-    /// Deliveries whose time has come.
-    pub async fn due_deliveries(&self, limit: i64) -> anyhow::Result<Vec<DeliveryRow>> {
+    /// Take the next due delivery under a lease: a queued one whose time has come, or one
+    /// left `sending` by a worker whose lease expired.
+    pub async fn claim_delivery(
+        &self,
+        owner: &str,
+        lease: Duration,
+    ) -> anyhow::Result<Option<DeliveryRow>> {
+        let t = now_ms();
         Ok(sqlx::query_as(&format!(
-            "SELECT {COLS} FROM deliveries WHERE state = 'queued' AND next_attempt_at <= ? ORDER BY next_attempt_at, created_at LIMIT ?"
+            "UPDATE deliveries SET state = 'sending', attempts = attempts + 1, lease_owner = ?1,
+                    lease_expires_at = ?2, updated_at = ?3
+             WHERE id = (SELECT id FROM deliveries
+                         WHERE (state = 'queued' AND next_attempt_at <= ?3)
+                            OR (state = 'sending' AND lease_expires_at < ?4)
+                         ORDER BY next_attempt_at, created_at LIMIT 1)
+             RETURNING {COLS}"
         ))
-        .bind(now())
-        .bind(limit)
-        .fetch_all(&self.pool)
+        .bind(owner)
+        .bind(t + lease.as_millis() as i64)
+        .bind(t / 1000)
+        .bind(t)
+        .fetch_optional(&self.pool)
         .await?)
     }
 
-    /// Take a queued delivery for sending (false if someone else did).
-    pub async fn start_sending(&self, id: &str) -> anyhow::Result<bool> {
-        Ok(sqlx::query("UPDATE deliveries SET state = 'sending', attempts = attempts + 1, updated_at = ? WHERE id = ? AND state = 'queued'")
-            .bind(now())
-            .bind(id)
-            .execute(&self.pool)
-            .await?
-            .rows_affected()
-            == 1)
-    }
-
     /// Sent.
-    pub async fn delivered(&self, id: &str, message_id: &str) -> anyhow::Result<()> {
-        sqlx::query("UPDATE deliveries SET state = 'sent', sent_at = ?, message_id = ?, error = NULL, updated_at = ? WHERE id = ?")
-            .bind(now())
-            .bind(message_id)
-            .bind(now())
-            .bind(id)
-            .execute(&self.pool)
-            .await?;
-        Ok(())
-    }
-
-    /// Try again at `at` (transient failure), keeping the reason.
-    pub async fn retry_delivery(&self, id: &str, error: &str, at: i64) -> anyhow::Result<()> {
-        sqlx::query("UPDATE deliveries SET state = 'queued', error = ?, next_attempt_at = ?, updated_at = ? WHERE id = ?")
-            .bind(error)
-            .bind(at)
-            .bind(now())
-            .bind(id)
-            .execute(&self.pool)
-            .await?;
-        Ok(())
-    }
-
-    /// Wait for the render (not an attempt).
-    pub async fn postpone_delivery(&self, id: &str, at: i64) -> anyhow::Result<()> {
-        sqlx::query("UPDATE deliveries SET state = 'queued', attempts = attempts - 1, next_attempt_at = ?, updated_at = ? WHERE id = ?")
-            .bind(at)
-            .bind(now())
-            .bind(id)
-            .execute(&self.pool)
-            .await?;
-        Ok(())
-    }
-
-    /// Give up, with the reason.
-    pub async fn fail_delivery(&self, id: &str, error: &str) -> anyhow::Result<()> {
+    pub async fn delivered(&self, id: &str, owner: &str, message_id: &str) -> anyhow::Result<()> {
         sqlx::query(
-            "UPDATE deliveries SET state = 'failed', error = ?, updated_at = ? WHERE id = ?",
+            "UPDATE deliveries SET state = 'sent', sent_at = ?, message_id = ?, error = NULL,
+                    lease_owner = NULL, lease_expires_at = NULL, updated_at = ?
+             WHERE id = ? AND lease_owner = ?",
         )
-        .bind(error)
+        .bind(now())
+        .bind(message_id)
         .bind(now())
         .bind(id)
+        .bind(owner)
         .execute(&self.pool)
         .await?;
         Ok(())
     }
 
-    /// After a crash: deliveries left `sending` are queued again.
-    pub async fn requeue_sending(&self) -> anyhow::Result<u64> {
-        Ok(sqlx::query(
-            "UPDATE deliveries SET state = 'queued', updated_at = ? WHERE state = 'sending'",
+    /// Try again at `at` (transient failure), keeping the reason.
+    pub async fn retry_delivery(
+        &self,
+        id: &str,
+        owner: &str,
+        error: &str,
+        at: i64,
+    ) -> anyhow::Result<()> {
+        sqlx::query(
+            "UPDATE deliveries SET state = 'queued', error = ?, next_attempt_at = ?, lease_owner = NULL,
+                    lease_expires_at = NULL, updated_at = ?
+             WHERE id = ? AND lease_owner = ?",
         )
+        .bind(error)
+        .bind(at)
         .bind(now())
+        .bind(id)
+        .bind(owner)
         .execute(&self.pool)
-        .await?
-        .rows_affected())
+        .await?;
+        Ok(())
+    }
+
+    /// Wait for the render (not an attempt).
+    pub async fn postpone_delivery(&self, id: &str, owner: &str, at: i64) -> anyhow::Result<()> {
+        sqlx::query(
+            "UPDATE deliveries SET state = 'queued', attempts = attempts - 1, next_attempt_at = ?,
+                    lease_owner = NULL, lease_expires_at = NULL, updated_at = ?
+             WHERE id = ? AND lease_owner = ?",
+        )
+        .bind(at)
+        .bind(now())
+        .bind(id)
+        .bind(owner)
+        .execute(&self.pool)
+        .await?;
+        Ok(())
+    }
+
+    /// Give up, with the reason.
+    pub async fn fail_delivery(&self, id: &str, owner: &str, error: &str) -> anyhow::Result<()> {
+        sqlx::query(
+            "UPDATE deliveries SET state = 'failed', error = ?, lease_owner = NULL, lease_expires_at = NULL, updated_at = ?
+             WHERE id = ? AND lease_owner = ?",
+        )
+        .bind(error)
+        .bind(now())
+        .bind(id)
+        .bind(owner)
+        .execute(&self.pool)
+        .await?;
+        Ok(())
     }
 }

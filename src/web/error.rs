@@ -1,20 +1,93 @@
-//! The web layer's one error type: a 4xx explains itself, a 5xx is logged and apologises.
-//! Pages answer HTML, the API answers `{"error": "..."}`.
+//! The web layer's one error type. Converting it has no side effect: the response carries the
+//! error in an extension, and the router layer of the part that answered renders it, as an HTML
+//! page for pages and as `{"error": "..."}` for the API, and logs 5xx (the detail never reaches
+//! the client).
 
+use crate::app;
 use askama::Template;
-use axum::http::StatusCode;
+use axum::extract::Request;
+use axum::http::{header, StatusCode};
+use axum::middleware::Next;
 use axum::response::{Html, IntoResponse, Response};
 use axum::Json;
 
 /// An error with its status and a message safe to show.
-#[derive(Debug)]
+#[derive(Debug, Clone)]
 pub struct AppError {
     /// HTTP status.
     pub status: StatusCode,
     /// What the user sees.
     pub message: String,
-    /// JSON (API) or HTML (pages).
-    pub json: bool,
+    /// What the log sees (5xx only).
+    detail: Option<String>,
+}
+
+impl AppError {
+    /// A client error.
+    pub fn new(status: StatusCode, message: impl Into<String>) -> Self {
+        Self {
+            status,
+            message: message.into(),
+            detail: None,
+        }
+    }
+
+    /// 404.
+    pub fn not_found(what: impl Into<String>) -> Self {
+        Self::new(StatusCode::NOT_FOUND, what)
+    }
+
+    fn internal(detail: String) -> Self {
+        Self {
+            status: StatusCode::INTERNAL_SERVER_ERROR,
+            message: "Something went wrong on our side. It has been logged; please try again."
+                .into(),
+            detail: Some(detail),
+        }
+    }
+}
+
+impl From<anyhow::Error> for AppError {
+    fn from(e: anyhow::Error) -> Self {
+        Self::internal(format!("{e:#}"))
+    }
+}
+
+impl From<askama::Error> for AppError {
+    fn from(e: askama::Error) -> Self {
+        Self::internal(format!("template: {e}"))
+    }
+}
+
+impl From<app::Error> for AppError {
+    fn from(e: app::Error) -> Self {
+        let s = match &e {
+            app::Error::BadRequest(_) => StatusCode::BAD_REQUEST,
+            app::Error::Invalid(_) => StatusCode::UNPROCESSABLE_ENTITY,
+            app::Error::NotFound(_) => StatusCode::NOT_FOUND,
+            app::Error::Conflict(_) => StatusCode::CONFLICT,
+            app::Error::TooMany(_) => StatusCode::TOO_MANY_REQUESTS,
+            app::Error::Internal(e) => return Self::internal(format!("{e:#}")),
+        };
+        Self::new(s, e.to_string())
+    }
+}
+
+impl IntoResponse for AppError {
+    fn into_response(self) -> Response {
+        let mut r = (self.status, self.message.clone()).into_response();
+        r.extensions_mut().insert(self);
+        r
+    }
+}
+
+/// How a part of the router shows its errors.
+#[derive(Debug, Clone, Copy)]
+pub enum Style {
+    /// An HTML page.
+    Html,
+    /// `{"error": "..."}`.
+    Json,
 }
 
 #[derive(Template)]
@@ -25,91 +98,53 @@ struct ErrorPage<'a> {
     message: &'a str,
 }
 
-impl AppError {
-    /// A client error.
-    pub fn new(status: StatusCode, message: impl Into<String>) -> Self {
-        Self {
-            status,
-            message: message.into(),
-            json: false,
+/// The layer that renders errors (and rejections that carry none, such as 413 from a body
+/// limit) in the style of its part of the router.
+pub async fn render(style: Style, req: Request, next: Next) -> Response {
+    let method = req.method().clone();
+    let path = req.uri().path().to_string();
+    let resp = next.run(req).await;
+    let err = match resp.extensions().get::<AppError>() {
+        Some(e) => e.clone(),
+        // axum's own rejections (bad JSON, too large) arrive as plain text: restyle them.
+        None if resp.status().is_client_error()
+            && resp
+                .headers()
+                .get(header::CONTENT_TYPE)
+                .is_some_and(|v| v.as_bytes().starts_with(b"text/plain")) =>
+        {
+            let status = resp.status();
+            let body = axum::body::to_bytes(resp.into_body(), 64 * 1024)
+                .await
+                .unwrap_or_default();
+            AppError::new(status, String::from_utf8_lossy(&body).to_string())
         }
+        None => return resp,
+    };
+    if let Some(d) = &err.detail {
+        tracing::error!(%method, %path, "internal error: {d}");
     }
-
-    /// 404.
-    pub fn not_found(what: impl Into<String>) -> Self {
-        Self::new(StatusCode::NOT_FOUND, what)
-    }
-
-    /// The same error as JSON.
-    pub fn api(mut self) -> Self {
-        self.json = true;
-        self
-    }
-}
-
-impl From<anyhow::Error> for AppError {
-    fn from(e: anyhow::Error) -> Self {
-        tracing::error!("internal error: {e:#}");
-        Self::new(
-            StatusCode::INTERNAL_SERVER_ERROR,
-            "Something went wrong on our side. It has been logged; please try again.",
+    match style {
+        Style::Json => (
+            err.status,
+            Json(serde_json::json!({ "error": err.message })),
         )
-    }
-}
-
-impl From<askama::Error> for AppError {
-    fn from(e: askama::Error) -> Self {
-        anyhow::Error::from(e).into()
-    }
-}
-
-impl IntoResponse for AppError {
-    fn into_response(self) -> Response {
-        if self.json {
-            return (
-                self.status,
-                Json(serde_json::json!({ "error": self.message })),
-            )
-                .into_response();
+            .into_response(),
+        Style::Html => {
+            let title = match err.status {
+                StatusCode::NOT_FOUND => "We could not find that page",
+                s if s.is_server_error() => "Sorry, something broke",
+                _ => "That did not work",
+            };
+            let page = ErrorPage {
+                status: err.status.as_u16(),
+                title,
+                message: &err.message,
+            };
+            match page.render() {
+                Ok(html) => (err.status, Html(html)).into_response(),
+                Err(_) => (err.status, err.message).into_response(),
+            }
         }
-        let title = match self.status {
-            StatusCode::NOT_FOUND => "We could not find that page",
-            s if s.is_server_error() => "Sorry, something broke",
-            _ => "That did not work",
-        };
-        let page = ErrorPage {
-            status: self.status.as_u16(),
-            title,
-            message: &self.message,
-        };
-        match page.render() {
-            Ok(html) => (self.status, Html(html)).into_response(),
-            Err(_) => (self.status, self.message).into_response(),
-        }
-    }
-}
-
-/// API results: errors become JSON.
-pub type ApiResult<T> = Result<T, ApiError>;
-
-/// An [`AppError`] that always answers JSON.
-#[derive(Debug)]
-pub struct ApiError(pub AppError);
-
-impl From<AppError> for ApiError {
-    fn from(e: AppError) -> Self {
-        ApiError(e.api())
-    }
-}
-
-impl From<anyhow::Error> for ApiError {
-    fn from(e: anyhow::Error) -> Self {
-        ApiError(AppError::from(e).api())
-    }
-}
-
-impl IntoResponse for ApiError {
-    fn into_response(self) -> Response {
-        self.0.api().into_response()
     }
 }

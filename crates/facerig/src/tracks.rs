@@ -38,6 +38,9 @@ pub enum TrackError {
     /// Unknown expression name in a key.
     #[error("unknown expression `{0}` in an expression key")]
     Expression(String),
+    /// Longer than [`MAX_DURATION`], or not a finite length; or a track with too many entries.
+    #[error("{0}")]
+    TooLarge(String),
     /// Wrong file format or version.
     #[error("not a facegreet message (format `{0}`, version {1}; expected `{FORMAT_TAG}` {FORMAT_VERSION})")]
     Format(String, u32),
@@ -486,7 +489,44 @@ impl Message {
         if m.format != FORMAT_TAG || m.version != FORMAT_VERSION {
             return Err(TrackError::Format(m.format, m.version).to_string());
         }
+        m.check_size().map_err(|e| e.to_string())?;
         Ok(m)
+    }
+
+    /// Every length a file controls is bounded before anything is allocated from it: the
+    /// duration (blink and gaze times are drawn over it) and the number of track entries.
+    pub fn check_size(&self) -> Result<(), TrackError> {
+        let too = |what: &str, n: usize, max: usize| {
+            if n > max {
+                Err(TrackError::TooLarge(format!(
+                    "{what}: {n} entries, at most {max} in a message"
+                )))
+            } else {
+                Ok(())
+            }
+        };
+        check_duration(self.duration)?;
+        let max = MAX_TRACK_ENTRIES;
+        too(
+            "phonemes",
+            self.phonemes.as_ref().map_or(0, |p| p.phonemes.len()),
+            max,
+        )?;
+        too(
+            "lips",
+            self.lips.as_ref().map_or(0, |l| l.frames.len()),
+            max,
+        )?;
+        let entries = match &self.expression {
+            Some(ExpressionTrack::Keys { keys }) => keys.len(),
+            Some(ExpressionTrack::Muscles { frames, .. }) => frames.len(),
+            None => 0,
+        };
+        too("expression", entries, max)?;
+        if let Some(l) = &self.lips {
+            check_duration(l.frames.len() as f64 / l.fps.max(1e-9))?;
+        }
+        Ok(())
     }
 }
 
@@ -540,6 +580,21 @@ impl Rng {
     }
 }
 
+/// Longest message (seconds): a greeting, not a film.
+pub const MAX_DURATION: f64 = 60.0;
+/// Most entries in one track (60 s at 120 lip frames a second is 7,200).
+pub const MAX_TRACK_ENTRIES: usize = 10_000;
+
+fn check_duration(d: f64) -> Result<(), TrackError> {
+    if d.is_finite() && (0.0..=MAX_DURATION).contains(&d) {
+        Ok(())
+    } else {
+        Err(TrackError::TooLarge(format!(
+            "a message lasts at most {MAX_DURATION} s, not {d} s"
+        )))
+    }
+}
+
 const BLINK_CLOSE: f64 = 0.06;
 const BLINK_HOLD: f64 = 0.04;
 const BLINK_OPEN: f64 = 0.12;
@@ -560,6 +615,7 @@ impl Performance {
                 .as_ref()
                 .map_or(0.0, |l| l.frames.len() as f64 / l.fps.max(1e-9)),
         );
+        check_duration(duration)?;
         let mut rng = Rng(msg.life.seed);
         let mut blinks = Vec::new();
         let mut t = rng.range(0.6, 2.0);
@@ -854,5 +910,18 @@ mod tests {
         assert_eq!(pose.muscles.get(fr), d.expression.get(fr));
         d.speaking = false;
         assert_eq!(compose(&d, &mouth, &mouth_gains).muscles, d.expression);
+    }
+
+    #[test]
+    fn a_message_longer_than_a_minute_is_refused_before_anything_is_allocated() {
+        let j = r#"{"format":"facegreet-message","version":1,"text":"x","lang":"en","voice":"v","duration":1e9}"#;
+        let e = Message::from_json(j).unwrap_err();
+        assert!(e.contains("at most 60"), "{e}");
+        let j = j.replace("1e9", "59.5");
+        let m = Message::from_json(&j).unwrap();
+        assert!(Performance::new(&m, None).is_ok());
+        let mut long = m.clone();
+        long.duration = f64::INFINITY;
+        assert!(Performance::new(&long, None).is_err());
     }
 }

@@ -1,0 +1,157 @@
+//! Who the client is (for limits): the peer address, or, when the peer is a trusted reverse
+//! proxy, the nearest untrusted address in `X-Forwarded-For`. Also the caps on event streams.
+
+use super::AppState;
+use crate::web::error::AppError;
+use axum::extract::{ConnectInfo, FromRequestParts};
+use axum::http::request::Parts;
+use axum::http::StatusCode;
+use std::collections::HashMap;
+use std::net::{IpAddr, SocketAddr};
+use std::sync::{Arc, Mutex};
+
+/// The client's address as far as we can tell.
+#[derive(Debug, Clone, Copy)]
+pub struct ClientIp(pub IpAddr);
+
+/// The client behind `peer` given the `X-Forwarded-For` values (in header order).
+pub fn client_ip(peer: IpAddr, forwarded: &[&str], trusted: &[ipnet::IpNet]) -> IpAddr {
+    if !trusted.iter().any(|n| n.contains(&peer)) {
+        return peer;
+    }
+    // Right to left: each hop appended the address it saw; the first untrusted one is the
+    // client (anything further left could have been made up by it).
+    let hops: Vec<IpAddr> = forwarded
+        .iter()
+        .flat_map(|h| h.split(','))
+        .filter_map(|s| s.trim().parse().ok())
+        .collect();
+    let mut client = peer;
+    for ip in hops.into_iter().rev() {
+        client = ip;
+        if !trusted.iter().any(|n| n.contains(&ip)) {
+            break;
+        }
+    }
+    client
+}
+
+impl FromRequestParts<AppState> for ClientIp {
+    type Rejection = AppError;
+
+    async fn from_request_parts(parts: &mut Parts, s: &AppState) -> Result<Self, AppError> {
+        let peer = parts
+            .extensions
+            .get::<ConnectInfo<SocketAddr>>()
+            .map(|c| c.0.ip())
+            .unwrap_or(IpAddr::from([127, 0, 0, 1]));
+        let xff: Vec<&str> = parts
+            .headers
+            .get_all("x-forwarded-for")
+            .iter()
+            .filter_map(|v| v.to_str().ok())
+            .collect();
+        Ok(ClientIp(client_ip(peer, &xff, &s.trusted_proxies)))
+    }
+}
+
+/// Open event streams per greeting and per client, capped.
+#[derive(Default)]
+pub struct StreamCaps {
+    open: Mutex<HashMap<String, usize>>,
+}
+
+/// Streams one greeting may have open.
+pub const STREAMS_PER_GREETING: usize = 16;
+/// Streams one client may have open.
+pub const STREAMS_PER_CLIENT: usize = 8;
+
+/// One open stream; closing it (drop) frees its places.
+pub struct StreamSlot {
+    caps: Arc<StreamCaps>,
+    keys: [String; 2],
+}
+
+impl StreamCaps {
+    /// A place for a stream of `greeting` from `ip`, or 429.
+    pub fn open(self: &Arc<Self>, greeting: &str, ip: IpAddr) -> Result<StreamSlot, AppError> {
+        let keys = [format!("g:{greeting}"), format!("ip:{ip}")];
+        let mut m = self
+            .open
+            .lock()
+            .map_err(|_| anyhow::anyhow!("stream caps poisoned"))?;
+        let g = m.get(&keys[0]).copied().unwrap_or(0);
+        let c = m.get(&keys[1]).copied().unwrap_or(0);
+        if g >= STREAMS_PER_GREETING || c >= STREAMS_PER_CLIENT {
+            return Err(AppError::new(
+                StatusCode::TOO_MANY_REQUESTS,
+                "Too many progress streams open; close some tabs or poll the JSON API instead.",
+            ));
+        }
+        for k in &keys {
+            *m.entry(k.clone()).or_insert(0) += 1;
+        }
+        Ok(StreamSlot {
+            caps: Arc::clone(self),
+            keys,
+        })
+    }
+}
+
+impl Drop for StreamSlot {
+    fn drop(&mut self) {
+        if let Ok(mut m) = self.caps.open.lock() {
+            for k in &self.keys {
+                if let Some(n) = m.get_mut(k) {
+                    *n = n.saturating_sub(1);
+                    if *n == 0 {
+                        m.remove(k);
+                    }
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn ip(s: &str) -> IpAddr {
+        s.parse().unwrap()
+    }
+
+    #[test]
+    fn forwarded_for_is_believed_only_from_trusted_proxies() {
+        let trusted: Vec<ipnet::IpNet> = vec!["10.0.0.0/8".parse().unwrap()];
+        // Not from a proxy: the header is the client's own invention.
+        assert_eq!(
+            client_ip(ip("203.0.113.9"), &["1.2.3.4"], &trusted),
+            ip("203.0.113.9")
+        );
+        // From the proxy: the nearest untrusted hop.
+        assert_eq!(
+            client_ip(
+                ip("10.0.0.2"),
+                &["6.6.6.6, 198.51.100.4", "10.0.0.3"],
+                &trusted
+            ),
+            ip("198.51.100.4")
+        );
+        // From the proxy without a header: the proxy.
+        assert_eq!(client_ip(ip("10.0.0.2"), &[], &trusted), ip("10.0.0.2"));
+        assert_eq!(client_ip(ip("10.0.0.2"), &["1.1.1.1"], &[]), ip("10.0.0.2"));
+    }
+
+    #[test]
+    fn stream_caps_free_their_places_when_closed() {
+        let caps = Arc::new(StreamCaps::default());
+        let a = ip("192.0.2.1");
+        let slots: Vec<_> = (0..STREAMS_PER_CLIENT)
+            .map(|i| caps.open(&format!("g{i}"), a).unwrap())
+            .collect();
+        assert!(caps.open("other", a).is_err());
+        drop(slots);
+        assert!(caps.open("other", a).is_ok());
+    }
+}
