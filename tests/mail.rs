@@ -182,7 +182,8 @@ async fn a_greeting_arrives_as_a_proper_mail_with_poster_link_and_attachment() {
         assert!(text.contains("生日快樂") && text.contains("Happy birthday! <3"));
         assert!(html.contains("生日快樂") && html.contains("cid:poster"));
         assert!(
-            html.contains("Happy birthday! &lt;3") && !html.contains("<3"),
+            (html.contains("Happy birthday! &lt;3") || html.contains("Happy birthday! &#60;3"))
+                && !html.contains("<3"),
             "{html}"
         );
         assert!(
@@ -417,8 +418,12 @@ async fn limits_answer_429_and_survive_a_restart_and_bad_input_is_explained() {
     let url = format!("{base}/api/v1/greetings/{gid}/send");
     assert_eq!(post(&c, &url, send("a@example.org"), None).await.0, 429);
     assert_eq!(post(&c, &url, send("b@example.org"), None).await.0, 202);
-    // Five per client address per day in all: a@ ×4 (the refused ones count too), b@, then no more.
-    assert_eq!(post(&c, &url, send("c@example.org"), None).await.0, 429);
+    // Five mails per client address per day: only queued mails count (a refused request
+    // queues nothing): a@ ×2, b@, c@, d@, then no more.
+    assert_eq!(post(&c, &url, send("c@example.org"), None).await.0, 202);
+    assert_eq!(post(&c, &url, send("d@example.org"), None).await.0, 202);
+    let (s, e) = post(&c, &url, send("e@example.org"), None).await;
+    assert_eq!(s, 429, "{e}");
     srv.shutdown().await.unwrap();
 }
 
