@@ -124,7 +124,7 @@ impl Head {
             .iter()
             .filter(|e| **e != Expression::Neutral)
             .map(|&e| {
-                crate::studio::expression_pose(ExpressionSpec {
+                FacePose::expression(ExpressionSpec {
                     expression: e,
                     intensity: 1.0,
                 })

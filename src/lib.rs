@@ -21,4 +21,5 @@ pub mod png_io;
 pub mod serve;
 pub mod store;
 pub mod studio;
+pub mod tempfiles;
 pub mod web;

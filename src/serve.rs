@@ -38,7 +38,7 @@ pub async fn start(cfg: Config) -> anyhow::Result<Running> {
     let store = Store::open(&cfg.database_url(), &cfg.data_dir).await?;
     let tmp = cfg.data_dir.join("tmp");
     let t2 = tmp.clone();
-    let cleaned = tokio::task::spawn_blocking(move || Jobs::clean_temp_files(&t2)).await??;
+    let cleaned = tokio::task::spawn_blocking(move || crate::tempfiles::clean(&t2)).await??;
     if cleaned > 0 {
         tracing::info!("removed {cleaned} temp files left by stopped processes");
     }
@@ -50,7 +50,7 @@ pub async fn start(cfg: Config) -> anyhow::Result<Running> {
     }
     let host = crate::jobs::host_name();
     let resumed = store
-        .release_dead_owners(&host, crate::jobs::process_alive)
+        .release_dead_owners(&host, crate::tempfiles::process_alive)
         .await?;
     if resumed > 0 {
         tracing::info!("{resumed} jobs of stopped processes queued again");

@@ -18,11 +18,16 @@ fn free_port() -> u16 {
 
 fn spawn(dir: &Path, port: u16, env: &[(&str, &str)]) -> Child {
     let mut c = Command::new(env!("CARGO_BIN_EXE_facegreet"));
-    c.args(["serve", "--addr", &format!("127.0.0.1:{port}"), "--data-dir"])
-        .arg(dir)
-        .env("FACEGREET_WORKERS", "1")
-        .stdout(Stdio::null())
-        .stderr(Stdio::null());
+    c.args([
+        "serve",
+        "--addr",
+        &format!("127.0.0.1:{port}"),
+        "--data-dir",
+    ])
+    .arg(dir)
+    .env("FACEGREET_WORKERS", "1")
+    .stdout(Stdio::null())
+    .stderr(Stdio::null());
     for (k, v) in env {
         c.env(k, v);
     }
@@ -75,7 +80,10 @@ async fn db(dir: &Path) -> sqlx::SqlitePool {
 async fn two_servers_on_one_database_render_each_greeting_once() {
     let dir = tempfile::tempdir().unwrap();
     let (pa, pb) = (free_port(), free_port());
-    let (a, b) = (format!("http://127.0.0.1:{pa}"), format!("http://127.0.0.1:{pb}"));
+    let (a, b) = (
+        format!("http://127.0.0.1:{pa}"),
+        format!("http://127.0.0.1:{pb}"),
+    );
     let mut first = spawn(dir.path(), pa, &[]);
     up(&a).await;
     let mut second = spawn(dir.path(), pb, &[]);
@@ -106,7 +114,11 @@ async fn two_servers_on_one_database_render_each_greeting_once() {
     .unwrap();
     assert_eq!(jobs.len(), 30);
     for (id, state, attempts, owner) in &jobs {
-        assert_eq!((state.as_str(), *attempts), ("done", 1), "job {id} was rendered {attempts} times");
+        assert_eq!(
+            (state.as_str(), *attempts),
+            ("done", 1),
+            "job {id} was rendered {attempts} times"
+        );
         assert!(owner.is_none());
     }
     for p in [&mut first, &mut second] {
@@ -153,7 +165,10 @@ async fn sigterm_during_a_long_movie_exits_within_two_seconds_and_the_job_resume
     let c = client();
     let t = Instant::now();
     while json(&c, &format!("{base}/healthz")).await.1["renders_pending"] != 0 {
-        assert!(t.elapsed() < Duration::from_secs(300), "thumbnails never finished");
+        assert!(
+            t.elapsed() < Duration::from_secs(300),
+            "thumbnails never finished"
+        );
         tokio::time::sleep(Duration::from_millis(200)).await;
     }
     let mid = long_message(dir.path(), 30.0).await;
@@ -206,7 +221,8 @@ async fn a_half_sent_request_does_not_hold_up_shutdown() {
     let mut srv = spawn(dir.path(), port, &[("FACEGREET_SHUTDOWN_SECS", "1")]);
     up(&base).await;
     let mut s = std::net::TcpStream::connect(("127.0.0.1", port)).unwrap();
-    s.write_all(b"GET /healthz HTTP/1.1\r\nHost: x\r\n").unwrap();
+    s.write_all(b"GET /healthz HTTP/1.1\r\nHost: x\r\n")
+        .unwrap();
     std::thread::sleep(Duration::from_millis(200));
     sigterm(&srv);
     let took = exits_within(&mut srv, Duration::from_secs(8));
@@ -229,7 +245,10 @@ async fn a_client_that_stops_mid_headers_or_goes_quiet_is_disconnected() {
     cfg.timeouts.idle = Duration::from_millis(600);
     let srv = facegreet::serve::start(cfg).await.unwrap();
     for (what, bytes) in [
-        ("half a request", &b"GET /healthz HTTP/1.1\r\nHost: x\r\n"[..]),
+        (
+            "half a request",
+            &b"GET /healthz HTTP/1.1\r\nHost: x\r\n"[..],
+        ),
         ("nothing at all", &b""[..]),
     ] {
         let mut s = tokio::net::TcpStream::connect(srv.addr).await.unwrap();
@@ -238,11 +257,17 @@ async fn a_client_that_stops_mid_headers_or_goes_quiet_is_disconnected() {
         let mut buf = Vec::new();
         let r = tokio::time::timeout(Duration::from_secs(5), s.read_to_end(&mut buf)).await;
         assert!(r.is_ok(), "{what}: still connected after 5 s");
-        assert!(t.elapsed() < Duration::from_secs(3), "{what}: {:?}", t.elapsed());
+        assert!(
+            t.elapsed() < Duration::from_secs(3),
+            "{what}: {:?}",
+            t.elapsed()
+        );
     }
     // A complete request on a kept-alive connection is answered, then the quiet connection closes.
     let mut s = tokio::net::TcpStream::connect(srv.addr).await.unwrap();
-    s.write_all(b"GET /healthz HTTP/1.1\r\nHost: x\r\n\r\n").await.unwrap();
+    s.write_all(b"GET /healthz HTTP/1.1\r\nHost: x\r\n\r\n")
+        .await
+        .unwrap();
     let mut buf = vec![0u8; 4096];
     let n = s.read(&mut buf).await.unwrap();
     assert!(String::from_utf8_lossy(&buf[..n]).starts_with("HTTP/1.1 200"));

@@ -145,7 +145,7 @@ impl IdempotencyKey {
 
     /// A fresh random key.
     pub fn random() -> Self {
-        Self(crate::store::random_hex(12))
+        Self(uuid::Uuid::new_v4().simple().to_string())
     }
 
     /// The key.

@@ -193,6 +193,16 @@ text_enum!(
     }
 );
 
+/// A media key: 64 lowercase hex digits (the SHA-256 of the bytes), a dot and a known extension.
+pub fn valid_media_key(k: &str) -> bool {
+    let (hash, ext) = k.split_once('.').unwrap_or((k, ""));
+    hash.len() == 64
+        && hash
+            .bytes()
+            .all(|b| b.is_ascii_hexdigit() && !b.is_ascii_uppercase())
+        && matches!(ext, "mp4" | "gif" | "png" | "wav" | "glb" | "bin")
+}
+
 /// Where a character's head comes from.
 #[derive(Debug, Clone, PartialEq, Eq, Hash)]
 pub enum HeadSource {
@@ -207,9 +217,7 @@ impl HeadSource {
     pub fn parse(s: &str) -> Result<Self, Invalid> {
         match s.split_once(':') {
             Some(("builtin", id)) if !id.is_empty() => Ok(HeadSource::Builtin(id.to_string())),
-            Some(("glb", key)) if crate::store::media::valid_key(key) => {
-                Ok(HeadSource::Glb(key.to_string()))
-            }
+            Some(("glb", key)) if valid_media_key(key) => Ok(HeadSource::Glb(key.to_string())),
             _ => Err(Invalid(format!(
                 "head source {s:?} is neither builtin:<id> nor glb:<media key>"
             ))),

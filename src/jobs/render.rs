@@ -148,7 +148,7 @@ fn render_files(
     let mut out: Vec<(&'static str, PathBuf)> = Vec::new();
     let mut base = 0.0;
     for (f, mime, share) in plan(format) {
-        let path = tmp.join(super::temp_name(&format!(
+        let path = tmp.join(crate::tempfiles::temp_name(&format!(
             "render-{id}-{}.{}",
             f.name(),
             f.extension()

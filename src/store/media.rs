@@ -24,15 +24,7 @@ pub trait MediaStore: Send + Sync + 'static {
     fn delete(&self, key: &str) -> std::io::Result<()>;
 }
 
-/// A media key: 64 lowercase hex digits, a dot and a known extension.
-pub fn valid_key(k: &str) -> bool {
-    let (hash, ext) = k.split_once('.').unwrap_or((k, ""));
-    hash.len() == 64
-        && hash
-            .bytes()
-            .all(|b| b.is_ascii_hexdigit() && !b.is_ascii_uppercase())
-        && matches!(ext, "mp4" | "gif" | "png" | "wav" | "glb" | "bin")
-}
+pub use crate::domain::valid_media_key as valid_key;
 
 /// The file extension for a MIME type.
 pub fn ext_of(mime: &str) -> &'static str {
@@ -84,7 +76,7 @@ impl MediaStore for LocalMedia {
         if self.path(&key).exists() {
             return Ok((key, bytes.len() as u64));
         }
-        let tmp = self.tmp.join(crate::jobs::temp_name(&format!(
+        let tmp = self.tmp.join(crate::tempfiles::temp_name(&format!(
             "media-{}.part",
             super::random_hex(8)
         )));

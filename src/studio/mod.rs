@@ -165,13 +165,7 @@ pub fn default_threads() -> usize {
 
 /// The pose of an expression at an intensity.
 pub fn expression_pose(spec: ExpressionSpec) -> FacePose {
-    let t = spec.expression.table();
-    FacePose {
-        muscles: t.weights.scaled(spec.intensity),
-        jaw: t.jaw * spec.intensity,
-        blink: t.lids * spec.intensity,
-        ..Default::default()
-    }
+    FacePose::expression(spec)
 }
 
 /// A labelled contact sheet: neutral and the six expressions (like the paper's Figure 8).

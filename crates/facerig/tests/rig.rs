@@ -150,8 +150,8 @@ fn anger_pulls_the_inner_brows_down() {
 #[test]
 fn lip_measurement_follows_the_mouth_opening() {
     let (_, rig) = ada();
-    let rest = facerig::lipmap::measure(rig, rig.rest());
-    let open = facerig::lipmap::measure(
+    let rest = facerig::lipgain::measure(rig, rig.rest());
+    let open = facerig::lipgain::measure(
         rig,
         &deform(
             rig,

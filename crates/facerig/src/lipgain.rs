@@ -1,0 +1,126 @@
+//! §8.6 calibration on a placed rig: each routed muscle group at +0.5, the lip model fitted to
+//! the deformed lip loop, gain S = 0.5/Δp̂. Separate from `lipmap` (the routing, which knows
+//! nothing of rigs) so that the modules form no cycle: place → lipgain → rig → lipmap.
+
+use crate::lipmap::{lip_delta, LipGains};
+use crate::lips::{fit_points, LipShape};
+use crate::muscles::MuscleId::*;
+use crate::muscles::MuscleWeights;
+use crate::rig::{FacePose, Rig};
+use glam::Vec3;
+
+/// Fit the lip model to the loop vertices of `positions` (frontal projection, §8.6).
+pub fn measure(rig: &Rig, positions: &[Vec3]) -> LipShape {
+    let m = &rig.mouth;
+    let pts = |l: &[(f64, u32)]| -> Vec<(f64, (f64, f64))> {
+        l.iter()
+            .map(|&(f, i)| {
+                let (x, y, _) = m.to_frame(positions[i as usize].as_dvec3());
+                (f, (x, y))
+            })
+            .collect()
+    };
+    let (u, l) = (&rig.lip_loop.0, &rig.lip_loop.1);
+    fit_points(&pts(u), &pts(l), &m.rest_shape(), (0.0, 0.0)).0
+}
+
+/// §8.6 calibration: each routed group at +0.5, measure Δp̂, S = 0.5/Δp̂.
+pub fn calibrate(rig: &Rig) -> LipGains {
+    let mut gains = LipGains::default();
+    if rig.lip_loop.0.len() < 5 || rig.lip_loop.1.len() < 5 {
+        gains.uncalibrated.push("all (no lip loop)".into());
+        return gains;
+    }
+    let rest = measure(rig, rig.rest());
+    let pose = |set: fn(&mut MuscleWeights)| {
+        let mut w = MuscleWeights::ZERO;
+        set(&mut w);
+        FacePose {
+            muscles: w,
+            ..Default::default()
+        }
+    };
+    type Slot = fn(&mut LipGains) -> &mut f64;
+    type Row = (&'static str, Slot, usize, f64);
+    // Each calibration pose is deformed and fitted once; a pose may feed several rows
+    // (OO ω₁ = ω₃ drives both h₂ and x_off). Row: (name, gain, Δp̂ index, expected sign).
+    let groups: Vec<(FacePose, Vec<Row>)> = vec![
+        (
+            pose(|w| {
+                for m in [
+                    ZygomaticMajorL,
+                    ZygomaticMajorR,
+                    AngularDepressorL,
+                    AngularDepressorR,
+                ] {
+                    w.get_mut(m)[0] = 0.5;
+                }
+            }),
+            vec![("w", |g| &mut g.w, 0, 1.0)],
+        ),
+        (
+            pose(|w| {
+                let o = w.get_mut(OrbicularisOris);
+                o[0] = 0.5;
+                o[4] = 0.5;
+                o[2] = 0.5;
+            }),
+            vec![("w_narrow", |g| &mut g.w_narrow, 0, -1.0)],
+        ),
+        (
+            pose(|w| {
+                w.get_mut(LevatorLabiiL)[0] = 0.5;
+                w.get_mut(LevatorLabiiR)[0] = 0.5;
+            }),
+            vec![("h2", |g| &mut g.h2, 2, 1.0)],
+        ),
+        (
+            pose(|w| {
+                let o = w.get_mut(OrbicularisOris);
+                o[1] = 0.5;
+                o[3] = 0.5;
+            }),
+            vec![
+                ("h2_oo", |g| &mut g.h2_oo, 2, 1.0),
+                ("x", |g| &mut g.x, 3, 1.0),
+            ],
+        ),
+        (
+            pose(|w| w.get_mut(OrbicularisOris)[2] = 0.5),
+            vec![("h1", |g| &mut g.h1, 1, 1.0)],
+        ),
+        (
+            FacePose {
+                jaw: 0.5,
+                ..Default::default()
+            },
+            vec![("h1_jaw", |g| &mut g.h1_jaw, 1, 1.0)],
+        ),
+        (
+            pose(|w| w.get_mut(Mentalis)[4] = 0.5),
+            vec![("h1_mentalis", |g| &mut g.h1_mentalis, 1, -1.0)],
+        ),
+        (
+            pose(|w| {
+                for v in &mut w.get_mut(Mentalis)[1..=3] {
+                    *v = 0.5;
+                }
+            }),
+            vec![("delta", |g| &mut g.delta, 4, 1.0)],
+        ),
+    ];
+    let (mut disp, mut pos) = (Vec::new(), Vec::new());
+    for (p, rows) in groups {
+        rig.deform(&p, &mut disp, &mut pos);
+        let delta = lip_delta(&measure(rig, &pos), &rest);
+        for (name, slot, k, sign) in rows {
+            let d = delta[k] * sign;
+            if d > 1e-3 {
+                *slot(&mut gains) = (0.5 / d).clamp(0.1, 40.0);
+            } else {
+                gains.uncalibrated.push(name.to_string());
+            }
+        }
+    }
+    gains
+}

@@ -1,0 +1,402 @@
+//! Placing the rig on a head (spec §2.5, §3.3–§4.3, §10 step 1): muscles from landmarks,
+//! snapped to the skin, zones and masks, per-muscle calibration, jaw and eyes; then the lip
+//! gains (§8.6, `lipgain.rs`). The result is a [`Rig`] whose `deform` needs nothing else.
+
+use crate::curve::RationalBezier;
+use crate::landmarks::Landmarks;
+use crate::linear::LinearMuscle;
+use crate::lipmap::{LipGains, MouthFrame};
+use crate::mesh::{LipTag, Mesh, Part};
+use crate::muscles::MuscleId;
+use crate::rig::{kappa, EyeRig, Rig, RigError, TAU_FAT};
+use crate::sphincter::{ring_layout, RingHalf, Sphincter};
+use crate::surface::Surface;
+use glam::{DVec3, Vec3};
+use MuscleId::*;
+
+/// α and d₁/L per muscle (§2.7).
+fn zone_params(m: MuscleId) -> (f64, f64) {
+    match m {
+        ZygomaticMajorL | ZygomaticMajorR => (45.0, 1.20),
+        AngularDepressorL | AngularDepressorR => (65.0, 1.28),
+        FrontalisInnerL | FrontalisInnerR => (35.0, 1.31),
+        FrontalisMajorL | FrontalisMajorR => (65.0, 1.35),
+        FrontalisOuterL | FrontalisOuterR => (45.0, 1.33),
+        LabiNasiL | LabiNasiR => (35.0, 1.81),
+        InnerLabiNasiL | InnerLabiNasiR => (35.0, 2.18),
+        LateralCorrigatorL | LateralCorrigatorR => (45.0, 1.49),
+        SecondaryFrontalisL | SecondaryFrontalisR => (45.0, 2.59),
+        LevatorLabiiL | LevatorLabiiR => (35.0, 1.50),
+        Mentalis => (60.0, 1.50),
+        OrbicularisOris => (0.0, 0.0),
+    }
+}
+
+/// The masks of §2.5: which lip side a muscle may move.
+fn allowed(m: MuscleId, tag: LipTag) -> bool {
+    match m {
+        LevatorLabiiL | LevatorLabiiR | LabiNasiL | LabiNasiR | InnerLabiNasiL | InnerLabiNasiR => {
+            tag != LipTag::Lower
+        }
+        Mentalis | AngularDepressorL | AngularDepressorR => tag != LipTag::Upper,
+        _ => true,
+    }
+}
+
+fn lerp(a: DVec3, b: DVec3, t: f64) -> DVec3 {
+    a + (b - a) * t
+}
+
+/// Control points (before snapping) of a linear muscle from the landmarks, left or right.
+fn raw_points(m: MuscleId, lm: &Landmarks) -> (Vec<DVec3>, bool) {
+    let side = match m.side() {
+        crate::muscles::Side::Right => "r",
+        _ => "l",
+    };
+    let g = |n: &str| lm.sided(n, side);
+    let hair = lm.get("hairline");
+    let brow_i = g("brow_inner");
+    let brow_m = g("brow_mid");
+    let brow_o = g("brow_outer");
+    let eye_i = g("eye_inner");
+    let eye_o = g("eye_outer");
+    let eye_c = lerp(eye_i, eye_o, 0.5);
+    let alar = g("alar");
+    let corner = g("mouth_corner");
+    let peak = g("cupid_peak");
+    let nasion = lm.get("nasion");
+    let up_top = lm.get("upper_lip_top");
+    let hf = hair.y - brow_m.y;
+    let up = |p: DVec3, k: f64| DVec3::new(p.x, p.y + k * hf, p.z);
+    // `true` = lateral point, snap to the closest surface point instead of along −z.
+    match m {
+        FrontalisInnerL | FrontalisInnerR => (vec![up(brow_i, 0.8), brow_i], false),
+        FrontalisMajorL | FrontalisMajorR => (vec![up(brow_m, 0.85), brow_m], false),
+        FrontalisOuterL | FrontalisOuterR => {
+            (vec![up(lerp(brow_m, brow_o, 1.1), 0.75), brow_o], true)
+        }
+        SecondaryFrontalisL | SecondaryFrontalisR => {
+            let p0 = up(lerp(nasion, brow_i, 0.85), 0.45);
+            let p2 = DVec3::new(
+                lerp(nasion, brow_i, 0.55).x,
+                lerp(brow_i, eye_i, 0.2).y,
+                brow_i.z,
+            );
+            (vec![p0, p2], false)
+        }
+        LateralCorrigatorL | LateralCorrigatorR => {
+            let p0 = DVec3::new(
+                lerp(nasion, eye_i, 0.2).x,
+                lerp(brow_i, eye_i, 0.3).y,
+                nasion.z,
+            );
+            let p2 = DVec3::new(
+                lerp(eye_i, eye_c, 0.5).x,
+                lerp(brow_i, brow_m, 0.4).y + 0.05 * hf,
+                brow_i.z,
+            );
+            (vec![p0, p2], false)
+        }
+        InnerLabiNasiL | InnerLabiNasiR => {
+            let p0 = DVec3::new(
+                lerp(nasion, eye_i, 0.45).x,
+                lerp(eye_i, alar, 0.1).y,
+                eye_i.z,
+            );
+            (vec![p0, alar], false)
+        }
+        LabiNasiL | LabiNasiR => {
+            let p0 = DVec3::new(lerp(eye_i, eye_c, 0.6).x, lerp(eye_i, alar, 0.4).y, eye_c.z);
+            let p2 = DVec3::new(
+                lerp(peak, corner, 0.45).x,
+                lerp(up_top, alar, 0.25).y,
+                peak.z,
+            );
+            (vec![p0, p2], false)
+        }
+        ZygomaticMajorL | ZygomaticMajorR => {
+            let p2 = corner + (corner - lm.get("mouth_line")) * 0.1;
+            (vec![g("zygion"), p2], true)
+        }
+        AngularDepressorL | AngularDepressorR => {
+            let men = lm.get("menton");
+            let w0 = (corner - lm.get("mouth_line")).length();
+            let x = corner.x + (corner.x - lm.midline_x()).signum() * 0.3 * w0;
+            let p0 = DVec3::new(x, lerp(men, corner, 0.2).y, corner.z);
+            (vec![p0, corner], false)
+        }
+        LevatorLabiiL | LevatorLabiiR => {
+            let p0 = DVec3::new(lerp(alar, corner, 0.6).x, lerp(alar, eye_i, 0.35).y, alar.z);
+            (vec![p0, peak], false)
+        }
+        Mentalis => (vec![lm.get("chin"), lm.get("lower_lip_bottom")], false),
+        OrbicularisOris => (vec![], false),
+    }
+}
+
+impl Rig {
+    /// Place and calibrate the 22 muscles on `mesh` using `lm` (§10 step 1).
+    pub fn build(mesh: &Mesh, lm: &Landmarks) -> Result<Rig, RigError> {
+        lm.check()?;
+        let rest = mesh.positions.clone();
+        let is_skin = |i: usize| mesh.parts[i] == Part::Skin;
+        let surface = Surface::new(&rest, &mesh.indices, is_skin);
+        if surface.is_empty() {
+            return Err(RigError::NoSkin);
+        }
+        let mouth = MouthFrame::from_landmarks(lm);
+        let lip_tags = infer_lip_tags(mesh, &mouth);
+
+        // §4.1, §4.3: linear muscles from landmarks, snapped to the skin, fat points pushed out.
+        let mut linear = Vec::new();
+        for m in MuscleId::ALL {
+            if m.is_sphincter() {
+                continue;
+            }
+            let (ends, lateral) = raw_points(m, lm);
+            let snap = |p: DVec3| {
+                if lateral {
+                    surface.closest(p).0
+                } else {
+                    surface.snap_front(p).0
+                }
+            };
+            let p0 = snap(ends[0]);
+            let pl = snap(ends[1]);
+            let len = (pl - p0).length();
+            let fracs: &[f64] = if m.control_points() == 3 {
+                &[0.5]
+            } else {
+                &[0.25, 0.5, 0.75]
+            };
+            let mut cps = vec![p0];
+            for &f in fracs {
+                let (q, n) = surface.closest(lerp(p0, pl, f));
+                let n = if n.dot(q - mouth.head_centre) < 0.0 {
+                    -n
+                } else {
+                    n
+                };
+                cps.push(q + n * (TAU_FAT * len));
+            }
+            cps.push(pl);
+            let (alpha, d1_ratio) = zone_params(m);
+            let mut muscle = LinearMuscle::new(RationalBezier::new(cps), alpha, d1_ratio * len);
+            if muscle.is_degenerate() {
+                return Err(RigError::Degenerate(m.abbr()));
+            }
+            muscle.build_zone(&rest, |i| is_skin(i) && allowed(m, lip_tags[i]));
+            calibrate_linear(m, &mut muscle, &rest);
+            linear.push((m, muscle));
+        }
+
+        // §3.4: the orbicularis oris ring in the mouth frame, lifted onto the skin along −z.
+        let ring = ring_layout(mouth.w0, 0.5 * mouth.h2, 0.5 * mouth.h1);
+        let cps: Vec<DVec3> = ring
+            .iter()
+            .map(|&(x, y)| {
+                let p = mouth.to_model(x, y);
+                surface.snap_front(p).0
+            })
+            .collect();
+        let mut cps = cps;
+        cps[4] = cps[0];
+        let mut sph = Sphincter::new(RationalBezier::new(cps), 0.6 * mouth.w0, 2.0 * mouth.w0);
+        sph.build(&rest, |i| {
+            if !is_skin(i) {
+                return None;
+            }
+            Some(match lip_tags[i] {
+                LipTag::Upper => RingHalf::Upper,
+                LipTag::Lower => RingHalf::Lower,
+                LipTag::None => RingHalf::Any,
+            })
+        });
+        calibrate_sphincter(&mut sph, &rest, &mouth, &lip_tags);
+
+        let (jaw_pivot, jaw_weights) = jaw_setup(mesh, lm, &mouth, &lip_tags);
+        let eyes = eye_setup(mesh);
+        let lip_loop = crate::lipmap::lip_loop(mesh, &mouth, &lip_tags);
+        let mut rig = Rig {
+            rest,
+            linear,
+            sphincter: sph,
+            jaw_pivot,
+            jaw_weights,
+            jaw_limit: if mesh.parts.contains(&Part::Mouth) {
+                1.2
+            } else {
+                0.25
+            },
+            eyes,
+            lip_tags,
+            mouth,
+            lip_gains: LipGains::default(),
+            lip_loop,
+        };
+        rig.lip_gains = crate::lipgain::calibrate(&rig);
+        Ok(rig)
+    }
+}
+
+/// §2.5 gain calibration for a linear muscle.
+fn calibrate_linear(m: MuscleId, muscle: &mut LinearMuscle, rest: &[Vec3]) {
+    let main = if m == Mentalis { 4 } else { 0 };
+    let mut inc = vec![0.0; m.control_points()];
+    inc[main] = 1.0;
+    let target = muscle.curve.cps[muscle.curve.cps.len() - 1];
+    muscle.gain = 1.0;
+    // The insertion vertex: the zone vertex nearest P_last.
+    let best = muscle
+        .zone
+        .iter()
+        .min_by(|a, b| {
+            let da = (rest[a.index as usize].as_dvec3() - target).length();
+            let db = (rest[b.index as usize].as_dvec3() - target).length();
+            da.total_cmp(&db)
+        })
+        .map(|z| rest[z.index as usize].as_dvec3());
+    if let Some(c) = best {
+        let d = muscle.point_displacement(c, &inc).length();
+        if d > 1e-12 {
+            muscle.gain = kappa(m) * muscle.curve.length() / d;
+        }
+    }
+}
+
+/// §3.3: Δω = +1 on P₂ moves the lower-lip midline vertex by 0.25·h1₀.
+fn calibrate_sphincter(s: &mut Sphincter, rest: &[Vec3], mouth: &MouthFrame, tags: &[LipTag]) {
+    let target = mouth.to_model(0.0, -mouth.h1);
+    let c = rest
+        .iter()
+        .enumerate()
+        .filter(|(i, _)| tags[*i] == LipTag::Lower)
+        .min_by(|a, b| {
+            (a.1.as_dvec3() - target)
+                .length()
+                .total_cmp(&(b.1.as_dvec3() - target).length())
+        })
+        .map(|(_, p)| p.as_dvec3());
+    s.gain = 1.0;
+    if let Some(c) = c {
+        let d = s
+            .point_displacement(c, &[0.0, 0.0, 1.0, 0.0, 0.0], RingHalf::Lower)
+            .length();
+        if d > 1e-12 {
+            s.gain = 0.25 * mouth.h1 / d;
+        }
+    }
+}
+
+/// Lip side of every vertex: the generator's hint if it gave one, else from the mouth frame.
+fn infer_lip_tags(mesh: &Mesh, mouth: &MouthFrame) -> Vec<LipTag> {
+    if mesh.lip_hint.len() == mesh.positions.len() {
+        return mesh.lip_hint.clone();
+    }
+    mesh.positions
+        .iter()
+        .enumerate()
+        .map(|(i, p)| {
+            if mesh.parts[i] != Part::Skin {
+                return LipTag::None;
+            }
+            let (x, y, z) = mouth.to_frame(p.as_dvec3());
+            let front = z > -0.9 * mouth.w0;
+            if !front || x.abs() > 1.25 * mouth.w0 {
+                return LipTag::None;
+            }
+            if y >= 0.0 && y < mouth.h2 + 0.9 * mouth.w0 {
+                LipTag::Upper
+            } else if y < 0.0 && y > -(mouth.h1 + 1.6 * mouth.w0) {
+                LipTag::Lower
+            } else {
+                LipTag::None
+            }
+        })
+        .collect()
+}
+
+fn smoothstep(e0: f64, e1: f64, x: f64) -> f64 {
+    let t = ((x - e0) / (e1 - e0)).clamp(0.0, 1.0);
+    t * t * (3.0 - 2.0 * t)
+}
+
+/// Jaw pivot (temporomandibular axis) and per-vertex jaw weights.
+fn jaw_setup(
+    mesh: &Mesh,
+    lm: &Landmarks,
+    mouth: &MouthFrame,
+    tags: &[LipTag],
+) -> (Vec3, Vec<(u32, f32)>) {
+    let ear = lerp(lm.get("ear_l"), lm.get("ear_r"), 0.5);
+    let nose = lm.get("nose_tip");
+    let pivot = DVec3::new(
+        ear.x,
+        ear.y - 0.1 * (ear.y - mouth.origin.y),
+        ear.z + 0.15 * (nose.z - ear.z),
+    );
+    let menton = lm.get("menton");
+    let w0 = mouth.w0;
+    let mut weights = Vec::new();
+    for (i, p) in mesh.positions.iter().enumerate() {
+        let wgt = match mesh.parts[i] {
+            Part::TeethLower | Part::Tongue => 1.0,
+            Part::Skin => {
+                let q = p.as_dvec3();
+                if tags[i] == LipTag::Upper {
+                    0.0
+                } else {
+                    let (_, y, _) = mouth.to_frame(q);
+                    let below = if tags[i] == LipTag::Lower {
+                        1.0
+                    } else {
+                        smoothstep(0.5 * w0, -1.3 * w0, y)
+                    };
+                    // In front of the ear, fading toward it.
+                    let front = smoothstep(pivot.z - 0.1 * w0, pivot.z + 1.2 * w0, q.z);
+                    // Down the neck the skin stays with the body.
+                    let neck = smoothstep(menton.y - 1.2 * w0, menton.y - 0.2 * w0, q.y);
+                    below * front * neck
+                }
+            }
+            _ => 0.0,
+        };
+        if wgt > 1e-4 {
+            weights.push((i as u32, wgt as f32));
+        }
+    }
+    (pivot.as_vec3(), weights)
+}
+
+fn eye_setup(mesh: &Mesh) -> Vec<EyeRig> {
+    let mut out = Vec::new();
+    for (eye, up, lo) in [
+        (Part::EyeL, Part::LidUpperL, Part::LidLowerL),
+        (Part::EyeR, Part::LidUpperR, Part::LidLowerR),
+    ] {
+        let idx = |p: Part| -> Vec<u32> {
+            mesh.parts
+                .iter()
+                .enumerate()
+                .filter(|(_, q)| **q == p)
+                .map(|(i, _)| i as u32)
+                .collect()
+        };
+        let e = idx(eye);
+        if e.is_empty() {
+            continue;
+        }
+        let (mut lo_b, mut hi_b) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
+        for &i in &e {
+            lo_b = lo_b.min(mesh.positions[i as usize]);
+            hi_b = hi_b.max(mesh.positions[i as usize]);
+        }
+        out.push(EyeRig {
+            centre: (lo_b + hi_b) * 0.5,
+            eye: e,
+            upper_lid: idx(up),
+            lower_lid: idx(lo),
+        });
+    }
+    out
+}
