@@ -437,7 +437,7 @@ fn render_cmd(
     let expression = match expression {
         Some(s) => {
             let spec = parse_expression(s)?;
-            Some(facerig::tracks::ExpressionTrack::constant(
+            Some(tracks::ExpressionTrack::constant(
                 spec.expression,
                 spec.intensity,
             ))

@@ -5,8 +5,8 @@ use crate::domain::{HeadSource, RenderFormat};
 use crate::store::catalogue::{NewCharacter, NewMessage, Seed};
 use crate::store::Store;
 use anyhow::Context;
-use facerig::tracks::Message;
 use std::path::PathBuf;
+use tracks::Message;
 
 /// (slug, title, blurb) in display order.
 pub const CATEGORIES: [(&str, &str, &str); 7] = [

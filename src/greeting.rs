@@ -5,10 +5,6 @@
 use crate::cast::Head;
 use crate::studio::{HeadMotion, Studio};
 use anyhow::{bail, Context};
-use facerig::tracks::{
-    compose, ExpressionTrack, Life, Message, Performance, Phoneme, PhonemeTrack, FORMAT_TAG,
-    FORMAT_VERSION,
-};
 use movie::{Format, Voice};
 use raster::Frame;
 use std::collections::BTreeMap;
@@ -16,6 +12,10 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Condvar, Mutex};
 use std::time::{Duration, Instant};
+use tracks::{
+    compose, ExpressionTrack, Life, Message, Performance, Phoneme, PhonemeTrack, FORMAT_TAG,
+    FORMAT_VERSION,
+};
 
 /// Speaking rate for greetings (words per minute): a little slower than eSpeak's 175.
 pub const WPM: u32 = 150;

@@ -332,18 +332,30 @@ impl Outbox {
         };
         let domain = self.cfg.from.email.domain().to_string();
         let message_id = format!("<{}.{}@{}>", d.id, g.id, domain);
-        let letter = Letter {
-            to: &d.recipient,
-            from_name: &d.from_name,
-            note: &d.note,
-            text: &m.text,
-            lang: &m.lang,
-            share_url: &format!("{}/g/{}", self.public_url, g.token),
-            poster,
-            attachment,
-            message_id: message_id.clone(),
-        };
-        let msg = match compose(&self.cfg.from, &letter) {
+        // Building the mail (base64 of the poster and the attachment) is CPU work: the blocking
+        // pool, not the runtime.
+        let from = self.cfg.from.clone();
+        let (to, from_name, note) = (d.recipient.clone(), d.from_name.clone(), d.note.clone());
+        let (text, lang) = (m.text.clone(), m.lang.clone());
+        let share_url = format!("{}/g/{}", self.public_url, g.token);
+        let mid = message_id.clone();
+        let composed = tokio::task::spawn_blocking(move || {
+            let letter = Letter {
+                to: &to,
+                from_name: &from_name,
+                note: &note,
+                text: &text,
+                lang: &lang,
+                share_url: &share_url,
+                poster,
+                attachment,
+                message_id: mid,
+            };
+            compose(&from, &letter)
+        })
+        .await
+        .map_err(|e| anyhow::anyhow!("composing the mail: {e}"))?;
+        let msg = match composed {
             Ok(m) => m,
             Err(e) => {
                 return self

@@ -3,10 +3,10 @@
 //! frames, and lip sync against the voice.
 
 use facegreet::greeting::{self, LoadedMessage};
-use facerig::tracks::{Message, Performance, Phoneme};
 use movie::Format;
 use std::path::{Path, PathBuf};
 use std::process::Command;
+use tracks::{Message, Performance, Phoneme};
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))

@@ -5,11 +5,11 @@ use super::{Jobs, Outcome, Progress};
 use crate::domain::{RenderFormat, RenderState};
 use crate::greeting::{self, Cancelled, LoadedMessage};
 use crate::store::JobRow;
-use facerig::tracks::Message;
 use movie::Format;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::Arc;
+use tracks::Message;
 
 /// (output, MIME type, share of the progress bar) per render format.
 fn plan(f: RenderFormat) -> Vec<(Format, &'static str, f64)> {

@@ -20,7 +20,6 @@ pub mod recognition;
 pub mod rig;
 pub mod sphincter;
 pub mod surface;
-pub mod tracks;
 pub mod viseme;
 
 pub use expression::{Expression, ExpressionSpec, ExpressionTable};
