@@ -1,7 +1,5 @@
 //! Command-line interface.
 
-use crate::cast;
-use crate::studio::{self, HeadMotion, Studio};
 use anyhow::{bail, Context};
 use clap::{Parser, Subcommand};
 use facerig::{Expression, ExpressionSpec, FacePose};
@@ -9,6 +7,8 @@ use raster::{Frame, Shading};
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::str::FromStr;
+use studio::cast;
+use studio::{self, HeadMotion, Studio};
 
 /// A frame size `WxH`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -245,7 +245,7 @@ fn run(cmd: Cmd) -> anyhow::Result<()> {
             let head = cast::load(&character)?;
             let mut st = Studio::new(&head, size.width, size.height, 4, studio::default_threads())?;
             let frame = st.still(&studio::expression_pose(spec), HeadMotion::default())?;
-            crate::png_io::write(&frame, &out)?;
+            studio::png_io::write(&frame, &out)?;
             println!(
                 "wrote {} ({}x{}, {} {:.2})",
                 out.display(),
@@ -259,14 +259,14 @@ fn run(cmd: Cmd) -> anyhow::Result<()> {
         Cmd::Sheet { character, out } => {
             let head = cast::load(&character)?;
             let sheet = studio::contact_sheet(&head, 320, 300)?;
-            crate::png_io::write(&sheet, &out)?;
+            studio::png_io::write(&sheet, &out)?;
             println!("wrote {} ({}x{})", out.display(), sheet.width, sheet.height);
             Ok(())
         }
         Cmd::Export { character, out } => {
             let (name, mesh, _) = cast::load_mesh(&character)?;
-            let bytes = crate::gltf_io::export_glb(&mesh, &name);
-            crate::atomic::write(&out, &bytes).context("writing the GLB")?;
+            let bytes = studio::gltf_io::export_glb(&mesh, &name);
+            studio::atomic::write(&out, &bytes).context("writing the GLB")?;
             println!(
                 "wrote {} ({} triangles, {} bytes)",
                 out.display(),
@@ -303,7 +303,7 @@ fn run(cmd: Cmd) -> anyhow::Result<()> {
             category,
             out,
         } => {
-            let m = crate::greeting::tts(&text, speak.as_deref(), &lang, &id, &category, &out)?;
+            let m = studio::greeting::tts(&text, speak.as_deref(), &lang, &id, &category, &out)?;
             println!(
                 "wrote {} ({:.2} s, {} phonemes)",
                 out.join("message.json").display(),
@@ -340,7 +340,7 @@ fn run(cmd: Cmd) -> anyhow::Result<()> {
                     threads,
                 },
         } => {
-            use crate::greeting;
+            use studio::greeting;
             let msg = greeting::load_message(&message)?;
             let head = cast::load(&character)?;
             let t = std::time::Instant::now();
@@ -433,7 +433,7 @@ fn render_cmd(
     out: &std::path::Path,
     threads: usize,
 ) -> anyhow::Result<()> {
-    use crate::greeting;
+    use studio::greeting;
     let expression = match expression {
         Some(s) => {
             let spec = parse_expression(s)?;

@@ -80,7 +80,7 @@ impl Default for Config {
             addr: SocketAddr::from(([127, 0, 0, 1], 8080)),
             data_dir: PathBuf::from("./data"),
             database_url: None,
-            workers: crate::studio::default_threads(),
+            workers: studio::default_threads(),
             public_url: None,
             demo: true,
             create_per_minute: 30,

@@ -6,20 +6,13 @@
 //! in `crates/` (`facerig` for the face, `raster` for pixels, `movie` for files).
 
 pub mod app;
-pub mod atomic;
-pub mod cast;
 pub mod cli;
 pub mod config;
 pub mod demo;
 pub mod domain;
-pub mod font;
-pub mod gltf_io;
-pub mod greeting;
 pub mod jobs;
 pub mod mail;
-pub mod png_io;
 pub mod serve;
 pub mod store;
-pub mod studio;
 pub mod tempfiles;
 pub mod web;

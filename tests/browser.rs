@@ -85,7 +85,7 @@ async fn pages_render_in_a_browser_and_the_preview_shows_the_movie() {
         .await
         .unwrap();
         assert!(shot.exists(), "{}", String::from_utf8_lossy(&out.stderr));
-        let f = facegreet::png_io::read(&shot).unwrap();
+        let f = studio::png_io::read(&shot).unwrap();
         assert_eq!((f.width, f.height), (w, h));
         // A real page: many distinct colours (faces, text), not a blank or error screen.
         let n = colours(&f);
@@ -148,7 +148,7 @@ async fn pages_render_in_a_browser_and_the_preview_shows_the_movie() {
             "{v}"
         );
         assert_eq!((v["w"].as_u64(), v["h"].as_u64()), (Some(320), Some(240)));
-        let f = facegreet::png_io::read(&shot).unwrap();
+        let f = studio::png_io::read(&shot).unwrap();
         assert!(f.width == 1000 && f.height >= 900);
         if let Ok(keep) = std::env::var("FACEGREET_KEEP_SCREENSHOT") {
             std::fs::copy(&shot, keep).unwrap();

@@ -83,7 +83,7 @@ fn still_writes_a_png_of_the_requested_size() {
         "--out",
         path.to_str().unwrap(),
     ]);
-    let f = facegreet::png_io::read(&path).unwrap();
+    let f = studio::png_io::read(&path).unwrap();
     assert_eq!((f.width, f.height), (200, 150));
     // The face is there: the centre differs from the corner background.
     let px = |x: usize, y: usize| &f.rgba[(y * 200 + x) * 4..(y * 200 + x) * 4 + 3];
@@ -101,8 +101,8 @@ fn export_writes_a_glb_that_loads_back_with_the_same_triangles() {
         "--out",
         path.to_str().unwrap(),
     ]);
-    let m = facegreet::gltf_io::import(&path, glam::Vec3::ONE).unwrap();
-    let (_, orig, _) = facegreet::cast::load_mesh("mei").unwrap();
+    let m = studio::gltf_io::import(&path, glam::Vec3::ONE).unwrap();
+    let (_, orig, _) = studio::cast::load_mesh("mei").unwrap();
     assert_eq!(m.triangle_count(), orig.triangle_count());
     assert_eq!(m.positions, orig.positions);
 }
@@ -130,7 +130,7 @@ fn bench_render_prints_one_json_line() {
 
 #[test]
 fn the_contact_sheet_of_the_scanned_head_renders_when_the_test_data_is_present() {
-    if facegreet::cast::testdata_dir().is_none() {
+    if studio::cast::testdata_dir().is_none() {
         eprintln!("SKIPPED: ../shared/testdata/heads/LeePerrySmith.glb is not beside the checkout");
         return;
     }
@@ -143,7 +143,7 @@ fn the_contact_sheet_of_the_scanned_head_renders_when_the_test_data_is_present()
         "--out",
         path.to_str().unwrap(),
     ]);
-    let head = facegreet::cast::load("lee").unwrap();
+    let head = studio::cast::load("lee").unwrap();
     for (m, muscle) in head.rig.linear_muscles() {
         assert!(
             !muscle.zone.is_empty(),

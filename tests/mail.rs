@@ -258,7 +258,7 @@ async fn a_greeting_arrives_as_a_proper_mail_with_poster_link_and_attachment() {
             .arg(format!("file://{}", page.display()))
             .output()
             .unwrap();
-        let f = facegreet::png_io::read(&shot).unwrap();
+        let f = studio::png_io::read(&shot).unwrap();
         assert!(
             colours(&f) > 300,
             "the mail renders as a picture, not a log line"

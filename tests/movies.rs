@@ -2,10 +2,10 @@
 //! them): codec, size, rate, frame count, audio, duration, size limits, PSNR against our own
 //! frames, and lip sync against the voice.
 
-use facegreet::greeting::{self, LoadedMessage};
 use movie::Format;
 use std::path::{Path, PathBuf};
 use std::process::Command;
+use studio::greeting::{self, LoadedMessage};
 use tracks::{Message, Performance, Phoneme};
 
 fn root() -> PathBuf {
@@ -92,7 +92,7 @@ fn num(v: &serde_json::Value) -> f64 {
 }
 
 fn render(msg: &LoadedMessage, character: &str, f: Format, dir: &Path) -> PathBuf {
-    let head = facegreet::cast::load(character).unwrap();
+    let head = studio::cast::load(character).unwrap();
     let out = dir.join(format!("{}.{}", f.name(), f.extension()));
     greeting::render(&head, msg, None, f, &out, 2, &|_, _| true).unwrap();
     out
@@ -169,7 +169,7 @@ fn a_ten_second_mobile_greeting_fits_in_300_kb_and_a_five_second_gif_too() {
     assert_eq!(&bytes[i + 13..i + 15], &[0, 0]);
     // The poster is a PNG of the PC size.
     let png = render(&five, "ada", Format::Poster, dir.path());
-    let f = facegreet::png_io::read(&png).unwrap();
+    let f = studio::png_io::read(&png).unwrap();
     assert_eq!((f.width, f.height), (640, 480));
 }
 
@@ -197,7 +197,7 @@ fn decoded_pc_frames_match_our_rendered_frames_above_35_db() {
     assert!(out.status.success());
     let fsz = 640 * 480 * 3;
     let decoded: Vec<&[u8]> = out.stdout.chunks_exact(fsz).collect();
-    let head = facegreet::cast::load("ada").unwrap();
+    let head = studio::cast::load("ada").unwrap();
     let perf = Performance::new(&msg.message, None).unwrap();
     let n = perf.frames(25.0);
     assert_eq!(decoded.len(), n);

@@ -15,43 +15,17 @@ pub struct BenchMesh {
     pub indices: Vec<u32>,
 }
 
-/// Load the first mesh of a GLB with its node transform.
+/// Load a GLB with the product's loader (node transforms applied, normals from the surface,
+/// COLOR_0 or grey).
 pub fn load(path: &str) -> BenchMesh {
-    let (doc, bufs, _) = gltf::import(path).unwrap_or_else(|e| panic!("cannot load {path}: {e}"));
-    let node = doc
-        .nodes()
-        .find(|n| n.mesh().is_some())
-        .expect("a mesh node");
-    let world = Mat4::from_cols_array_2d(&node.transform().matrix());
-    let mut m = BenchMesh {
-        positions: vec![],
-        normals: vec![],
-        colors: vec![],
-        indices: vec![],
-    };
-    for prim in node.mesh().expect("mesh").primitives() {
-        let r = prim.reader(|b| bufs.get(b.index()).map(|d| &d.0[..]));
-        let base = m.positions.len() as u32;
-        m.positions.extend(
-            r.read_positions()
-                .expect("positions")
-                .map(|p| world.transform_point3(Vec3::from(p))),
-        );
-        m.normals
-            .extend(r.read_normals().expect("normals").map(Vec3::from));
-        let n = m.positions.len() - m.colors.len();
-        match r.read_colors(0) {
-            Some(c) => m.colors.extend(c.into_rgb_f32().map(Vec3::from)),
-            None => m.colors.extend(std::iter::repeat_n(Vec3::splat(0.7), n)),
-        }
-        m.indices.extend(
-            r.read_indices()
-                .expect("indices")
-                .into_u32()
-                .map(|i| i + base),
-        );
+    let m = studio::gltf_io::import(std::path::Path::new(path), Vec3::splat(0.7))
+        .unwrap_or_else(|e| panic!("cannot load {path}: {e:#}"));
+    BenchMesh {
+        positions: m.positions,
+        normals: m.normals,
+        colors: m.colors,
+        indices: m.indices,
     }
-    m
 }
 
 /// The light of the Lambert + ambient workload.

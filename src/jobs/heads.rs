@@ -2,10 +2,12 @@
 //! landmarks change gets a new version, and the next render loads the new head without a
 //! restart. Loading (generation or GLB import, rig placement) runs on the blocking pool.
 
-use crate::cast::{self, Head};
+use crate::domain::HeadSource;
 use crate::store::{CharacterRow, Store};
 use std::collections::HashMap;
 use std::sync::{Arc, Mutex};
+use studio::cast::HeadFile;
+use studio::cast::{self, Head};
 
 /// A bounded cache of placed heads.
 pub struct HeadCache {
@@ -41,7 +43,15 @@ impl HeadCache {
         let store = self.store.clone();
         let (slug, source, lm) = (c.slug.clone(), c.head_source.clone(), c.landmarks.clone());
         let head = tokio::task::spawn_blocking(move || {
-            cast::load_source(&slug, &source, lm.as_deref(), |k| store.media_path(k))
+            let glb;
+            let file = match &source {
+                HeadSource::Builtin(id) => HeadFile::Builtin(id),
+                HeadSource::Glb(key) => {
+                    glb = store.media_path(key);
+                    HeadFile::Glb(&glb)
+                }
+            };
+            cast::load_source(&slug, file, lm.as_deref())
         })
         .await??;
         let head = Arc::new(head);

@@ -3,12 +3,12 @@
 
 use super::{Jobs, Outcome, Progress};
 use crate::domain::{RenderFormat, RenderState};
-use crate::greeting::{self, Cancelled, LoadedMessage};
 use crate::store::JobRow;
 use movie::Format;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::Arc;
+use studio::greeting::{self, Cancelled, LoadedMessage};
 use tracks::Message;
 
 /// (output, MIME type, share of the progress bar) per render format.
@@ -136,7 +136,7 @@ async fn try_run(q: &Arc<Jobs>, job: &JobRow) -> anyhow::Result<Outcome> {
 /// Render every output of the plan into temp files; on any error (or cancellation) the
 /// files made so far are removed.
 fn render_files(
-    head: &crate::cast::Head,
+    head: &studio::cast::Head,
     msg: &LoadedMessage,
     format: RenderFormat,
     id: i64,

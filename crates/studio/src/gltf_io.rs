@@ -6,7 +6,8 @@ use glam::{Mat3, Mat4, Vec3};
 use std::path::Path;
 
 /// Load every triangle primitive of the default scene as one mesh, in world space.
-/// Vertices get `skin` as colour (the scan has no texture) and are all skin.
+/// Vertices take their `COLOR_0` where the file has one, else `skin` (the scan has no
+/// texture); all are skin. The one glTF loader: the service, the CLI and the benchmarks use it.
 pub fn import(path: &Path, skin: Vec3) -> anyhow::Result<Mesh> {
     let (doc, buffers, _) =
         gltf::import(path).with_context(|| format!("cannot read glTF {}", path.display()))?;
@@ -51,7 +52,16 @@ pub fn import(path: &Path, skin: Vec3) -> anyhow::Result<Mesh> {
                 if let Some(bad) = idx.iter().find(|&&i| i as usize >= pos.len()) {
                     bail!("index {bad} out of range in primitive {}", prim.index());
                 }
-                mesh.colors.extend(std::iter::repeat_n(skin, pos.len()));
+                match reader.read_colors(0) {
+                    Some(c) => {
+                        let c: Vec<Vec3> = c.into_rgb_f32().map(Vec3::from).collect();
+                        if c.len() != pos.len() {
+                            bail!("COLOR_0 of primitive {} has the wrong length", prim.index());
+                        }
+                        mesh.colors.extend(c);
+                    }
+                    None => mesh.colors.extend(std::iter::repeat_n(skin, pos.len())),
+                }
                 mesh.gloss.extend(std::iter::repeat_n(0.08, pos.len()));
                 mesh.parts
                     .extend(std::iter::repeat_n(Part::Skin, pos.len()));

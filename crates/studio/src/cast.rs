@@ -153,7 +153,7 @@ impl Head {
 
 /// The scanned head's id.
 pub const SCAN_ID: &str = "lee";
-const SCAN_LANDMARKS: &str = include_str!("../assets/heads/LeePerrySmith.landmarks.json");
+const SCAN_LANDMARKS: &str = include_str!("../../../assets/heads/LeePerrySmith.landmarks.json");
 
 /// Where `shared/testdata` is: `$FACEGREET_TESTDATA`, or `../shared/testdata` from the
 /// working directory or from the source tree.
@@ -163,7 +163,7 @@ pub fn testdata_dir() -> Option<PathBuf> {
         c.push(PathBuf::from(p));
     }
     c.push(PathBuf::from("../shared/testdata"));
-    c.push(PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/testdata"));
+    c.push(PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/testdata"));
     c.into_iter()
         .find(|p| p.join("heads/LeePerrySmith.glb").exists())
 }
@@ -208,30 +208,36 @@ pub fn load(id: &str) -> anyhow::Result<Head> {
     place(id, name, mesh, landmarks)
 }
 
-/// Load a character's head from where its row points: a built-in generator (with its own
-/// landmarks unless the row has others) or a stored GLB (whose landmarks the row must have).
-/// `glb_path` finds a media key's file.
+/// Where a head's mesh comes from.
+#[derive(Debug, Clone, Copy)]
+pub enum HeadFile<'a> {
+    /// One of the built-in generators (`ada`, `kofi`, `mei`).
+    Builtin(&'a str),
+    /// A GLB file.
+    Glb(&'a std::path::Path),
+}
+
+/// Load a character's head from where it points: a built-in generator (with its own landmarks
+/// unless others are given) or a GLB file (whose landmarks must be given).
 pub fn load_source(
     id: &str,
-    source: &crate::domain::HeadSource,
+    source: HeadFile<'_>,
     landmarks: Option<&str>,
-    glb_path: impl Fn(&str) -> PathBuf,
 ) -> anyhow::Result<Head> {
-    use crate::domain::HeadSource;
     let given = landmarks
         .map(Landmarks::from_json)
         .transpose()
         .with_context(|| format!("the landmarks of `{id}`"))?;
     let (name, mesh, own) = match source {
-        HeadSource::Builtin(gen) => {
+        HeadFile::Builtin(gen) => {
             let spec = characters::find(gen)
                 .with_context(|| format!("`{id}` points at an unknown built-in head `{gen}`"))?;
             let c = characters::generate(&spec);
             (spec.name.to_string(), c.mesh, Some(c.landmarks))
         }
-        HeadSource::Glb(key) => {
+        HeadFile::Glb(path) => {
             let skin = Vec3::new(0.80, 0.55, 0.43);
-            let mesh = crate::gltf_io::import(&glb_path(key), skin)
+            let mesh = crate::gltf_io::import(path, skin)
                 .with_context(|| format!("the head of `{id}`"))?;
             (id.to_string(), mesh, None)
         }
@@ -258,7 +264,7 @@ fn place(id: &str, name: String, mesh: Mesh, landmarks: Landmarks) -> anyhow::Re
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::studio::{expression_pose, HeadMotion, Studio};
+    use crate::stage::{expression_pose, HeadMotion, Studio};
 
     fn psnr(a: &[u8], b: &[u8]) -> f64 {
         let se: f64 = a

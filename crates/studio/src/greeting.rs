@@ -3,7 +3,7 @@
 //! handed to the encoder in order through a bounded reorder window (no whole movie in memory).
 
 use crate::cast::Head;
-use crate::studio::{HeadMotion, Studio};
+use crate::stage::{HeadMotion, Studio};
 use anyhow::{bail, Context};
 use movie::{Format, Voice};
 use raster::Frame;
