@@ -1,0 +1,343 @@
+//! One strip of the frame: its bins, the per-strip loop, background, and the resolve of
+//! covered samples into pixels.
+
+use super::*;
+
+#[derive(Debug, Default)]
+pub(super) struct Scratch {
+    pub(super) depth: Vec<f32>,
+    /// Triangle visible at each sample, or `NONE`.
+    pub(super) id: Vec<u32>,
+    /// Screen barycentrics (b0, b1) at each pixel centre (1× only).
+    pub(super) bary: Vec<[f32; 2]>,
+    /// Shading work of the strip.
+    pub(super) jobs: Vec<Job>,
+    /// The jobs lit per pixel (not matte).
+    pub(super) lit: Vec<Job>,
+    /// Linear colour per window pixel.
+    pub(super) acc: Vec<Vec3>,
+}
+
+/// One (pixel, triangle) to shade, and its share of the pixel.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Job {
+    pub(super) tri: u32,
+    pub(super) b: [f32; 3],
+    pub(super) px: u32,
+    pub(super) weight: f32,
+}
+
+/// ⌊v⌋ without a libm call (baseline x86-64 has no SSE4.1 `roundps`); |v| < 2⁶².
+#[inline]
+pub(super) fn floor_i64(v: f32) -> i64 {
+    let i = v as i64;
+    i - ((i as f32) > v) as i64
+}
+
+/// Whether [min(v), max(v)] holds a value ≡ `phase` (mod `period`).
+#[inline]
+pub(super) fn spans_sample(v: &[i64; 3], phase: i64, period: i64) -> bool {
+    let lo = v[0].min(v[1]).min(v[2]);
+    let hi = v[0].max(v[1]).max(v[2]);
+    lo + (phase - lo).rem_euclid(period) <= hi
+}
+
+/// No triangle: the background shows.
+pub(super) const NONE: u32 = u32::MAX;
+
+/// The columns and rows of one strip that have buffers.
+pub(super) struct Win {
+    pub(super) x0: usize,
+    pub(super) bw: usize,
+    pub(super) y0: usize,
+    pub(super) rows: usize,
+}
+
+pub(super) struct Ctx<'a> {
+    pub(super) small_tris: bool,
+    pub(super) w: usize,
+    pub(super) h: usize,
+    pub(super) samples: usize,
+    pub(super) tris: &'a [Tri],
+    pub(super) vary: &'a [Varying],
+    pub(super) vlit: &'a [Vec3A],
+    pub(super) tex_of: &'a [Option<&'a Texture>],
+    /// Studio lights, or none for Lambert + ambient.
+    pub(super) lights: Option<LightsA>,
+    pub(super) dir: Vec3A,
+    pub(super) ambient: f32,
+    pub(super) background: &'a Background,
+    pub(super) eye: Vec3A,
+    pub(super) lut: &'static SrgbLut,
+}
+
+/// Edge function setup: E(X, Y) = A·X + B·Y + C ≥ 0 inside (after the top-left bias).
+#[derive(Clone, Copy)]
+pub(super) struct Edge {
+    pub(super) a: i64,
+    pub(super) b: i64,
+    pub(super) c: i64,
+}
+
+impl Edge {
+    pub(super) fn new(x0: i64, y0: i64, x1: i64, y1: i64) -> Self {
+        // Standard edge function of (x0,y0)→(x1,y1), negated: front faces (negative area with
+        // y down) are then ≥ 0 inside.
+        let a = -(y0 - y1);
+        let b = -(x1 - x0);
+        let mut c = -(x0 * y1 - y0 * x1);
+        // Tie rule: of two triangles sharing an edge (which see it with opposite a, b), exactly
+        // one owns the pixels on it.
+        if !(a > 0 || (a == 0 && b > 0)) {
+            c -= 1;
+        }
+        Edge { a, b, c }
+    }
+
+    #[inline]
+    pub(super) fn at(&self, x: i64, y: i64) -> i64 {
+        self.a * x + self.b * y + self.c
+    }
+}
+
+impl Ctx<'_> {
+    pub(super) fn background(&self, x: usize, y: usize) -> Vec3 {
+        match self.background {
+            Background::Solid(c) => *c,
+            Background::Gradient(top, bottom) => {
+                top.lerp(*bottom, (y as f32 + 0.5) / self.h as f32)
+            }
+            Background::Image(t) => t.sample(Vec2::new(
+                (x as f32 + 0.5) / self.w as f32,
+                (y as f32 + 0.5) / self.h as f32,
+            )),
+        }
+    }
+
+    /// Background bytes for row `y` (solid and gradient backgrounds are constant along a row).
+    pub(super) fn row_background(&self, y: usize, out_row: &mut [u8]) {
+        let enc = |c: Vec3| [self.lut.get(c.x), self.lut.get(c.y), self.lut.get(c.z), 255];
+        if let Background::Image(_) = self.background {
+            for (x, px) in out_row.chunks_exact_mut(4).enumerate() {
+                px.copy_from_slice(&enc(self.background(x, y)));
+            }
+        } else {
+            let px = enc(self.background(0, y));
+            for d in out_row.chunks_exact_mut(4) {
+                d.copy_from_slice(&px);
+            }
+        }
+    }
+
+    pub(super) fn strip(&self, s: usize, bin: &[u32], out: &mut [u8], sc: &mut Scratch) {
+        let y0 = s * STRIP;
+        let row_bytes = self.w * 4;
+        let rows = out.len() / row_bytes;
+        for (r, row) in out.chunks_exact_mut(row_bytes).enumerate() {
+            self.row_background(y0 + r, row);
+        }
+        if bin.is_empty() {
+            return;
+        }
+        // Only the columns some triangle of this strip can touch need buffers and a resolve.
+        let (mut x0, mut x1) = (i32::MAX, i32::MIN);
+        for &ti in bin {
+            let t = &self.tris[ti as usize];
+            x0 = x0.min(t.minx);
+            x1 = x1.max(t.maxx);
+        }
+        let win = Win {
+            x0: x0 as usize,
+            bw: (x1 - x0 + 1) as usize,
+            y0,
+            rows,
+        };
+        let ns = self.samples;
+        let n = win.bw * rows * ns;
+        sc.depth.clear();
+        sc.depth.resize(n, f32::INFINITY);
+        sc.id.clear();
+        sc.id.resize(n, NONE);
+        // Visibility first, shading after: every visible (pixel, triangle) pair is shaded
+        // exactly once, however much the mesh overdraws itself, and in batches of 8.
+        sc.jobs.clear();
+        let npx = win.bw * rows;
+        if ns == 1 {
+            sc.bary.resize(n, [0.0; 2]);
+            for &ti in bin {
+                self.raster1(&self.tris[ti as usize], ti, &win, sc);
+            }
+            for i in 0..npx {
+                let id = sc.id[i];
+                if id != NONE {
+                    let [b0, b1] = sc.bary[i];
+                    sc.jobs.push(Job {
+                        tri: id,
+                        b: [b0, b1, 1.0 - b0 - b1],
+                        px: i as u32,
+                        weight: 1.0,
+                    });
+                }
+            }
+            sc.acc.clear();
+            sc.acc.resize(npx, Vec3::ZERO);
+            self.run_jobs(sc);
+        } else {
+            for &ti in bin {
+                self.raster4(&self.tris[ti as usize], ti, &win, sc);
+            }
+            sc.acc.clear();
+            sc.acc.resize(npx, Vec3::ZERO);
+            for r in 0..rows {
+                let py = y0 + r;
+                for x in 0..win.bw {
+                    let pi = r * win.bw + x;
+                    let i = pi * 4;
+                    let ids: [u32; 4] = [sc.id[i], sc.id[i + 1], sc.id[i + 2], sc.id[i + 3]];
+                    if ids == [NONE; 4] {
+                        continue;
+                    }
+                    let px = win.x0 + x;
+                    // Interior pixels (one triangle under all four samples) are the common
+                    // case; their centre lies inside the samples' hull, so inside the triangle.
+                    if ids[1] == ids[0] && ids[2] == ids[0] && ids[3] == ids[0] {
+                        let t = &self.tris[ids[0] as usize];
+                        let b = t.bary(px, py);
+                        if t.matte {
+                            // Final already: straight to the frame.
+                            let o = r * row_bytes + px * 4;
+                            out[o..o + 3].copy_from_slice(&self.lut.get3(self.lit_at(t, b)));
+                            continue;
+                        }
+                        sc.jobs.push(Job {
+                            tri: ids[0],
+                            b,
+                            px: pi as u32,
+                            weight: 1.0,
+                        });
+                        continue;
+                    }
+                    // Distinct triangles under the four samples, most samples first.
+                    let mut groups = [(NONE, 0u8); 4];
+                    let mut ng = 0;
+                    for id in ids {
+                        match groups[..ng].iter_mut().find(|g| g.0 == id) {
+                            Some(g) => g.1 += 1,
+                            None => {
+                                groups[ng] = (id, 1);
+                                ng += 1;
+                            }
+                        }
+                    }
+                    groups[..ng].sort_by_key(|g| std::cmp::Reverse(g.1));
+                    // Neighbours on one smooth surface (sharing a vertex) shade alike: one shade
+                    // serves them. Occlusion edges (no shared vertex) are shaded on both sides.
+                    // Most edge pixels lie inside one matte surface: all groups share a vertex
+                    // with the first, which gives the one shade, final at once.
+                    let first = groups[0].0;
+                    if first != NONE {
+                        let t0 = &self.tris[first as usize];
+                        let one_surface = t0.matte
+                            && groups[1..ng].iter().all(|&(id, _)| {
+                                id != NONE
+                                    && self.tris[id as usize].v.iter().any(|v| t0.v.contains(v))
+                            });
+                        if one_surface {
+                            let c = self.lit_at(t0, t0.bary_clamped(px, py));
+                            let o = r * row_bytes + px * 4;
+                            out[o..o + 3].copy_from_slice(&self.lut.get3(c));
+                            continue;
+                        }
+                    }
+                    let mut done: [(u32, usize); 4] = [(NONE, 0); 4];
+                    let mut nd = 0;
+                    for &(id, count) in &groups[..ng] {
+                        let w = count as f32 * 0.25;
+                        if id == NONE {
+                            sc.acc[pi] += self.background(px, py) * w;
+                            continue;
+                        }
+                        let t = &self.tris[id as usize];
+                        let near = done[..nd].iter().find(|(j, _)| {
+                            let u = &self.tris[*j as usize].v;
+                            t.v.iter().any(|v| u.contains(v))
+                        });
+                        match near {
+                            Some(&(_, job)) => sc.jobs[job].weight += w,
+                            None => {
+                                done[nd] = (id, sc.jobs.len());
+                                nd += 1;
+                                sc.jobs.push(Job {
+                                    tri: id,
+                                    b: t.bary_clamped(px, py),
+                                    px: pi as u32,
+                                    weight: w,
+                                });
+                            }
+                        }
+                    }
+                }
+            }
+            self.run_jobs(sc);
+        }
+        // Encode what the jobs shaded (in 4×, pixels finished above are already written).
+        let mut put = |pi: usize, c: Vec3| {
+            let (r, x) = (pi / win.bw, pi % win.bw);
+            let o = r * row_bytes + (win.x0 + x) * 4;
+            out[o..o + 3].copy_from_slice(&self.lut.get3(c.into()));
+        };
+        if ns == 1 {
+            for pi in 0..win.bw * rows {
+                if sc.id[pi] != NONE {
+                    put(pi, sc.acc[pi]);
+                }
+            }
+        } else {
+            for j in &sc.jobs {
+                put(j.px as usize, sc.acc[j.px as usize]);
+            }
+        }
+    }
+
+    /// Shade all queued jobs into the accumulator: 8 at a time with studio lights.
+    pub(super) fn run_jobs(&self, sc: &mut Scratch) {
+        let Scratch { jobs, lit, acc, .. } = sc;
+        match &self.lights {
+            Some(l) => {
+                // Matte surfaces interpolate their vertex colours; the rest is lit here.
+                lit.clear();
+                for j in jobs.iter() {
+                    let t = &self.tris[j.tri as usize];
+                    if t.matte {
+                        acc[j.px as usize] += Vec3::from(self.lit_at(t, j.b)) * j.weight;
+                    } else {
+                        lit.push(*j);
+                    }
+                }
+                for chunk in lit.chunks(8) {
+                    let c = self.shade8(l, chunk);
+                    for (j, c) in chunk.iter().zip(c) {
+                        acc[j.px as usize] += c * j.weight;
+                    }
+                }
+            }
+            None => {
+                for j in jobs.iter() {
+                    let t = &self.tris[j.tri as usize];
+                    acc[j.px as usize] += self.shade_lambert(t, j.tri as usize, j.b) * j.weight;
+                }
+            }
+        }
+    }
+
+    /// Studio lighting (key, fill and rim, wrapped diffuse, gloss specular) for up to 8 jobs at
+    /// once in SIMD lanes; the attribute gather stays scalar.
+    pub(super) fn shade8(&self, l: &LightsA, jobs: &[Job]) -> [Vec3; 8] {
+        let mut a = [[0f32; 8]; 10];
+        for (k, j) in jobs.iter().enumerate() {
+            let (n, pos, alb, gloss) = self.interp(&self.tris[j.tri as usize], j.tri as usize, j.b);
+            pack(&mut a, k, n, self.eye - pos, alb, gloss);
+        }
+        light8(l, &a)
+    }
+}

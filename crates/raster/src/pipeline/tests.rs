@@ -1,0 +1,150 @@
+//! The pipeline's fast paths held to the general ones.
+
+use super::*;
+
+#[test]
+fn unit_matches_normalize() {
+    for v in [
+        Vec3A::new(3.0, 4.0, 0.0),
+        Vec3A::new(1e-3, -2e-3, 5e-4),
+        Vec3A::splat(70.0),
+    ] {
+        assert!((unit(v) - v.normalize()).length() < 1e-5, "{v}");
+    }
+    assert_eq!(unit(Vec3A::ZERO), Vec3A::ZERO);
+}
+
+#[test]
+fn sample_spans() {
+    assert!(spans_sample(&[0, 10, 40], 32, 64));
+    assert!(!spans_sample(&[33, 40, 90], 32, 64));
+    assert!(spans_sample(&[33, 40, 96], 32, 64));
+    assert!(!spans_sample(&[-30, -20, -25], 32, 64));
+    assert!(spans_sample(&[-40, -20, -32], 32, 64));
+}
+
+/// A lumpy sphere of ~8k small triangles, skin-like (matte) on top, glossy below.
+/// Positions, normals, colours, gloss, indices.
+type Geometry = (Vec<Vec3>, Vec<Vec3>, Vec<Vec3>, Vec<f32>, Vec<u32>);
+
+fn ball() -> Geometry {
+    let (rings, segs) = (48u32, 96u32);
+    let (mut p, mut n, mut c, mut g, mut ix) = (vec![], vec![], vec![], vec![], vec![]);
+    for r in 0..=rings {
+        let th = std::f32::consts::PI * r as f32 / rings as f32;
+        for k in 0..=segs {
+            let ph = std::f32::consts::TAU * k as f32 / segs as f32;
+            let d = Vec3::new(th.sin() * ph.cos(), th.cos(), th.sin() * ph.sin());
+            let bump = 1.0 + 0.04 * (5.0 * ph).sin() * (7.0 * th).sin();
+            p.push(d * bump);
+            n.push(d);
+            c.push(Vec3::new(0.8, 0.5 + 0.3 * d.y, 0.4));
+            g.push(if d.y > -0.3 { 0.08 } else { 0.6 });
+        }
+    }
+    for r in 0..rings {
+        for k in 0..segs {
+            let a = r * (segs + 1) + k;
+            let b = a + segs + 1;
+            ix.extend([a, a + 1, b, a + 1, b + 1, b]);
+        }
+    }
+    (p, n, c, g, ix)
+}
+
+fn draw_ball(r: &Renderer) -> Frame {
+    let (p, n, c, g, ix) = ball();
+    let mesh = MeshRef {
+        positions: &p,
+        normals: &n,
+        colors: &c,
+        gloss: Some(&g),
+        uvs: None,
+        texture: None,
+        indices: &ix,
+        model: Mat4::from_rotation_y(0.3),
+    };
+    let cam = Camera::look_at(
+        Vec3::new(0.2, 0.3, 3.2),
+        Vec3::ZERO,
+        0.8,
+        4.0 / 3.0,
+        0.1,
+        20.0,
+    );
+    let bg = Background::Gradient(Vec3::new(0.3, 0.4, 0.6), Vec3::splat(0.05));
+    let (f, stats) = r
+        .render(&cam, &[mesh], &Shading::Studio(Lights::default()), &bg)
+        .expect("renders");
+    assert!(stats.drawn > 2500, "{stats:?}");
+    f
+}
+
+#[test]
+fn the_small_triangle_path_gives_the_same_image_as_the_general_one() {
+    let fast = Renderer::new(320, 240, 4, 1).expect("renderer");
+    let mut general = fast.clone();
+    general.small_tris = false;
+    let (a, b) = (draw_ball(&fast), draw_ball(&general));
+    let differ = a.rgba.iter().zip(&b.rgba).filter(|(x, y)| x != y).count();
+    assert_eq!(differ, 0, "{differ} bytes differ");
+}
+
+#[test]
+fn small_triangles_and_vertex_lighting_do_not_depend_on_the_thread_count() {
+    let one = draw_ball(&Renderer::new(320, 240, 4, 1).expect("renderer"));
+    let three = draw_ball(&Renderer::new(320, 240, 4, 3).expect("renderer"));
+    assert!(one == three, "1 and 3 threads differ");
+}
+
+#[test]
+fn matte_surfaces_lit_per_vertex_look_like_per_pixel_lighting() {
+    let fast = Renderer::new(320, 240, 4, 1).expect("renderer");
+    let mut exact = fast.clone();
+    exact.matte_per_vertex = false;
+    let (a, b) = (draw_ball(&fast), draw_ball(&exact));
+    let (mut se, mut worst, mut n) = (0.0f64, 0u8, 0usize);
+    for (x, y) in a.rgba.iter().zip(&b.rgba) {
+        let d = x.abs_diff(*y);
+        worst = worst.max(d);
+        se += (d as f64).powi(2);
+        n += 1;
+    }
+    if std::env::var("DUMP").is_ok() {
+        let dump = |f: &Frame, n: &str| std::fs::write(n, &f.rgba).ok();
+        dump(&a, "/tmp/ball_fast.rgba");
+        dump(&b, "/tmp/ball_exact.rgba");
+    }
+    let psnr = 10.0 * (255.0f64.powi(2) / (se / n as f64).max(1e-12)).log10();
+    assert!(psnr >= 50.0, "PSNR {psnr:.1} dB");
+    assert!(worst <= 4, "worst {worst} levels");
+    assert_ne!(a, b, "the per-vertex path was not taken");
+}
+
+#[test]
+fn floor_matches_libm() {
+    for v in [
+        0.0f32,
+        0.5,
+        -0.5,
+        1.0,
+        -1.0,
+        2.999,
+        -2.999,
+        1e6,
+        -1e6 - 0.5,
+        7.0,
+        -7.0,
+    ] {
+        assert_eq!(floor_i64(v), v.floor() as i64, "{v}");
+    }
+}
+
+#[test]
+fn to_fixed_rounds_half_away_from_zero() {
+    assert_eq!(to_fixed(1.0), 256);
+    assert_eq!(to_fixed(-1.0), -256);
+    assert_eq!(to_fixed(0.5 / 256.0), 1);
+    assert_eq!(to_fixed(-0.5 / 256.0), -1);
+    assert_eq!(to_fixed(0.49 / 256.0), 0);
+}
