@@ -1,0 +1,222 @@
+//! Separate parts of a head: ellipsoids, eyeballs, lids, teeth, ears.
+
+use super::*;
+
+/// A UV sphere-like ellipsoid; `inward` flips the winding (for the mouth cavity).
+#[allow(clippy::too_many_arguments)]
+pub(super) fn ellipsoid(
+    centre: Vec3,
+    radii: Vec3,
+    rings: usize,
+    segs: usize,
+    color: Vec3,
+    gloss: f32,
+    part: Part,
+    inward: bool,
+) -> Mesh {
+    let mut m = Mesh::default();
+    for i in 0..=rings {
+        let th = PI * i as f32 / rings as f32;
+        for j in 0..segs {
+            let ph = 2.0 * PI * j as f32 / segs as f32;
+            let d = Vec3::new(th.sin() * ph.sin(), th.cos(), th.sin() * ph.cos());
+            m.positions.push(centre + d * radii);
+            m.colors.push(color);
+            m.gloss.push(gloss);
+            m.parts.push(part);
+        }
+    }
+    for i in 0..rings {
+        for j in 0..segs {
+            let j2 = (j + 1) % segs;
+            let a = (i * segs + j) as u32;
+            let b = (i * segs + j2) as u32;
+            let c = ((i + 1) * segs + j) as u32;
+            let d = ((i + 1) * segs + j2) as u32;
+            if inward {
+                m.indices.extend_from_slice(&[a, b, c, b, d, c]);
+            } else {
+                m.indices.extend_from_slice(&[a, c, b, b, c, d]);
+            }
+        }
+    }
+    m.normals = vec![Vec3::Z; m.positions.len()];
+    m
+}
+
+/// Eyeball as rings around the gaze axis (+z) so the iris and pupil edges are crisp.
+pub(super) fn eyeball(centre: Vec3, r: f32, iris: Vec3, part: Part) -> Mesh {
+    let pupil_a = 0.2;
+    let iris_a = 0.47;
+    let angles: Vec<f32> = {
+        let mut a = vec![
+            0.0,
+            0.1,
+            pupil_a,
+            pupil_a + 0.001,
+            0.3,
+            0.4,
+            iris_a,
+            iris_a + 0.001,
+        ];
+        for k in 1..=12 {
+            a.push(iris_a + (PI - iris_a) * k as f32 / 12.0);
+        }
+        a
+    };
+    let segs = 28;
+    let sclera = srgb_to_linear([0.93, 0.91, 0.88]);
+    let pupil = Vec3::splat(0.01);
+    let mut m = Mesh::default();
+    for (i, &a) in angles.iter().enumerate() {
+        for j in 0..segs {
+            let ph = 2.0 * PI * j as f32 / segs as f32;
+            let d = Vec3::new(a.sin() * ph.cos(), a.sin() * ph.sin(), a.cos());
+            // Cornea bulge over the iris.
+            let bulge = if a <= iris_a {
+                1.0 + 0.06 * (1.0 - a / iris_a)
+            } else {
+                1.0
+            };
+            m.positions.push(centre + d * (r * bulge));
+            let col = if i <= 2 {
+                pupil
+            } else if i <= 6 {
+                let k = (a - pupil_a) / (iris_a - pupil_a);
+                iris * (0.7 + 0.6 * k) * (0.9 + 0.1 * (ph * 9.0).sin())
+            } else {
+                sclera * (1.0 - 0.12 * smooth(1.2, 2.4, a))
+            };
+            m.colors.push(col);
+            m.gloss.push(1.0);
+            m.parts.push(part);
+        }
+    }
+    for i in 0..angles.len() - 1 {
+        for j in 0..segs {
+            let j2 = (j + 1) % segs;
+            let a = (i * segs + j) as u32;
+            let b = (i * segs + j2) as u32;
+            let c = ((i + 1) * segs + j) as u32;
+            let d = ((i + 1) * segs + j2) as u32;
+            m.indices.extend_from_slice(&[a, c, b, b, c, d]);
+        }
+    }
+    m.normals = vec![Vec3::Z; m.positions.len()];
+    m
+}
+
+/// A spherical lid cap between elevations `e0` < `e1` (radians), front azimuths ±`az`.
+/// The lid caps are sized so that [`crate::rig::LID_CLOSE_DEG`] closes the eye.
+pub(super) fn lid(
+    centre: Vec3,
+    r: f32,
+    e0: f32,
+    e1: f32,
+    az: f32,
+    color: Vec3,
+    part: Part,
+) -> Mesh {
+    let (ne, na) = (8, 18);
+    let mut m = Mesh::default();
+    for i in 0..=ne {
+        let e = e0 + (e1 - e0) * i as f32 / ne as f32;
+        for j in 0..=na {
+            let a = -az + 2.0 * az * j as f32 / na as f32;
+            let d = Vec3::new(e.cos() * a.sin(), e.sin(), e.cos() * a.cos());
+            m.positions.push(centre + d * r);
+            // Lash line: darker at the free edge.
+            let edge = if part == Part::LidUpperL || part == Part::LidUpperR {
+                i == 0
+            } else {
+                i == ne
+            };
+            m.colors.push(if edge { color * 0.25 } else { color });
+            m.gloss.push(0.1);
+            m.parts.push(part);
+        }
+    }
+    let w = na + 1;
+    for i in 0..ne {
+        for j in 0..na {
+            let a = (i * w + j) as u32;
+            let b = (i * w + j + 1) as u32;
+            let c = ((i + 1) * w + j) as u32;
+            let d = ((i + 1) * w + j + 1) as u32;
+            m.indices.extend_from_slice(&[a, b, c, b, d, c]);
+        }
+    }
+    m.normals = vec![Vec3::Z; m.positions.len()];
+    m
+}
+
+/// A curved row of teeth: front, bottom/top edge and back surfaces on an arc.
+pub(super) fn teeth(centre: Vec3, radius: f32, y_top: f32, y_bot: f32, part: Part) -> Mesh {
+    let white = srgb_to_linear([0.95, 0.93, 0.86]);
+    let gum = srgb_to_linear([0.75, 0.35, 0.38]);
+    let n = 40;
+    let th = 0.35;
+    let mut m = Mesh::default();
+    // Cross-section corners (radial offset, y), walked around the band.
+    let upper = part == Part::TeethUpper;
+    let section = [(0.0, y_top), (0.0, y_bot), (-th, y_bot), (-th, y_top)];
+    for k in 0..=n {
+        let psi = -1.25 + 2.5 * k as f32 / n as f32;
+        let gap = ((psi * 7.0).sin().abs()).powf(0.3);
+        for &(dr, y) in &section {
+            let rr = radius + dr + 0.04 * gap;
+            let depth_fall = 0.6 * psi * psi;
+            m.positions.push(Vec3::new(
+                centre.x + rr * psi.sin(),
+                y,
+                centre.z + rr * psi.cos() - depth_fall,
+            ));
+            let near_gum = if upper { y == y_top } else { y == y_bot };
+            m.colors.push(if near_gum {
+                gum
+            } else {
+                white * (0.75 + 0.25 * gap)
+            });
+            m.gloss.push(0.5);
+            m.parts.push(part);
+        }
+    }
+    for k in 0..n {
+        for s in 0..4 {
+            let s2 = (s + 1) % 4;
+            let a = (k * 4 + s) as u32;
+            let b = (k * 4 + s2) as u32;
+            let c = ((k + 1) * 4 + s) as u32;
+            let d = ((k + 1) * 4 + s2) as u32;
+            m.indices.extend_from_slice(&[a, b, c, b, d, c]);
+        }
+    }
+    m.normals = vec![Vec3::Z; m.positions.len()];
+    m
+}
+
+pub(super) fn ear(centre: Vec3, side: f32, skin: Vec3) -> Mesh {
+    let mut e = ellipsoid(
+        centre,
+        Vec3::new(0.55, 2.9, 1.7),
+        16,
+        20,
+        skin * Vec3::new(1.0, 0.9, 0.9),
+        0.08,
+        Part::Accessory,
+        false,
+    );
+    for (p, c) in e.positions.iter_mut().zip(e.colors.iter_mut()) {
+        let d = *p - centre;
+        // Tilt back, flare outward at the rim, hollow the concha.
+        let rim = ((d.y / 2.9).powi(2) + (d.z / 1.7).powi(2)).sqrt();
+        if d.x * side > 0.0 {
+            let hollow = (1.0 - rim).max(0.0);
+            p.x -= side * 0.5 * hollow;
+            *c *= 1.0 - 0.45 * hollow;
+        }
+        p.x += side * 0.35 * rim * rim;
+        p.z -= 0.25 * d.y;
+    }
+    e
+}
