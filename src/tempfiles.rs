@@ -61,7 +61,7 @@ mod tests {
     fn temp_files_of_dead_processes_are_removed_and_live_ones_kept() {
         let d = tempfile::tempdir().unwrap();
         // pid 1 is alive on Linux; a pid above the kernel's maximum never is.
-        let live = format!("p1-render-7-pc.mp4");
+        let live = "p1-render-7-pc.mp4".to_string();
         let dead = "p4194999-render-8-pc.mp4".to_string();
         let old_style = ".render-9-pc.mp4.tmp4194999".to_string();
         let mine = temp_name("x.part");

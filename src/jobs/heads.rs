@@ -9,11 +9,14 @@ use std::sync::{Arc, Mutex};
 use studio::cast::HeadFile;
 use studio::cast::{self, Head};
 
+/// (character id, version).
+type HeadKey = (i64, i64);
+
 /// A bounded cache of placed heads.
 pub struct HeadCache {
     store: Store,
     cap: usize,
-    map: Mutex<HashMap<(i64, i64), (u64, Arc<Head>)>>,
+    map: Mutex<HashMap<HeadKey, (u64, Arc<Head>)>>,
     tick: std::sync::atomic::AtomicU64,
 }
 

@@ -182,9 +182,9 @@ impl Store {
     /// Read a whole (small) media file, on the blocking pool.
     pub async fn read_media(&self, key: &str) -> anyhow::Result<Vec<u8>> {
         let p = self.media_path(key);
-        Ok(tokio::task::spawn_blocking(move || std::fs::read(&p))
+        tokio::task::spawn_blocking(move || std::fs::read(&p))
             .await?
-            .with_context(|| format!("reading media {key}"))?)
+            .with_context(|| format!("reading media {key}"))
     }
 
     /// Whether the database answers.

@@ -43,7 +43,7 @@ pub(super) async fn greeting_events(
             futures_util::stream::iter(std::iter::once(Some(p)).chain(end))
         })
         .take_while(|p| futures_util::future::ready(p.is_some()))
-        .filter_map(|p| futures_util::future::ready(p))
+        .filter_map(futures_util::future::ready)
         .take_until(stopping)
         .map(move |p| {
             let _keep = &slot;

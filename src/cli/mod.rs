@@ -1,0 +1,294 @@
+//! Command-line interface: the commands and their arguments here, each command a thin call
+//! into a crate in its own file (`face`: the cast; `movies`: greetings; `bench`; `service`).
+
+mod bench;
+mod face;
+mod movies;
+mod service;
+
+use clap::{Parser, Subcommand};
+use facerig::ExpressionSpec;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::str::FromStr;
+
+/// A frame size `WxH`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Resolution {
+    /// Width.
+    pub width: usize,
+    /// Height.
+    pub height: usize,
+}
+
+impl FromStr for Resolution {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        let (w, h) = s
+            .split_once(['x', 'X'])
+            .ok_or_else(|| format!("`{s}` is not WxH (e.g. 640x480)"))?;
+        let w: usize = w
+            .trim()
+            .parse()
+            .map_err(|_| format!("width `{w}` is not a number"))?;
+        let h: usize = h
+            .trim()
+            .parse()
+            .map_err(|_| format!("height `{h}` is not a number"))?;
+        if !(16..=4096).contains(&w) || !(16..=4096).contains(&h) {
+            return Err(format!("{w}x{h} is outside 16..4096 on a side"));
+        }
+        Ok(Resolution {
+            width: w,
+            height: h,
+        })
+    }
+}
+
+#[derive(Parser)]
+#[command(
+    name = "facegreet",
+    version,
+    about = "Greeting movies of a talking 3D face, rendered on the CPU"
+)]
+struct Cli {
+    #[command(subcommand)]
+    cmd: Cmd,
+}
+
+#[derive(Subcommand)]
+enum Cmd {
+    /// List the available characters: id, name, triangle count.
+    Characters,
+    /// Render one expression to a PNG.
+    Still {
+        /// Character id (see `facegreet characters`).
+        #[arg(long)]
+        character: String,
+        /// NAME[:INTENSITY]: neutral, happiness, sadness, surprise, fear, anger, disgust; 0..1.
+        #[arg(long, default_value = "neutral")]
+        expression: String,
+        /// Picture size.
+        #[arg(long, default_value = "640x480")]
+        size: Resolution,
+        /// Output PNG.
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// A labelled contact sheet of neutral and the six expressions.
+    Sheet {
+        /// Character id.
+        #[arg(long)]
+        character: String,
+        /// Output PNG.
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Export the character as glTF 2.0 binary.
+    Export {
+        /// Character id.
+        #[arg(long)]
+        character: String,
+        /// Output .glb.
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Run the greeting site: catalogue, previews, share links, JSON API, render queue.
+    Serve {
+        /// Listen address (default 127.0.0.1:8080).
+        #[arg(long)]
+        addr: Option<std::net::SocketAddr>,
+        /// Data directory (default ./data): database, media.
+        #[arg(long)]
+        data_dir: Option<PathBuf>,
+        /// Config file (default ./facegreet.toml when present).
+        #[arg(long)]
+        config: Option<PathBuf>,
+    },
+    /// Check a running service (exit 0 when /healthz answers 200): the Docker health check.
+    Health {
+        /// Health URL (http only).
+        #[arg(long, default_value = "http://127.0.0.1:8080/healthz")]
+        url: String,
+    },
+    /// Speak a text with eSpeak NG and write a message (message.json + voice.wav) into DIR.
+    Tts {
+        /// Language: en, yue, cmn, es, fr, de, or any eSpeak NG voice name.
+        #[arg(long)]
+        lang: String,
+        /// The text, as shown.
+        #[arg(long)]
+        text: String,
+        /// What to say instead, if it differs (pinyin for cmn).
+        #[arg(long)]
+        speak: Option<String>,
+        /// Message id.
+        #[arg(long, default_value = "message")]
+        id: String,
+        /// Category slug.
+        #[arg(long, default_value = "")]
+        category: String,
+        /// Output directory.
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Render a greeting movie: pc (MP4 640x480), mobile (MP4 320x240), gif, poster (PNG).
+    Render {
+        /// Character id.
+        #[arg(long)]
+        character: String,
+        /// A message file (or its directory).
+        #[arg(long, conflicts_with = "text")]
+        message: Option<PathBuf>,
+        /// Or a text to speak now (needs eSpeak NG).
+        #[arg(long, requires = "lang")]
+        text: Option<String>,
+        /// Language of --text.
+        #[arg(long)]
+        lang: Option<String>,
+        /// NAME[:INTENSITY] held over the greeting (replaces the message's expression track).
+        #[arg(long)]
+        expression: Option<String>,
+        /// pc, mobile, gif or poster.
+        #[arg(long, default_value = "pc")]
+        format: movie::Format,
+        /// Output file.
+        #[arg(long)]
+        out: PathBuf,
+        /// Render threads (default: one per core).
+        #[arg(long)]
+        threads: Option<usize>,
+    },
+    /// Benchmarks.
+    Bench {
+        #[command(subcommand)]
+        what: BenchCmd,
+    },
+}
+
+#[derive(Subcommand)]
+enum BenchCmd {
+    /// Render a message end to end (tracks → frames → H.264 + AAC → MP4) and print one JSON
+    /// line with wall time and per-stage times.
+    Movie {
+        /// Character id.
+        #[arg(long, default_value = "ada")]
+        character: String,
+        /// Message directory.
+        #[arg(long)]
+        message: PathBuf,
+        /// pc, mobile, gif or poster.
+        #[arg(long, default_value = "pc")]
+        format: movie::Format,
+        /// Repetitions (the best is reported, and the median).
+        #[arg(long, default_value_t = 3)]
+        runs: usize,
+        /// Render threads (default: one per core).
+        #[arg(long)]
+        threads: Option<usize>,
+    },
+    /// Render N frames of the head turning with expressions changing; prints one JSON line.
+    Render {
+        /// Character id.
+        #[arg(long)]
+        character: String,
+        /// Frame size.
+        #[arg(long, default_value = "640x480")]
+        size: Resolution,
+        /// Number of frames.
+        #[arg(long, default_value_t = 100)]
+        frames: usize,
+        /// Render threads.
+        #[arg(long, default_value_t = 1)]
+        threads: usize,
+        /// Samples per pixel (1 or 4).
+        #[arg(long, default_value_t = 4)]
+        samples: usize,
+        /// `studio` (the product's lighting) or `lambert` (depth + Lambert + ambient).
+        #[arg(long, default_value = "studio")]
+        shading: String,
+    },
+}
+
+/// Entry point: run, print errors plainly, exit non-zero on failure.
+pub fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match run(cli.cmd) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn parse_expression(s: &str) -> anyhow::Result<ExpressionSpec> {
+    ExpressionSpec::from_str(s).map_err(|e| anyhow::anyhow!("{e}"))
+}
+
+fn run(cmd: Cmd) -> anyhow::Result<()> {
+    match cmd {
+        Cmd::Characters => face::characters(),
+        Cmd::Still {
+            character,
+            expression,
+            size,
+            out,
+        } => face::still(&character, &expression, size, &out),
+        Cmd::Sheet { character, out } => face::sheet(&character, &out),
+        Cmd::Export { character, out } => face::export(&character, &out),
+        Cmd::Serve {
+            addr,
+            data_dir,
+            config,
+        } => service::serve(addr, data_dir, config),
+        Cmd::Health { url } => service::health(&url),
+        Cmd::Tts {
+            lang,
+            text,
+            speak,
+            id,
+            category,
+            out,
+        } => movies::tts(&lang, &text, speak.as_deref(), &id, &category, &out),
+        Cmd::Render {
+            character,
+            message,
+            text,
+            lang,
+            expression,
+            format,
+            out,
+            threads,
+        } => movies::render_cmd(
+            &character,
+            message.as_deref(),
+            text.as_deref().zip(lang.as_deref()),
+            expression.as_deref(),
+            format,
+            &out,
+            threads.unwrap_or_else(studio::default_threads),
+        ),
+        Cmd::Bench {
+            what:
+                BenchCmd::Movie {
+                    character,
+                    message,
+                    format,
+                    runs,
+                    threads,
+                },
+        } => movies::bench_movie(&character, &message, format, runs, threads),
+        Cmd::Bench {
+            what:
+                BenchCmd::Render {
+                    character,
+                    size,
+                    frames,
+                    threads,
+                    samples,
+                    shading,
+                },
+        } => bench::bench_render(&character, size, frames, threads, samples, &shading),
+    }
+}
