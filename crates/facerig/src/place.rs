@@ -137,7 +137,6 @@ fn raw_points(m: MuscleId, lm: &Landmarks) -> (Vec<DVec3>, bool) {
 impl Rig {
     /// Place and calibrate the 22 muscles on `mesh` using `lm` (§10 step 1).
     pub fn build(mesh: &Mesh, lm: &Landmarks) -> Result<Rig, RigError> {
-        lm.check()?;
         let rest = mesh.positions.clone();
         let is_skin = |i: usize| mesh.parts[i] == Part::Skin;
         let surface = Surface::new(&rest, &mesh.indices, is_skin);

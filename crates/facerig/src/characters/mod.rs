@@ -256,10 +256,9 @@ fn landmarks_for(sp: &CharacterSpec, surf: &Surface) -> Landmarks {
         near(&format!("temple_{s}"), [7.0 * sx * w, 4.5, 4.0]);
         near(&format!("ear_{s}"), [7.4 * sx * w, 1.0, -0.7]);
     }
-    Landmarks {
-        source: format!("generated with character `{}`", sp.id),
-        points: pts,
-    }
+    // Every generator names every landmark (`every_character_…` tests it).
+    Landmarks::new(format!("generated with character `{}`", sp.id), pts)
+        .unwrap_or_else(|e| panic!("character `{}`: {e}", sp.id))
 }
 
 /// Find a built-in character by id.
@@ -279,7 +278,8 @@ mod tests {
             c.mesh.validate().unwrap();
             let t = c.mesh.triangle_count();
             assert!((8_000..=40_000).contains(&t), "{} has {t} triangles", sp.id);
-            c.landmarks.check().unwrap();
+            // Complete by construction: `generate` would have stopped.
+            assert!(c.landmarks.points().len() >= crate::landmarks::REQUIRED.len());
         }
     }
 
