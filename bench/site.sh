@@ -4,11 +4,12 @@
 # Needs Debian `wrk` and curl. Usage: bash bench/site.sh
 set -euo pipefail
 cd "$(dirname "$0")/.."
-cargo build --release -q
+# BIN=path/to/facegreet measures another build (A/B); default: this tree's release build.
+if [ -z "${BIN:-}" ]; then cargo build --release -q; BIN=./target/release/facegreet; fi
 DATA=$(mktemp -d)
 PORT=${PORT:-8199}
 BASE=http://127.0.0.1:$PORT
-FACEGREET_CREATE_PER_MINUTE=100000 ./target/release/facegreet serve --data-dir "$DATA" --addr 127.0.0.1:$PORT >"$DATA/log" 2>&1 &
+FACEGREET_CREATE_PER_MINUTE=100000 "$BIN" serve --data-dir "$DATA" --addr 127.0.0.1:$PORT >"$DATA/log" 2>&1 &
 PID=$!
 trap 'kill $PID 2>/dev/null; rm -rf "$DATA"' EXIT
 until curl -sf $BASE/healthz >/dev/null; do sleep 0.2; done

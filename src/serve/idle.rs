@@ -8,10 +8,13 @@ use std::time::Duration;
 use tokio::io::{AsyncRead, AsyncWrite, ReadBuf};
 use tokio::time::{Instant, Sleep};
 
-/// `inner` with an idle deadline, pushed back by every byte read or written.
+/// `inner` with an idle deadline, pushed back by every byte read or written. Traffic only
+/// stamps the time (resetting a timer on every read and write cost a quarter of the
+/// catalogue's throughput); when the timer fires it is re-armed from the last stamp.
 pub(super) struct IdleTimeout<S> {
     inner: S,
     idle: Duration,
+    last: Instant,
     deadline: Pin<Box<Sleep>>,
 }
 
@@ -20,16 +23,25 @@ impl<S> IdleTimeout<S> {
         Self {
             inner,
             idle,
+            last: Instant::now(),
             deadline: Box::pin(tokio::time::sleep(idle)),
         }
     }
 
     fn touch(&mut self) {
-        self.deadline.as_mut().reset(Instant::now() + self.idle);
+        self.last = Instant::now();
     }
 
     fn expired(&mut self, cx: &mut Context<'_>) -> bool {
-        self.deadline.as_mut().poll(cx).is_ready()
+        while self.deadline.as_mut().poll(cx).is_ready() {
+            let due = self.last + self.idle;
+            if due <= Instant::now() {
+                return true;
+            }
+            // Traffic since the timer was set: wait for the rest of the idle time.
+            self.deadline.as_mut().reset(due);
+        }
+        false
     }
 }
 

@@ -5,9 +5,7 @@
 
 use crate::app;
 use askama::Template;
-use axum::extract::Request;
-use axum::http::{header, StatusCode};
-use axum::middleware::Next;
+use axum::http::StatusCode;
 use axum::response::{Html, IntoResponse, Response};
 use axum::Json;
 
@@ -98,31 +96,24 @@ struct ErrorPage<'a> {
     message: &'a str,
 }
 
-/// The layer that renders errors (and rejections that carry none, such as 413 from a body
-/// limit) in the style of its part of the router.
-pub async fn render(style: Style, req: Request, next: Next) -> Response {
-    let method = req.method().clone();
-    let path = req.uri().path().to_string();
-    let resp = next.run(req).await;
-    let err = match resp.extensions().get::<AppError>() {
-        Some(e) => e.clone(),
-        // axum's own rejections (bad JSON, too large) arrive as plain text: restyle them.
-        None if resp.status().is_client_error()
-            && resp
-                .headers()
-                .get(header::CONTENT_TYPE)
-                .is_some_and(|v| v.as_bytes().starts_with(b"text/plain")) =>
-        {
-            let status = resp.status();
-            let body = axum::body::to_bytes(resp.into_body(), 64 * 1024)
-                .await
-                .unwrap_or_default();
-            AppError::new(status, String::from_utf8_lossy(&body).to_string())
-        }
-        None => return resp,
+/// Render an error response in the style of its part of the router (a plain `map_response`:
+/// no boxing, no body reads, so it costs nothing on the answers that are not errors). Every
+/// handler turns axum's rejections into `AppError`, so every error carries one.
+pub fn render_html(resp: Response) -> Response {
+    render(Style::Html, resp)
+}
+
+/// The JSON twin of [`render_html`].
+pub fn render_json(resp: Response) -> Response {
+    render(Style::Json, resp)
+}
+
+fn render(style: Style, resp: Response) -> Response {
+    let Some(err) = resp.extensions().get::<AppError>().cloned() else {
+        return resp;
     };
     if let Some(d) = &err.detail {
-        tracing::error!(%method, %path, "internal error: {d}");
+        tracing::error!("internal error: {d}");
     }
     match style {
         Style::Json => (

@@ -17,12 +17,12 @@ use crate::config::Config;
 use crate::jobs::Jobs;
 use axum::extract::{DefaultBodyLimit, Request};
 use axum::http::{header, HeaderValue};
-use axum::middleware::{self, Next};
 use axum::response::Response;
 use axum::routing::{get, post};
 use axum::Router;
-use error::{AppError, Style};
+use error::AppError;
 use std::sync::Arc;
+use tower::util::MapResponseLayer;
 
 /// Shared by every handler.
 #[derive(Clone)]
@@ -89,7 +89,7 @@ pub fn router(state: AppState) -> Router {
         .route("/static/{file}", get(media::static_file))
         .fallback(not_found)
         .layer(DefaultBodyLimit::max(FORM_LIMIT))
-        .layer(middleware::from_fn(|r, n| error::render(Style::Html, r, n)));
+        .layer(MapResponseLayer::new(error::render_html));
     let api = Router::new()
         .route("/healthz", get(api::healthz))
         .route("/api/v1/categories", get(api::categories))
@@ -102,12 +102,12 @@ pub fn router(state: AppState) -> Router {
         .route("/api/v1/deliveries/{id}", get(api::delivery))
         .route("/api/{*rest}", axum::routing::any(not_found))
         .layer(DefaultBodyLimit::max(FORM_LIMIT))
-        .layer(middleware::from_fn(|r, n| error::render(Style::Json, r, n)));
+        .layer(MapResponseLayer::new(error::render_json));
     api.merge(pages)
         .layer(tower_http::timeout::RequestBodyTimeoutLayer::new(
             std::time::Duration::from_secs(30),
         ))
-        .layer(middleware::from_fn(security_headers))
+        .layer(MapResponseLayer::new(security_headers))
         .layer(tower_http::trace::TraceLayer::new_for_http())
         .with_state(state)
 }
@@ -118,8 +118,7 @@ async fn not_found(req: Request) -> AppError {
 
 /// On every answer: no inline script, no framing by other sites, no MIME sniffing, no full
 /// URLs in Referer to other sites (pages that want stricter keep their own).
-async fn security_headers(req: Request, next: Next) -> Response {
-    let mut resp = next.run(req).await;
+fn security_headers(mut resp: Response) -> Response {
     let h = resp.headers_mut();
     let set = |h: &mut axum::http::HeaderMap, k: header::HeaderName, v: &'static str| {
         if !h.contains_key(&k) {
