@@ -542,3 +542,28 @@ async fn a_new_character_version_is_picked_up_without_a_restart() {
         Store::content_key(&c2, &m, f)
     );
 }
+
+#[tokio::test]
+async fn unreferenced_media_is_collected_and_referenced_media_never() {
+    let app = spawn_app(|_, _| {}).await;
+    let orphan = app
+        .store
+        .put_media(b"left by a failed job".to_vec(), "image/png")
+        .await
+        .unwrap();
+    let voice = app.store.message(1).await.unwrap().unwrap().voice_key;
+    // Inside the grace period nothing goes.
+    assert_eq!(
+        app.store
+            .collect_garbage(Duration::from_secs(3600))
+            .await
+            .unwrap(),
+        0
+    );
+    tokio::time::sleep(Duration::from_millis(1100)).await;
+    let n = app.store.collect_garbage(Duration::ZERO).await.unwrap();
+    assert_eq!(n, 1);
+    assert!(!app.store.media_path(&orphan).exists());
+    assert!(app.store.media_path(&voice).exists());
+    assert!(app.get(&format!("/media/{voice}")).await.status == 200);
+}

@@ -3,7 +3,7 @@
 
 mod common;
 
-use common::{colours, json, post, text};
+use common::{colours, free_port, json, post, text};
 use facegreet::config::Config;
 use facegreet::mail::MailConfig;
 use facegreet::serve::{start, Running};
@@ -12,14 +12,6 @@ use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
-
-fn free_port() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port()
-}
 
 /// The SMTP server process; killed on drop.
 struct Smtp(Child);

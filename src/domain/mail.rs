@@ -104,11 +104,7 @@ impl Note {
 
     /// Parse; control characters other than line breaks are dropped.
     pub fn parse(s: &str) -> Result<Self, Invalid> {
-        let t: String = s
-            .trim()
-            .chars()
-            .filter(|c| *c == '\n' || !c.is_control())
-            .collect();
+        let t = super::plain_text(s);
         if t.chars().count() > Self::MAX_CHARS {
             return Err(Invalid(format!(
                 "note: at most {} characters",

@@ -10,6 +10,14 @@ pub use names::{MessageText, PersonName, Slug};
 
 use std::fmt;
 
+/// Text as people type it, made plain: trimmed, control characters dropped but line breaks.
+fn plain_text(s: &str) -> String {
+    s.trim()
+        .chars()
+        .filter(|c| *c == '\n' || !c.is_control())
+        .collect()
+}
+
 /// Why a value was refused (shown to the visitor, prefixed by the field).
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 #[error("{0}")]

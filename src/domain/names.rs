@@ -95,11 +95,7 @@ impl MessageText {
 
     /// Parse a message text.
     pub fn parse(s: &str) -> Result<Self, Invalid> {
-        let t: String = s
-            .trim()
-            .chars()
-            .filter(|c| *c == '\n' || !c.is_control())
-            .collect();
+        let t = super::plain_text(s);
         if t.is_empty() {
             return Err(Invalid("text: say something".into()));
         }
