@@ -8,6 +8,10 @@ use std::path::Path;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
+/// The tests that time a process's exit run one at a time: on a 2-core CI machine the 30-greeting
+/// test beside them would eat the margin they measure.
+static ONE_AT_A_TIME: tokio::sync::Mutex<()> = tokio::sync::Mutex::const_new(());
+
 fn spawn(dir: &Path, port: u16, env: &[(&str, &str)]) -> Child {
     let mut c = Command::new(env!("CARGO_BIN_EXE_facegreet"));
     c.args([
@@ -70,6 +74,7 @@ async fn db(dir: &Path) -> sqlx::SqlitePool {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn two_servers_on_one_database_render_each_greeting_once() {
+    let _turn = ONE_AT_A_TIME.lock().await;
     let dir = tempfile::tempdir().unwrap();
     let (pa, pb) = (free_port(), free_port());
     let (a, b) = (
@@ -147,6 +152,7 @@ async fn long_message(dir: &Path, secs: f64) -> i64 {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn sigterm_during_a_long_movie_exits_within_two_seconds_and_the_job_resumes() {
+    let _turn = ONE_AT_A_TIME.lock().await;
     let dir = tempfile::tempdir().unwrap();
     let port = free_port();
     let base = format!("http://127.0.0.1:{port}");
@@ -206,6 +212,7 @@ async fn sigterm_during_a_long_movie_exits_within_two_seconds_and_the_job_resume
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_half_sent_request_does_not_hold_up_shutdown() {
+    let _turn = ONE_AT_A_TIME.lock().await;
     use std::io::Write;
     let dir = tempfile::tempdir().unwrap();
     let port = free_port();

@@ -138,6 +138,12 @@ fn pc_and_mobile_mp4s_decode_with_the_right_streams_and_durations() {
         let find = |tag: &[u8]| bytes.windows(4).position(|w| w == tag).unwrap();
         assert!(find(b"moov") < find(b"mdat"), "{f}: moov after mdat");
     }
+    // The encoded samples were spooled beside the output (an unlinked file): nothing is left.
+    let left: Vec<_> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    assert_eq!(left.len(), 2, "{left:?}");
 }
 
 #[test]

@@ -3,6 +3,7 @@
 
 pub mod audio;
 pub mod gif_out;
+mod isobmff;
 pub mod mp4;
 pub mod profile;
 

@@ -1,8 +1,9 @@
-//! H.264 (openh264) + AAC-LC (rusty_aac) into a faststart MP4 (muxide), one frame at a time.
+//! H.264 (openh264) + AAC-LC (rusty_aac) into a fast-start MP4 (`isobmff.rs`), one frame at a
+//! time: encoded samples are spooled to disk as they come, never held whole in memory.
 
 use crate::audio::{encode_aac, Voice};
+use crate::isobmff::Mux;
 use crate::{MovieError, VideoProfile};
-use muxide::api::{AacProfile, AudioCodec, Muxer, MuxerBuilder, VideoCodec};
 use openh264::encoder::{
     BitRate, Encoder, EncoderConfig, FrameRate, FrameType, IntraFramePeriod, Profile,
     RateControlMode, UsageType,
@@ -40,7 +41,7 @@ type AacUnits = (Vec<Vec<u8>>, Duration);
 /// Streams RGBA frames into an MP4 with the voice.
 pub struct Mp4Writer<W: Write> {
     enc: Encoder,
-    mux: Muxer<W>,
+    mux: Mux<W>,
     yuv: YUVBuffer,
     profile: VideoProfile,
     aac: Aac,
@@ -51,9 +52,15 @@ pub struct Mp4Writer<W: Write> {
 }
 
 impl<W: Write> Mp4Writer<W> {
-    /// Start a movie; the voice is encoded on a thread of its own while frames arrive.
-    pub fn new(out: W, profile: VideoProfile, voice: &Voice) -> Result<Self, MovieError> {
-        Self::with_audio_thread(out, profile, voice, true)
+    /// Start a movie; the voice is encoded on a thread of its own while frames arrive. The
+    /// encoded samples are spooled in `spool_dir` (an unlinked file) until `finish`.
+    pub fn new(
+        out: W,
+        profile: VideoProfile,
+        voice: &Voice,
+        spool_dir: &std::path::Path,
+    ) -> Result<Self, MovieError> {
+        Self::with_audio_thread(out, profile, voice, true, spool_dir)
     }
 
     /// Start a movie; `threaded`: encode the voice on its own thread (else here, up front).
@@ -62,6 +69,7 @@ impl<W: Write> Mp4Writer<W> {
         profile: VideoProfile,
         voice: &Voice,
         threaded: bool,
+        spool_dir: &std::path::Path,
     ) -> Result<Self, MovieError> {
         let voice = voice.aac_ready();
         let rate = voice.rate;
@@ -88,17 +96,15 @@ impl<W: Write> Mp4Writer<W> {
             .intra_frame_period(IntraFramePeriod::from_num_frames(profile.fps * 4));
         let enc = Encoder::with_api_config(OpenH264API::from_source(), config)
             .map_err(|e| MovieError::H264(e.to_string()))?;
-        let mux = MuxerBuilder::new(out)
-            .video(
-                VideoCodec::H264,
-                profile.width as u32,
-                profile.height as u32,
-                profile.fps as f64,
-            )
-            .audio(AudioCodec::Aac(AacProfile::Lc), rate, 1)
-            .with_fast_start(true)
-            .build()
-            .map_err(|e| MovieError::Mux(e.to_string()))?;
+        let mux = Mux::new(
+            out,
+            spool_dir,
+            profile.width,
+            profile.height,
+            profile.fps,
+            rate,
+        )
+        .map_err(|e| MovieError::Mux(format!("spool: {e}")))?;
         Ok(Self {
             enc,
             mux,
@@ -132,13 +138,11 @@ impl<W: Write> Mp4Writer<W> {
         bs.write_vec(&mut self.bitstream);
         self.stats.encode += t.elapsed();
         let t = Instant::now();
-        let pts = self.stats.frames as f64 / self.profile.fps as f64;
         self.mux
-            .write_video(pts, &self.bitstream, key)
+            .write_video(&self.bitstream, key)
             .map_err(|e| MovieError::Mux(e.to_string()))?;
         self.stats.frames += 1;
-        // Interleave the audio up to the end of this frame (muxide refuses audio before the
-        // first video frame).
+        // Interleave the audio up to the end of this frame.
         let until = self.stats.frames as f64 / self.profile.fps as f64;
         self.write_audio(until)?;
         self.stats.mux += t.elapsed();
@@ -164,7 +168,7 @@ impl<W: Write> Mp4Writer<W> {
                 break;
             }
             self.mux
-                .write_audio(pts, &aac[self.next_audio])
+                .write_audio(&aac[self.next_audio])
                 .map_err(|e| MovieError::Mux(e.to_string()))?;
             self.next_audio += 1;
             self.stats.audio_frames += 1;
@@ -176,10 +180,13 @@ impl<W: Write> Mp4Writer<W> {
     pub fn finish(mut self) -> Result<(Mp4Stats, W), MovieError> {
         let t = Instant::now();
         // Audio beyond the last frame is dropped so the tracks end together (±1 frame).
-        self.mux
-            .finish_in_place()
+        let frames = self.mux.video_frames();
+        debug_assert_eq!(frames, self.stats.frames);
+        let out = self
+            .mux
+            .finish()
             .map_err(|e| MovieError::Mux(e.to_string()))?;
         self.stats.mux += t.elapsed();
-        Ok((self.stats, self.mux.into_writer()))
+        Ok((self.stats, out))
     }
 }

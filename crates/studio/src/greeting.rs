@@ -344,7 +344,9 @@ pub fn render(
                 let n = perf.frames(fps);
                 // With one thread (the service's workers) the voice is encoded in line; with more
                 // it overlaps the first frames on a thread of its own.
-                let mut w = movie::Mp4Writer::with_audio_thread(buf, p, &msg.voice, threads > 1)?;
+                let spool = tmp.parent().unwrap_or(Path::new("."));
+                let mut w =
+                    movie::Mp4Writer::with_audio_thread(buf, p, &msg.voice, threads > 1, spool)?;
                 let (d, r) =
                     render_frames(head, &perf, p.width, p.height, fps, n, threads, |i, f| {
                         w.push(&f.rgba)?;
