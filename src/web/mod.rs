@@ -24,9 +24,20 @@ use error::AppError;
 use std::sync::Arc;
 use tower::util::MapResponseLayer;
 
-/// Shared by every handler.
+/// Shared by every handler: one `Arc`, so the per-request clone axum makes is a counter bump
+/// (cloning the fields, two `String`s among them, was 5 % of a catalogue request).
 #[derive(Clone)]
-pub struct AppState {
+pub struct AppState(Arc<Shared>);
+
+impl std::ops::Deref for AppState {
+    type Target = Shared;
+    fn deref(&self) -> &Shared {
+        &self.0
+    }
+}
+
+/// What [`AppState`] holds.
+pub struct Shared {
     /// What the use cases need.
     pub ctx: Ctx,
     /// Secret for form tokens (CSRF).
@@ -52,7 +63,7 @@ impl AppState {
         shutdown: tokio::sync::watch::Receiver<bool>,
     ) -> anyhow::Result<Self> {
         let csrf_secret = store.secret("csrf").await?;
-        Ok(Self {
+        Ok(Self(Arc::new(Shared {
             ctx: Ctx {
                 store,
                 jobs,
@@ -66,7 +77,7 @@ impl AppState {
             shutdown,
             trusted_proxies: Arc::new(cfg.trusted_proxies.clone()),
             streams: Arc::default(),
-        })
+        })))
     }
 }
 
