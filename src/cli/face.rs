@@ -24,7 +24,7 @@ pub(super) fn still(
     let spec = parse_expression(expression)?;
     let head = cast::load(character)?;
     let mut st = Studio::new(&head, size.width, size.height, 4, studio::default_threads())?;
-    let frame = st.still(&studio::expression_pose(spec), HeadMotion::default())?;
+    let frame = st.still(&facerig::FacePose::expression(spec), HeadMotion::default())?;
     studio::png_io::write(&frame, out)?;
     println!(
         "wrote {} ({}x{}, {} {:.2})",

@@ -182,25 +182,7 @@ impl Store {
             .await?;
         }
         for m in &seed.messages {
-            sqlx::query("INSERT OR IGNORE INTO languages (code, name) VALUES (?, ?)")
-                .bind(&m.lang.0)
-                .bind(&m.lang.1)
-                .execute(&mut *tx)
-                .await?;
-            sqlx::query(
-                "INSERT INTO messages (slug, category_id, lang, text, duration, voice_key, tracks, state, version, created_at)
-                 VALUES (?, (SELECT id FROM categories WHERE slug = ?), ?, ?, ?, ?, ?, 'published', 1, ?)",
-            )
-            .bind(&m.slug)
-            .bind(&m.category)
-            .bind(&m.lang.0)
-            .bind(&m.text)
-            .bind(m.duration)
-            .bind(&m.voice_key)
-            .bind(&m.tracks)
-            .bind(now())
-            .execute(&mut *tx)
-            .await?;
+            insert_message(&mut tx, m).await?;
         }
         tx.commit().await?;
         Ok(true)
@@ -209,25 +191,7 @@ impl Store {
     /// Add a published message (its language too, if new).
     pub async fn add_message(&self, m: &NewMessage) -> anyhow::Result<i64> {
         let mut tx = self.pool.begin().await?;
-        sqlx::query("INSERT OR IGNORE INTO languages (code, name) VALUES (?, ?)")
-            .bind(&m.lang.0)
-            .bind(&m.lang.1)
-            .execute(&mut *tx)
-            .await?;
-        let id = sqlx::query_scalar(
-            "INSERT INTO messages (slug, category_id, lang, text, duration, voice_key, tracks, state, version, created_at)
-             VALUES (?, (SELECT id FROM categories WHERE slug = ?), ?, ?, ?, ?, ?, 'published', 1, ?) RETURNING id",
-        )
-        .bind(&m.slug)
-        .bind(&m.category)
-        .bind(&m.lang.0)
-        .bind(&m.text)
-        .bind(m.duration)
-        .bind(&m.voice_key)
-        .bind(&m.tracks)
-        .bind(now())
-        .fetch_one(&mut *tx)
-        .await?;
+        let id = insert_message(&mut tx, m).await?;
         tx.commit().await?;
         Ok(id)
     }
@@ -333,4 +297,27 @@ impl Store {
         .fetch_one(&self.pool)
         .await?)
     }
+}
+
+/// A published message and its language (if new), inside the caller's transaction.
+async fn insert_message(conn: &mut sqlx::SqliteConnection, m: &NewMessage) -> anyhow::Result<i64> {
+    sqlx::query("INSERT OR IGNORE INTO languages (code, name) VALUES (?, ?)")
+        .bind(&m.lang.0)
+        .bind(&m.lang.1)
+        .execute(&mut *conn)
+        .await?;
+    Ok(sqlx::query_scalar(
+        "INSERT INTO messages (slug, category_id, lang, text, duration, voice_key, tracks, state, version, created_at)
+         VALUES (?, (SELECT id FROM categories WHERE slug = ?), ?, ?, ?, ?, ?, 'published', 1, ?) RETURNING id",
+    )
+    .bind(&m.slug)
+    .bind(&m.category)
+    .bind(&m.lang.0)
+    .bind(&m.text)
+    .bind(m.duration)
+    .bind(&m.voice_key)
+    .bind(&m.tracks)
+    .bind(now())
+    .fetch_one(&mut *conn)
+    .await?)
 }

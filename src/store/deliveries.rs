@@ -164,17 +164,7 @@ impl Store {
             }
         }
         if let Some(message) = refusal {
-            sqlx::query(
-                "INSERT INTO send_requests (idempotency_key, greeting_id, request_hash, outcome, status, body, created_at)
-                 VALUES (?, ?, ?, 'refused', 429, ?, ?)",
-            )
-            .bind(&key)
-            .bind(b.greeting_id)
-            .bind(b.request_hash)
-            .bind(&message)
-            .bind(now())
-            .execute(&mut *tx)
-            .await?;
+            record_request(&mut tx, &key, b, "refused", 429, &message).await?;
             tx.commit().await?;
             return Ok(SendOutcome::Refused {
                 status: 429,
@@ -217,16 +207,14 @@ impl Store {
             .await?;
             ids.push(id);
         }
-        sqlx::query(
-            "INSERT INTO send_requests (idempotency_key, greeting_id, request_hash, outcome, status, body, created_at)
-             VALUES (?, ?, ?, 'accepted', 202, ?, ?)",
+        record_request(
+            &mut tx,
+            &key,
+            b,
+            "accepted",
+            202,
+            &serde_json::to_string(&ids)?,
         )
-        .bind(&key)
-        .bind(b.greeting_id)
-        .bind(b.request_hash)
-        .bind(serde_json::to_string(&ids)?)
-        .bind(t)
-        .execute(&mut *tx)
         .await?;
         tx.commit().await?;
         Ok(SendOutcome::Accepted(ids))
@@ -347,4 +335,29 @@ impl Store {
         .await?;
         Ok(())
     }
+}
+
+/// What a send request came to, kept under its key so that a repeat answers the same.
+async fn record_request(
+    conn: &mut sqlx::SqliteConnection,
+    key: &str,
+    b: &SendBatch<'_>,
+    outcome: &str,
+    status: u16,
+    body: &str,
+) -> anyhow::Result<()> {
+    sqlx::query(
+        "INSERT INTO send_requests (idempotency_key, greeting_id, request_hash, outcome, status, body, created_at)
+         VALUES (?, ?, ?, ?, ?, ?, ?)",
+    )
+    .bind(key)
+    .bind(b.greeting_id)
+    .bind(b.request_hash)
+    .bind(outcome)
+    .bind(status as i64)
+    .bind(body)
+    .bind(now())
+    .execute(&mut *conn)
+    .await?;
+    Ok(())
 }

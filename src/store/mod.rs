@@ -186,10 +186,4 @@ impl Store {
             .await?
             .with_context(|| format!("reading media {key}"))
     }
-
-    /// Whether the database answers.
-    pub async fn ping(&self) -> anyhow::Result<()> {
-        sqlx::query("SELECT 1").execute(&self.pool).await?;
-        Ok(())
-    }
 }

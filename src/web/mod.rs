@@ -50,6 +50,8 @@ pub struct Shared {
     pub trusted_proxies: Arc<Vec<ipnet::IpNet>>,
     /// Open event streams.
     pub streams: Arc<limits::StreamCaps>,
+    /// A request's body must arrive within this.
+    pub body_timeout: std::time::Duration,
 }
 
 impl AppState {
@@ -77,6 +79,7 @@ impl AppState {
             shutdown,
             trusted_proxies: Arc::new(cfg.trusted_proxies.clone()),
             streams: Arc::default(),
+            body_timeout: cfg.timeouts.body,
         })))
     }
 }
@@ -116,7 +119,7 @@ pub fn router(state: AppState) -> Router {
         .layer(MapResponseLayer::new(error::render_json));
     api.merge(pages)
         .layer(tower_http::timeout::RequestBodyTimeoutLayer::new(
-            std::time::Duration::from_secs(30),
+            state.body_timeout,
         ))
         .layer(MapResponseLayer::new(security_headers))
         .layer(tower_http::trace::TraceLayer::new_for_http())

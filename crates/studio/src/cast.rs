@@ -264,7 +264,7 @@ fn place(id: &str, name: String, mesh: Mesh, landmarks: Landmarks) -> anyhow::Re
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::stage::{expression_pose, HeadMotion, Studio};
+    use crate::stage::{HeadMotion, Studio};
 
     fn psnr(a: &[u8], b: &[u8]) -> f64 {
         let se: f64 = a
@@ -290,7 +290,7 @@ mod tests {
             );
             assert!(lod.vertices.len() < head.mesh.positions.len() / 2);
             for e in [Expression::Neutral, Expression::Surprise] {
-                let pose = expression_pose(ExpressionSpec {
+                let pose = FacePose::expression(ExpressionSpec {
                     expression: e,
                     intensity: 1.0,
                 });

@@ -15,6 +15,4 @@ pub mod greeting;
 pub mod png_io;
 pub mod stage;
 
-pub use stage::{
-    contact_sheet, default_background, default_threads, expression_pose, HeadMotion, Studio,
-};
+pub use stage::{contact_sheet, default_background, default_threads, HeadMotion, Studio};

@@ -163,11 +163,6 @@ pub fn default_threads() -> usize {
         .unwrap_or(1)
 }
 
-/// The pose of an expression at an intensity.
-pub fn expression_pose(spec: ExpressionSpec) -> FacePose {
-    FacePose::expression(spec)
-}
-
 /// A labelled contact sheet: neutral and the six expressions (like the paper's Figure 8).
 pub fn contact_sheet(head: &Head, cell_w: usize, cell_h: usize) -> anyhow::Result<Frame> {
     let cols = 4;
@@ -195,7 +190,7 @@ pub fn contact_sheet(head: &Head, cell_w: usize, cell_h: usize) -> anyhow::Resul
     font::draw_text(&mut sheet, 10, 10, &title, 2, [235, 235, 240]);
     for (k, e) in Expression::ALL.iter().enumerate() {
         let frame = studio.still(
-            &expression_pose(ExpressionSpec {
+            &FacePose::expression(ExpressionSpec {
                 expression: *e,
                 intensity: 1.0,
             }),
