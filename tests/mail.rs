@@ -285,7 +285,10 @@ async fn a_down_mail_server_delays_but_never_loses_or_doubles_a_mail() {
     loop {
         let d = get(&c, &format!("{base}/api/v1/deliveries/{id}")).await;
         if d["attempts"].as_i64().unwrap() >= 2 {
-            assert_eq!(d["state"], "queued", "{d}");
+            // Between attempts it is queued; a poll can land while the next
+            // attempt holds it (sending). Either way it is not given up.
+            let state = d["state"].as_str().unwrap();
+            assert!(state == "queued" || state == "sending", "{d}");
             assert!(d["error"].as_str().unwrap().contains("retry"), "{d}");
             break;
         }
