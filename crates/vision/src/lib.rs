@@ -3,7 +3,10 @@
 
 pub mod audio;
 pub mod colour;
+pub mod face;
 pub mod h264;
+pub mod lipfit;
+pub mod lipmap;
 pub mod mp4;
 pub mod video;
 

@@ -1,0 +1,90 @@
+//! Finding the face: the SeetaFace cascade (`rustface`, its model compiled in) on a
+//! half-size luma image every few frames, smoothed between detections.
+
+use crate::video::Frame;
+use rustface::{Detector, ImageData};
+
+const MODEL: &[u8] = include_bytes!("../model/seeta_fd_frontal_v1.0.bin");
+
+/// A face box in full-resolution pixels.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FaceBox {
+    /// Left.
+    pub x: f64,
+    /// Top.
+    pub y: f64,
+    /// Width (the detector's boxes are square).
+    pub w: f64,
+    /// Height.
+    pub h: f64,
+    /// Detector score (higher is surer).
+    pub score: f64,
+}
+
+impl FaceBox {
+    /// Centre.
+    pub fn centre(&self) -> (f64, f64) {
+        (self.x + 0.5 * self.w, self.y + 0.5 * self.h)
+    }
+}
+
+/// The detector and its scratch image.
+pub struct FaceFinder {
+    det: Box<dyn Detector>,
+    small: Vec<u8>,
+    /// Downscale factor for detection.
+    pub scale: usize,
+}
+
+impl FaceFinder {
+    /// Load the compiled-in model.
+    pub fn new() -> Result<Self, crate::VisionError> {
+        let model = rustface::read_model(MODEL)
+            .map_err(|e| crate::VisionError::Unsupported(format!("face model: {e}")))?;
+        let mut det = rustface::create_detector_with_model(model);
+        det.set_min_face_size(40);
+        det.set_score_thresh(2.0);
+        det.set_pyramid_scale_factor(0.8);
+        det.set_slide_window_step(4, 4);
+        Ok(FaceFinder {
+            det,
+            small: Vec::new(),
+            scale: 2,
+        })
+    }
+
+    /// The largest face in the frame, if any.
+    pub fn detect(&mut self, f: &Frame) -> Option<FaceBox> {
+        // Half size by 2×2 averaging (4× fewer pixels; faces in our clips are > 150 px).
+        let s = if f.width.min(f.height) >= 360 { 2 } else { 1 };
+        self.scale = s;
+        let (w, h) = (f.width / s, f.height / s);
+        if w < 40 || h < 40 {
+            return None;
+        }
+        self.small.resize(w * h, 0);
+        for y in 0..h {
+            for x in 0..w {
+                let mut acc = 0u32;
+                for dy in 0..s {
+                    for dx in 0..s {
+                        acc += f.y[(y * s + dy) * f.width + x * s + dx] as u32;
+                    }
+                }
+                self.small[y * w + x] = (acc / (s * s) as u32) as u8;
+            }
+        }
+        let img = ImageData::new(&self.small, w as u32, h as u32);
+        let faces = self.det.detect(&img);
+        faces.iter().max_by_key(|fi| fi.bbox().width()).map(|fi| {
+            let b = fi.bbox();
+            FaceBox {
+                x: (b.x() as f64) * s as f64,
+                y: (b.y() as f64) * s as f64,
+                w: b.width() as f64 * s as f64,
+                h: b.height() as f64 * s as f64,
+                score: fi.score(),
+            }
+        })
+    }
+}

@@ -1,0 +1,262 @@
+//! Fitting the 5-parameter lip model (spec §8.3) to the lip map by Nelder–Mead on
+//! J(θ) = Σ_inside L (spec §8.5), and reading the mouth off the fit.
+
+use crate::lipmap::LipMap;
+use facerig::lips::{LipParams, LipShape};
+use facerig::optim::nelder_mead;
+
+/// Contour samples per lip (spec §8.5: 48–64 in all).
+const SAMPLES: usize = 28;
+
+/// θ → the closed contour in image pixels: upper lip left→right, lower lip right→left.
+pub fn contour(p: &LipParams, n: usize) -> Vec<(f64, f64)> {
+    let w = p.shape.w;
+    let mut out = Vec::with_capacity(2 * n);
+    for k in 0..n {
+        let t = -w + 2.0 * w * k as f64 / (n - 1) as f64;
+        out.push(p.to_image(p.shape.upper(t)));
+    }
+    for k in (1..n - 1).rev() {
+        let t = -w + 2.0 * w * k as f64 / (n - 1) as f64;
+        out.push(p.to_image(p.shape.lower(t)));
+    }
+    out
+}
+
+/// The reparametrisation of spec §8.5: w = e^λw, h = e^λ, x_off = 0.45w·σ(ξ), δ = |δ|.
+fn decode(x: &[f64]) -> LipParams {
+    let w = x[3].exp();
+    let sig = 1.0 / (1.0 + (-x[6]).exp());
+    LipParams {
+        xc: x[0],
+        yc: x[1],
+        phi: x[2].clamp(-0.6, 0.6),
+        shape: LipShape {
+            w,
+            h1: x[4].exp(),
+            h2: x[5].exp(),
+            x_off: 0.45 * w * sig,
+            delta: x[7].abs(),
+            s: x[8].clamp(-0.5, 0.5),
+        },
+    }
+}
+
+fn encode(p: &LipParams) -> [f64; 9] {
+    let frac = (p.shape.x_off / (0.45 * p.shape.w)).clamp(0.02, 0.98);
+    [
+        p.xc,
+        p.yc,
+        p.phi,
+        p.shape.w.max(1e-3).ln(),
+        p.shape.h1.max(1e-3).ln(),
+        p.shape.h2.max(1e-3).ln(),
+        (frac / (1.0 - frac)).ln(),
+        p.shape.delta,
+        p.shape.s,
+    ]
+}
+
+/// Fit θ on `map` from `init` (image pixels). `full` runs the first-frame schedule (1500
+/// iterations, then a restart with steps ÷3); tracking frames start from the previous θ and
+/// need far fewer. Returns θ and J.
+pub fn fit(map: &LipMap, init: &LipParams, full: bool) -> (LipParams, f64) {
+    let g = map.grid;
+    let cost = |x: &[f64]| {
+        let p = decode(x);
+        let sh = &p.shape;
+        // Keep the mouth a mouth: not thinner than a line, not taller than it is wide.
+        if sh.h1 > 1.2 * sh.w || sh.h2 > 0.8 * sh.w || sh.w < 2.0 * g.step {
+            return 1e9;
+        }
+        let poly: Vec<(f64, f64)> = contour(&p, SAMPLES)
+            .into_iter()
+            .map(|q| g.to_grid(q))
+            .collect();
+        -map.integral(&poly)
+    };
+    // Spec §8.5 steps, the pixel ones scaled from an 80-px mouth to this one.
+    let k = (init.shape.w / 40.0).max(0.25);
+    let steps = [3.0 * k, 3.0 * k, 0.1, 0.15, 0.2, 0.2, 0.8, 0.2, 0.1];
+    let x0 = encode(init);
+    let (iters, tol) = if full { (1500, 1e-6) } else { (300, 1e-5) };
+    let best = nelder_mead(&cost, &x0, &steps, iters, tol);
+    let best = if full {
+        nelder_mead(&cost, &best, &steps.map(|s| s / 3.0), iters, tol)
+    } else {
+        best
+    };
+    let j = -cost(&best);
+    (decode(&best), j)
+}
+
+/// What one frame's fit says about the mouth, in image pixels.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MouthReading {
+    /// The fitted θ.
+    pub params: LipParams,
+    /// Inner opening at the midline: the non-lip stretch between the lips, pixels.
+    pub gap: f64,
+    /// Corner to corner, pixels.
+    pub width: f64,
+    /// Lip membership inside the contour minus just outside it, 0–1.
+    pub contrast: f64,
+}
+
+/// Read the gap, width and contrast off a fit.
+pub fn read_mouth(map: &LipMap, p: &LipParams) -> MouthReading {
+    let g = map.grid;
+    let sh = &p.shape;
+    // Gap: over the central fifth of the mouth, walk from the upper contour down to the
+    // lower one and add up how much of the way is not lip (soft threshold at m = 0.5).
+    let mut gaps = Vec::new();
+    for c in -2i32..=2 {
+        let t = sh.w * 0.1 * c as f64;
+        let top = sh.upper(t);
+        let bottom = sh.lower(t);
+        let len = top.1 - bottom.1;
+        let n = ((len / g.step).ceil() as usize * 2).clamp(4, 400);
+        let mut open = 0.0;
+        for s in 0..n {
+            let f = (s as f64 + 0.5) / n as f64;
+            let q = (
+                top.0 + f * (bottom.0 - top.0),
+                top.1 + f * (bottom.1 - top.1),
+            );
+            let (gx, gy) = g.to_grid(p.to_image(q));
+            let m = map.at(gx, gy) as f64;
+            open += ((0.6 - m) / 0.3).clamp(0.0, 1.0);
+        }
+        gaps.push(open / n as f64 * len);
+    }
+    gaps.sort_by(f64::total_cmp);
+    let gap = gaps[gaps.len() / 2];
+    // Contrast: mean membership inside the (filled) contour against a ring around it.
+    let grow = |scale: f64| {
+        let mut q = *p;
+        q.shape.w *= scale;
+        q.shape.h1 *= scale;
+        q.shape.h2 *= scale;
+        q
+    };
+    let inner = contour(&grow(0.8), 16);
+    let outer = contour(&grow(1.35), 16);
+    let mean = |pts: &[(f64, f64)], filled: bool| {
+        let mut s = 0.0;
+        for &q in pts {
+            let (gx, gy) = g.to_grid(q);
+            s += if filled {
+                let (i, j) = (gx as isize, gy as isize);
+                if i < 0 || j < 0 || i >= g.w as isize || j >= g.h as isize {
+                    0.02
+                } else {
+                    map.filled[j as usize * g.w + i as usize] as f64
+                }
+            } else {
+                map.at(gx, gy) as f64
+            };
+        }
+        s / pts.len() as f64
+    };
+    let contrast = (mean(&inner, true) - mean(&outer, false)).clamp(0.0, 1.0);
+    MouthReading {
+        params: *p,
+        gap,
+        width: 2.0 * sh.w,
+        contrast,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::lipmap::{Centres, Grid, LipMap};
+
+    /// A map whose lip cells are exactly those inside a known contour, plus noise.
+    fn synthetic(truth: &LipParams, noise: f32) -> LipMap {
+        let grid = Grid {
+            x0: 0.0,
+            y0: 0.0,
+            step: 1.0,
+            w: 160,
+            h: 120,
+        };
+        let poly = contour(truth, 200);
+        let inside = |x: f64, y: f64| {
+            let mut c = false;
+            for k in 0..poly.len() {
+                let (a, b) = (poly[k], poly[(k + 1) % poly.len()]);
+                if (a.1 > y) != (b.1 > y) && x < a.0 + (y - a.1) / (b.1 - a.1) * (b.0 - a.0) {
+                    c = !c;
+                }
+            }
+            c
+        };
+        let mut rng = 12345u64;
+        let mut m = Vec::new();
+        for j in 0..grid.h {
+            for i in 0..grid.w {
+                rng = rng
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                let r = ((rng >> 33) as f32 / (1u64 << 31) as f32 - 0.5) * 2.0 * noise;
+                let base = if inside(i as f64 + 0.5, j as f64 + 0.5) {
+                    0.85
+                } else {
+                    0.15
+                };
+                m.push((base + r).clamp(0.02, 0.98));
+            }
+        }
+        LipMap::from_membership(
+            grid,
+            m,
+            Centres {
+                lip: [0.0; 2],
+                skin: [0.0; 2],
+            },
+        )
+    }
+
+    #[test]
+    fn the_fit_recovers_a_known_mouth_from_a_noisy_map() {
+        let truth = LipParams {
+            xc: 80.0,
+            yc: 60.0,
+            phi: 0.05,
+            shape: LipShape {
+                w: 40.0,
+                h1: 18.0,
+                h2: 12.0,
+                x_off: 10.0,
+                delta: 0.4,
+                s: 0.0,
+            },
+        };
+        let map = synthetic(&truth, 0.15);
+        // Spec §8.5 first-frame guess: h₂ = 0.35w, h₁ = 0.45w, x_off = 0.25w, δ = 0.3.
+        let w = 34.0;
+        let init = LipParams {
+            xc: 84.0,
+            yc: 57.0,
+            phi: 0.0,
+            shape: LipShape {
+                w,
+                h1: 0.45 * w,
+                h2: 0.35 * w,
+                x_off: 0.25 * w,
+                delta: 0.3,
+                s: 0.0,
+            },
+        };
+        let (got, _) = fit(&map, &init, true);
+        let rel = |a: f64, b: f64| (a - b).abs() / b;
+        assert!(rel(got.shape.w, 40.0) < 0.06, "{got:?}");
+        assert!(rel(got.shape.h1, 18.0) < 0.08, "{got:?}");
+        assert!(rel(got.shape.h2, 12.0) < 0.1, "{got:?}");
+        assert!(
+            (got.xc - 80.0).abs() < 1.5 && (got.yc - 60.0).abs() < 1.5,
+            "{got:?}"
+        );
+    }
+}

@@ -1,0 +1,343 @@
+//! The lip probability map (spec §8.4): CIELAB (a*, b*) of the mouth region, two-cluster
+//! spatial fuzzy c-means, log-odds, and the row prefix sums that make the contour cost a line
+//! integral (spec §8.5, Green's theorem).
+
+use crate::colour::Lab;
+use crate::video::Frame;
+
+/// Membership clamp (spec §8.4), so no pixel makes the joint probability 0.
+const M_MIN: f32 = 0.02;
+/// Log-odds of a pixel outside the region: as sure as the clamp allows that it is not lip.
+pub const L_OUT: f64 = -3.891_820_3; // ln(0.02 / 0.98)
+
+/// A sampling grid over the image: grid (i, j) is pixel (x0 + i·step, y0 + j·step).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Grid {
+    /// Left, pixels.
+    pub x0: f64,
+    /// Top, pixels.
+    pub y0: f64,
+    /// Pixels per grid cell.
+    pub step: f64,
+    /// Columns.
+    pub w: usize,
+    /// Rows.
+    pub h: usize,
+}
+
+impl Grid {
+    /// A grid covering [x0, x1) × [y0, y1) with cells of `step` pixels.
+    pub fn cover(x0: f64, y0: f64, x1: f64, y1: f64, step: f64) -> Grid {
+        let w = (((x1 - x0) / step).ceil() as usize).clamp(4, 512);
+        let h = (((y1 - y0) / step).ceil() as usize).clamp(4, 512);
+        Grid { x0, y0, step, w, h }
+    }
+
+    /// Image pixel → grid coordinates.
+    pub fn to_grid(&self, (x, y): (f64, f64)) -> (f64, f64) {
+        ((x - self.x0) / self.step, (y - self.y0) / self.step)
+    }
+
+    /// Grid coordinates → image pixel.
+    pub fn to_image(&self, (gx, gy): (f64, f64)) -> (f64, f64) {
+        (self.x0 + gx * self.step, self.y0 + gy * self.step)
+    }
+}
+
+/// The two cluster centres in (a*, b*), kept between frames as a warm start.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Centres {
+    /// Lip centre.
+    pub lip: [f32; 2],
+    /// Skin centre.
+    pub skin: [f32; 2],
+}
+
+/// The map of one frame's mouth region.
+#[derive(Debug, Clone)]
+pub struct LipMap {
+    /// Where it is.
+    pub grid: Grid,
+    /// Lip membership per cell (row-major), clamped to [0.02, 0.98].
+    pub m: Vec<f32>,
+    /// Membership with the mouth opening filled (what the outer contour should enclose).
+    pub filled: Vec<f32>,
+    /// Row prefix sums of the filled map's log-odds, `w + 1` per row.
+    prefix: Vec<f64>,
+    /// The centres found.
+    pub centres: Centres,
+    /// FCM iterations used.
+    pub iterations: usize,
+}
+
+/// Build the map on `grid` (spec §8.4), starting from `warm` centres when given.
+pub fn lip_map(frame: &Frame, grid: Grid, lab: &Lab, warm: Option<Centres>) -> LipMap {
+    let conv = frame.colour.converter();
+    let n = grid.w * grid.h;
+    let mut feat = Vec::with_capacity(n);
+    let mut hue = Vec::with_capacity(n);
+    for j in 0..grid.h {
+        for i in 0..grid.w {
+            let (x, y) = grid.to_image((i as f64, j as f64));
+            let xi = x.round().clamp(0.0, (frame.width - 1) as f64) as usize;
+            let yi = y.round().clamp(0.0, (frame.height - 1) as f64) as usize;
+            let rgb = frame.rgb(&conv, xi, yi);
+            let l = lab.lab(rgb);
+            feat.push([l[1], l[2]]);
+            hue.push(rgb[0] as f32 / (rgb[0] as f32 + rgb[1] as f32 + 1.0));
+        }
+    }
+    let mut centres = warm.unwrap_or_else(|| seed(&feat, &hue));
+    let mut u = vec![0.5f32; n];
+    let mut h = vec![0f32; n];
+    let mut iterations = 0;
+    for it in 0..50 {
+        iterations = it + 1;
+        // Memberships (m = 2 with squared distances: u_lip = D_skin / (D_lip + D_skin)).
+        let mut delta = 0f32;
+        let d2 = |f: [f32; 2], c: [f32; 2]| (f[0] - c[0]).powi(2) + (f[1] - c[1]).powi(2) + 1e-6;
+        let fresh: Vec<f32> = feat
+            .iter()
+            .map(|&f| {
+                let (dl, ds) = (d2(f, centres.lip), d2(f, centres.skin));
+                ds / (dl + ds)
+            })
+            .collect();
+        // Spatial step (Chuang et al.): weight by the 3×3 neighbourhood's memberships.
+        box3(&fresh, grid.w, grid.h, &mut h);
+        for k in 0..n {
+            let cnt = count3(k % grid.w, k / grid.w, grid.w, grid.h);
+            let (hl, hs) = (h[k], cnt - h[k]);
+            let a = fresh[k] * hl;
+            let b = (1.0 - fresh[k]) * hs;
+            let v = if a + b > 0.0 { a / (a + b) } else { fresh[k] };
+            delta = delta.max((v - u[k]).abs());
+            u[k] = v;
+        }
+        // Centres.
+        let (mut sl, mut ss) = ([0f32; 2], [0f32; 2]);
+        let (mut wl, mut ws) = (0f32, 0f32);
+        for (f, &v) in feat.iter().zip(&u) {
+            let (a, b) = (v * v, (1.0 - v) * (1.0 - v));
+            sl[0] += a * f[0];
+            sl[1] += a * f[1];
+            ss[0] += b * f[0];
+            ss[1] += b * f[1];
+            wl += a;
+            ws += b;
+        }
+        if wl > 0.0 && ws > 0.0 {
+            centres.lip = [sl[0] / wl, sl[1] / wl];
+            centres.skin = [ss[0] / ws, ss[1] / ws];
+        }
+        if delta < 1e-3 {
+            break;
+        }
+    }
+    // The lip cluster is the one with the larger a*.
+    if centres.skin[0] > centres.lip[0] {
+        std::mem::swap(&mut centres.lip, &mut centres.skin);
+        for v in &mut u {
+            *v = 1.0 - *v;
+        }
+    }
+    let m: Vec<f32> = u.iter().map(|v| v.clamp(M_MIN, 1.0 - M_MIN)).collect();
+    let mut map = LipMap::from_membership(grid, m, centres);
+    map.iterations = iterations;
+    map
+}
+
+impl LipMap {
+    /// A map from memberships: the opening filled, log-odds, prefix sums.
+    pub fn from_membership(grid: Grid, m: Vec<f32>, centres: Centres) -> LipMap {
+        let m: Vec<f32> = m.into_iter().map(|v| v.clamp(M_MIN, 1.0 - M_MIN)).collect();
+        let filled = fill_opening(&m, grid.w, grid.h);
+        let mut prefix = vec![0f64; (grid.w + 1) * grid.h];
+        for j in 0..grid.h {
+            let row = &mut prefix[j * (grid.w + 1)..(j + 1) * (grid.w + 1)];
+            for i in 0..grid.w {
+                let p = filled[j * grid.w + i] as f64;
+                row[i + 1] = row[i] + (p / (1.0 - p)).ln();
+            }
+        }
+        LipMap {
+            grid,
+            m,
+            filled,
+            prefix,
+            centres,
+            iterations: 0,
+        }
+    }
+}
+
+/// First-frame seeds (spec §8.4): the top 20 % by pseudo-hue R/(R+G) for lip, the bottom 50 %
+/// for skin.
+fn seed(feat: &[[f32; 2]], hue: &[f32]) -> Centres {
+    let mut idx: Vec<usize> = (0..feat.len()).collect();
+    idx.sort_by(|&a, &b| hue[b].total_cmp(&hue[a]));
+    let mean = |ks: &[usize]| {
+        let mut s = [0f32; 2];
+        for &k in ks {
+            s[0] += feat[k][0];
+            s[1] += feat[k][1];
+        }
+        let n = ks.len().max(1) as f32;
+        [s[0] / n, s[1] / n]
+    };
+    let n = idx.len();
+    Centres {
+        lip: mean(&idx[..(n / 5).max(1)]),
+        skin: mean(&idx[n / 2..]),
+    }
+}
+
+fn box3(u: &[f32], w: usize, h: usize, out: &mut [f32]) {
+    for j in 0..h {
+        for i in 0..w {
+            let mut s = 0.0;
+            for y in j.saturating_sub(1)..=(j + 1).min(h - 1) {
+                for x in i.saturating_sub(1)..=(i + 1).min(w - 1) {
+                    s += u[y * w + x];
+                }
+            }
+            out[j * w + i] = s;
+        }
+    }
+}
+
+fn count3(i: usize, j: usize, w: usize, h: usize) -> f32 {
+    let cx = (i + 1).min(w - 1) - i.saturating_sub(1) + 1;
+    let cy = (j + 1).min(h - 1) - j.saturating_sub(1) + 1;
+    (cx * cy) as f32
+}
+
+/// An open mouth is dark or shows teeth, neither of which is lip-coloured; the outer contour
+/// must still enclose it. In each column, cells between the first and the last lip cells
+/// (runs of two, so single noisy cells do not count) are filled. A departure from the spec's
+/// two-region map, which assumes a closed mouth.
+fn fill_opening(m: &[f32], w: usize, h: usize) -> Vec<f32> {
+    let mut out = m.to_vec();
+    for i in 0..w {
+        let lip = |j: usize| m[j * w + i] > 0.5 && j + 1 < h && m[(j + 1) * w + i] > 0.5;
+        let top = (0..h).find(|&j| lip(j));
+        let bottom = (0..h).rev().find(|&j| j >= 1 && lip(j - 1));
+        if let (Some(a), Some(b)) = (top, bottom) {
+            for j in a..=b {
+                let k = j * w + i;
+                out[k] = out[k].max(0.9);
+            }
+        }
+    }
+    out
+}
+
+impl LipMap {
+    /// F(X, Y) = Σ_{x' < X} L(x', ⌊Y⌋), linear in X; outside the grid every cell counts as
+    /// [`L_OUT`].
+    #[inline]
+    pub fn f(&self, x: f64, y: f64) -> f64 {
+        let g = &self.grid;
+        if y < 0.0 || y >= g.h as f64 {
+            return x * L_OUT;
+        }
+        let row = &self.prefix[(y as usize) * (g.w + 1)..(y as usize + 1) * (g.w + 1)];
+        if x <= 0.0 {
+            return x * L_OUT;
+        }
+        if x >= g.w as f64 {
+            return row[g.w] + (x - g.w as f64) * L_OUT;
+        }
+        let i = x as usize;
+        let fr = x - i as f64;
+        row[i] + fr * (row[i + 1] - row[i])
+    }
+
+    /// J = ∮ F dY over a closed polygon in grid coordinates (spec §8.5), midpoint rule per
+    /// edge. For a polygon traversed clockwise on screen (y down) this is Σ L inside.
+    pub fn integral(&self, poly: &[(f64, f64)]) -> f64 {
+        let mut j = 0.0;
+        for k in 0..poly.len() {
+            let (a, b) = (poly[k], poly[(k + 1) % poly.len()]);
+            // Split long edges so the row structure of F is followed.
+            let steps = ((b.1 - a.1).abs().ceil() as usize).clamp(1, 64);
+            for s in 0..steps {
+                let t0 = s as f64 / steps as f64;
+                let t1 = (s + 1) as f64 / steps as f64;
+                let tm = 0.5 * (t0 + t1);
+                let (x, y) = (a.0 + tm * (b.0 - a.0), a.1 + tm * (b.1 - a.1));
+                j += self.f(x, y) * (b.1 - a.1) * (t1 - t0);
+            }
+        }
+        j
+    }
+
+    /// Membership at grid coordinates (nearest cell; 0.02 outside).
+    pub fn at(&self, x: f64, y: f64) -> f32 {
+        let g = &self.grid;
+        if x < 0.0 || y < 0.0 || x >= g.w as f64 || y >= g.h as f64 {
+            return M_MIN;
+        }
+        self.m[(y as usize) * g.w + x as usize]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn flat(w: usize, h: usize, p: f32) -> LipMap {
+        let grid = Grid {
+            x0: 0.0,
+            y0: 0.0,
+            step: 1.0,
+            w,
+            h,
+        };
+        let c = Centres {
+            lip: [0.0; 2],
+            skin: [0.0; 2],
+        };
+        LipMap::from_membership(grid, vec![p; w * h], c)
+    }
+
+    #[test]
+    fn greens_theorem_gives_the_area_when_every_pixel_counts_one() {
+        // L ≡ ln 19 everywhere (p = 0.95, above the fill level, so the fill changes nothing).
+        let l = (19.0f64).ln();
+        let map = flat(100, 100, 0.95);
+        // A 20×10 rectangle traversed left→right along the top, then back along the bottom
+        // (the order the lip contour uses: upper lip left to right, lower lip right to left).
+        let poly = [(30.0, 40.0), (50.0, 40.0), (50.0, 50.0), (30.0, 50.0)];
+        let j = map.integral(&poly) / l;
+        assert!((j - 200.0).abs() < 0.5, "J = {j}");
+        // A circle of radius 20: area 1256.6.
+        let circle: Vec<(f64, f64)> = (0..128)
+            .map(|k| {
+                let a = k as f64 / 128.0 * std::f64::consts::TAU;
+                (50.0 + 20.0 * a.cos(), 50.0 + 20.0 * a.sin())
+            })
+            .collect();
+        let j = map.integral(&circle) / l;
+        assert!((j - 1256.6).abs() / 1256.6 < 0.01, "J = {j}");
+    }
+
+    #[test]
+    fn outside_the_grid_counts_as_not_lip() {
+        let e = std::f32::consts::E;
+        let map = flat(10, 10, e / (1.0 + e));
+        let poly = [(20.0, 20.0), (30.0, 20.0), (30.0, 30.0), (20.0, 30.0)];
+        let j = map.integral(&poly);
+        assert!((j - 100.0 * L_OUT).abs() < 0.5, "J = {j}");
+    }
+
+    #[test]
+    fn an_open_mouth_is_filled_between_the_lips_but_not_above_or_below() {
+        // One column: skin, lip, lip, dark, dark, dark, lip, lip, skin.
+        let col = [0.1, 0.9, 0.9, 0.05, 0.05, 0.05, 0.9, 0.9, 0.1];
+        let f = fill_opening(&col, 1, col.len());
+        assert_eq!(f[0], 0.1);
+        assert!(f[3..6].iter().all(|&v| v >= 0.9));
+        assert_eq!(f[8], 0.1);
+    }
+}
