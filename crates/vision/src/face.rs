@@ -53,25 +53,41 @@ impl FaceFinder {
         })
     }
 
-    /// The largest face in the frame, if any.
+    /// The largest face in the frame, if any (the whole frame at half size).
     pub fn detect(&mut self, f: &Frame) -> Option<FaceBox> {
-        // Half size by 2×2 averaging (4× fewer pixels; faces in our clips are > 150 px).
         let s = if f.width.min(f.height) >= 360 { 2 } else { 1 };
+        self.detect_in(f, (0, 0, f.width, f.height), s)
+    }
+
+    /// The largest face inside `region` (x, y, w, h), `shrink` pixels to a detector pixel.
+    pub fn detect_in(
+        &mut self,
+        f: &Frame,
+        region: (usize, usize, usize, usize),
+        shrink: usize,
+    ) -> Option<FaceBox> {
+        let s = shrink.max(1);
         self.scale = s;
-        let (w, h) = (f.width / s, f.height / s);
+        let (rx, ry) = (region.0.min(f.width), region.1.min(f.height));
+        let rw = region.2.min(f.width - rx);
+        let rh = region.3.min(f.height - ry);
+        let (w, h) = (rw / s, rh / s);
         if w < 40 || h < 40 {
             return None;
         }
+        // Box-filter downscale: s×s pixels to one.
         self.small.resize(w * h, 0);
+        let div = (s * s) as u32;
         for y in 0..h {
             for x in 0..w {
                 let mut acc = 0u32;
                 for dy in 0..s {
-                    for dx in 0..s {
-                        acc += f.y[(y * s + dy) * f.width + x * s + dx] as u32;
+                    let row = (ry + y * s + dy) * f.width + rx + x * s;
+                    for v in &f.y[row..row + s] {
+                        acc += *v as u32;
                     }
                 }
-                self.small[y * w + x] = (acc / (s * s) as u32) as u8;
+                self.small[y * w + x] = (acc / div) as u8;
             }
         }
         let img = ImageData::new(&self.small, w as u32, h as u32);
@@ -79,8 +95,8 @@ impl FaceFinder {
         faces.iter().max_by_key(|fi| fi.bbox().width()).map(|fi| {
             let b = fi.bbox();
             FaceBox {
-                x: (b.x() as f64) * s as f64,
-                y: (b.y() as f64) * s as f64,
+                x: rx as f64 + b.x() as f64 * s as f64,
+                y: ry as f64 + b.y() as f64 * s as f64,
                 w: b.width() as f64 * s as f64,
                 h: b.height() as f64 * s as f64,
                 score: fi.score(),

@@ -8,6 +8,9 @@ pub mod h264;
 pub mod lipfit;
 pub mod lipmap;
 pub mod mp4;
+pub mod overlay;
+pub mod series;
+pub mod track;
 pub mod video;
 
 pub use video::{ClipInfo, Frame, VideoReader};

@@ -60,13 +60,13 @@ fn encode(p: &LipParams) -> [f64; 9] {
 /// Fit θ on `map` from `init` (image pixels). `full` runs the first-frame schedule (1500
 /// iterations, then a restart with steps ÷3); tracking frames start from the previous θ and
 /// need far fewer. Returns θ and J.
-pub fn fit(map: &LipMap, init: &LipParams, full: bool) -> (LipParams, f64) {
+pub fn fit(map: &LipMap, init: &LipParams, full: bool, max_w: f64) -> (LipParams, f64) {
     let g = map.grid;
     let cost = |x: &[f64]| {
         let p = decode(x);
         let sh = &p.shape;
         // Keep the mouth a mouth: not thinner than a line, not taller than it is wide.
-        if sh.h1 > 1.2 * sh.w || sh.h2 > 0.8 * sh.w || sh.w < 2.0 * g.step {
+        if sh.h1 > 1.2 * sh.w || sh.h2 > 0.8 * sh.w || sh.w < 2.0 * g.step || sh.w > max_w {
             return 1e9;
         }
         let poly: Vec<(f64, f64)> = contour(&p, SAMPLES)
@@ -107,30 +107,51 @@ pub struct MouthReading {
 pub fn read_mouth(map: &LipMap, p: &LipParams) -> MouthReading {
     let g = map.grid;
     let sh = &p.shape;
-    // Gap: over the central fifth of the mouth, walk from the upper contour down to the
-    // lower one and add up how much of the way is not lip (soft threshold at m = 0.5).
+    // Gap: over the central fifth of the mouth, walk the mouth's vertical axis from above
+    // the upper lip to below the lower one and measure the stretch that looks like the
+    // inside of a mouth (dark or teeth), bounded by lip on both sides.
     let mut gaps = Vec::new();
-    for c in -2i32..=2 {
-        let t = sh.w * 0.1 * c as f64;
-        let top = sh.upper(t);
-        let bottom = sh.lower(t);
+    for c in -4i32..=4 {
+        let t = sh.w * 0.05 * c as f64;
+        let margin = 0.1 * sh.w;
+        let (top, bottom) = (sh.upper(t), sh.lower(t));
+        let top = (top.0, top.1 + margin);
+        let bottom = (bottom.0, bottom.1 - margin);
         let len = top.1 - bottom.1;
         let n = ((len / g.step).ceil() as usize * 2).clamp(4, 400);
-        let mut open = 0.0;
-        for s in 0..n {
-            let f = (s as f64 + 0.5) / n as f64;
-            let q = (
-                top.0 + f * (bottom.0 - top.0),
-                top.1 + f * (bottom.1 - top.1),
-            );
-            let (gx, gy) = g.to_grid(p.to_image(q));
-            let m = map.at(gx, gy) as f64;
-            open += ((0.6 - m) / 0.3).clamp(0.0, 1.0);
-        }
-        gaps.push(open / n as f64 * len);
+        // 0 skin/other, 1 lip, 2 inside of the mouth.
+        let class: Vec<u8> = (0..n)
+            .map(|s| {
+                let f = (s as f64 + 0.5) / n as f64;
+                let q = (
+                    top.0 + f * (bottom.0 - top.0),
+                    top.1 + f * (bottom.1 - top.1),
+                );
+                let (gx, gy) = g.to_grid(p.to_image(q));
+                if map.open_at(gx, gy) {
+                    2
+                } else if map.at(gx, gy) > 0.5 {
+                    1
+                } else {
+                    0
+                }
+            })
+            .collect();
+        // "Inside" counts only between lip cells: a shadow under the lower lip or a nostril
+        // is not an open mouth.
+        let first = class.iter().position(|&c| c == 1);
+        let last = class.iter().rposition(|&c| c == 1);
+        let open_cells = match (first, last) {
+            (Some(a), Some(b)) if b > a => class[a..b].iter().filter(|&&c| c == 2).count(),
+            _ => 0,
+        };
+        let open = open_cells as f64 / n as f64 * len;
+        gaps.push(open);
     }
+    // The second largest of nine: one column through a tooth gap or a highlight neither
+    // makes nor breaks the opening.
     gaps.sort_by(f64::total_cmp);
-    let gap = gaps[gaps.len() / 2];
+    let gap = gaps[gaps.len() - 2];
     // Contrast: mean membership inside the (filled) contour against a ring around it.
     let grow = |scale: f64| {
         let mut q = *p;
@@ -249,7 +270,7 @@ mod tests {
                 s: 0.0,
             },
         };
-        let (got, _) = fit(&map, &init, true);
+        let (got, _) = fit(&map, &init, true, 60.0);
         let rel = |a: f64, b: f64| (a - b).abs() / b;
         assert!(rel(got.shape.w, 40.0) < 0.06, "{got:?}");
         assert!(rel(got.shape.h1, 18.0) < 0.08, "{got:?}");

@@ -62,6 +62,8 @@ pub struct LipMap {
     pub m: Vec<f32>,
     /// Membership with the mouth opening filled (what the outer contour should enclose).
     pub filled: Vec<f32>,
+    /// Cells that look like the inside of an open mouth (dark, or teeth).
+    pub open: Vec<bool>,
     /// Row prefix sums of the filled map's log-odds, `w + 1` per row.
     prefix: Vec<f64>,
     /// The centres found.
@@ -72,10 +74,25 @@ pub struct LipMap {
 
 /// Build the map on `grid` (spec §8.4), starting from `warm` centres when given.
 pub fn lip_map(frame: &Frame, grid: Grid, lab: &Lab, warm: Option<Centres>) -> LipMap {
+    lip_map_with_prior(frame, grid, lab, warm, None)
+}
+
+/// As [`lip_map`], with the lip membership weighted by where the mouth is expected: an
+/// elliptical Gaussian (centre and radii in pixels). Lip-coloured clothing or cheeks at the
+/// region's edge then do not pull the contour.
+pub fn lip_map_with_prior(
+    frame: &Frame,
+    grid: Grid,
+    lab: &Lab,
+    warm: Option<Centres>,
+    prior: Option<((f64, f64), (f64, f64))>,
+) -> LipMap {
     let conv = frame.colour.converter();
     let n = grid.w * grid.h;
     let mut feat = Vec::with_capacity(n);
     let mut hue = Vec::with_capacity(n);
+    let mut light = Vec::with_capacity(n);
+    let mut chroma = Vec::with_capacity(n);
     for j in 0..grid.h {
         for i in 0..grid.w {
             let (x, y) = grid.to_image((i as f64, j as f64));
@@ -84,10 +101,30 @@ pub fn lip_map(frame: &Frame, grid: Grid, lab: &Lab, warm: Option<Centres>) -> L
             let rgb = frame.rgb(&conv, xi, yi);
             let l = lab.lab(rgb);
             feat.push([l[1], l[2]]);
+            light.push(l[0]);
+            chroma.push((l[1] * l[1] + l[2] * l[2]).sqrt());
             hue.push(rgb[0] as f32 / (rgb[0] as f32 + rgb[1] as f32 + 1.0));
         }
     }
-    let mut centres = warm.unwrap_or_else(|| seed(&feat, &hue));
+    // The inside of an open mouth (dark, or teeth: bright and grey) is neither lip nor skin;
+    // clustered with them it becomes the contrast FCM finds and lip and skin fall together.
+    // Those cells are set aside as "not lip" and the fill below puts them inside the mouth.
+    let med = |v: &[f32]| {
+        let mut s = v.to_vec();
+        s.sort_by(f32::total_cmp);
+        s[s.len() / 2]
+    };
+    let (ml, mc) = (med(&light), med(&chroma));
+    // Green or blue cells (a* < 0: a backdrop, foliage, clothing) are neither lip nor skin
+    // either; they are set aside the same way.
+    let inside: Vec<bool> = (0..n)
+        .map(|k| {
+            light[k] < 0.55 * ml
+                || (light[k] > ml + 8.0 && chroma[k] < 0.55 * mc)
+                || feat[k][0] < 0.0
+        })
+        .collect();
+    let mut centres = warm.unwrap_or_else(|| seed(&feat, &hue, &inside));
     let mut u = vec![0.5f32; n];
     let mut h = vec![0f32; n];
     let mut iterations = 0;
@@ -98,7 +135,11 @@ pub fn lip_map(frame: &Frame, grid: Grid, lab: &Lab, warm: Option<Centres>) -> L
         let d2 = |f: [f32; 2], c: [f32; 2]| (f[0] - c[0]).powi(2) + (f[1] - c[1]).powi(2) + 1e-6;
         let fresh: Vec<f32> = feat
             .iter()
-            .map(|&f| {
+            .zip(&inside)
+            .map(|(&f, &out)| {
+                if out {
+                    return 0.0;
+                }
                 let (dl, ds) = (d2(f, centres.lip), d2(f, centres.skin));
                 ds / (dl + ds)
             })
@@ -110,14 +151,23 @@ pub fn lip_map(frame: &Frame, grid: Grid, lab: &Lab, warm: Option<Centres>) -> L
             let (hl, hs) = (h[k], cnt - h[k]);
             let a = fresh[k] * hl;
             let b = (1.0 - fresh[k]) * hs;
-            let v = if a + b > 0.0 { a / (a + b) } else { fresh[k] };
+            let v = if inside[k] {
+                0.0
+            } else if a + b > 0.0 {
+                a / (a + b)
+            } else {
+                fresh[k]
+            };
             delta = delta.max((v - u[k]).abs());
             u[k] = v;
         }
         // Centres.
         let (mut sl, mut ss) = ([0f32; 2], [0f32; 2]);
         let (mut wl, mut ws) = (0f32, 0f32);
-        for (f, &v) in feat.iter().zip(&u) {
+        for ((f, &v), &out) in feat.iter().zip(&u).zip(&inside) {
+            if out {
+                continue;
+            }
             let (a, b) = (v * v, (1.0 - v) * (1.0 - v));
             sl[0] += a * f[0];
             sl[1] += a * f[1];
@@ -137,13 +187,40 @@ pub fn lip_map(frame: &Frame, grid: Grid, lab: &Lab, warm: Option<Centres>) -> L
     // The lip cluster is the one with the larger a*.
     if centres.skin[0] > centres.lip[0] {
         std::mem::swap(&mut centres.lip, &mut centres.skin);
-        for v in &mut u {
-            *v = 1.0 - *v;
+        for (v, &out) in u.iter_mut().zip(&inside) {
+            if !out {
+                *v = 1.0 - *v;
+            }
         }
     }
+    if let Some(((cx, cy), (rx, ry))) = prior {
+        for j in 0..grid.h {
+            for i in 0..grid.w {
+                let (x, y) = grid.to_image((i as f64, j as f64));
+                let d = ((x - cx) / rx).powi(2) + ((y - cy) / ry).powi(2);
+                u[j * grid.w + i] *= (-0.5 * d).exp() as f32;
+            }
+        }
+    }
+    // For the gap, "inside" is judged against the lips themselves: darker than most lip
+    // cells (the shadow of the mouth, the dark tongue) or teeth. Dark-lipped people would
+    // otherwise have no opening at all.
+    let lip_l: Vec<f32> = (0..n).filter(|&k| u[k] > 0.5).map(|k| light[k]).collect();
+    let open = if lip_l.is_empty() {
+        inside
+    } else {
+        let ll = med(&lip_l);
+        (0..n)
+            .map(|k| {
+                feat[k][0] >= 0.0
+                    && (light[k] < 0.8 * ll || (light[k] > ml + 8.0 && chroma[k] < 0.55 * mc))
+            })
+            .collect()
+    };
     let m: Vec<f32> = u.iter().map(|v| v.clamp(M_MIN, 1.0 - M_MIN)).collect();
     let mut map = LipMap::from_membership(grid, m, centres);
     map.iterations = iterations;
+    map.open = open;
     map
 }
 
@@ -160,10 +237,12 @@ impl LipMap {
                 row[i + 1] = row[i] + (p / (1.0 - p)).ln();
             }
         }
+        let open = vec![false; grid.w * grid.h];
         LipMap {
             grid,
             m,
             filled,
+            open,
             prefix,
             centres,
             iterations: 0,
@@ -173,8 +252,8 @@ impl LipMap {
 
 /// First-frame seeds (spec §8.4): the top 20 % by pseudo-hue R/(R+G) for lip, the bottom 50 %
 /// for skin.
-fn seed(feat: &[[f32; 2]], hue: &[f32]) -> Centres {
-    let mut idx: Vec<usize> = (0..feat.len()).collect();
+fn seed(feat: &[[f32; 2]], hue: &[f32], inside: &[bool]) -> Centres {
+    let mut idx: Vec<usize> = (0..feat.len()).filter(|&k| !inside[k]).collect();
     idx.sort_by(|&a, &b| hue[b].total_cmp(&hue[a]));
     let mean = |ks: &[usize]| {
         let mut s = [0f32; 2];
@@ -270,6 +349,15 @@ impl LipMap {
             }
         }
         j
+    }
+
+    /// Whether the cell at grid coordinates looks like the inside of the mouth.
+    pub fn open_at(&self, x: f64, y: f64) -> bool {
+        let g = &self.grid;
+        if x < 0.0 || y < 0.0 || x >= g.w as f64 || y >= g.h as f64 {
+            return false;
+        }
+        self.open[(y as usize) * g.w + x as usize]
     }
 
     /// Membership at grid coordinates (nearest cell; 0.02 outside).
