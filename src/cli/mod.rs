@@ -1,6 +1,7 @@
 //! Command-line interface: the commands and their arguments here, each command a thin call
 //! into a crate in its own file (`face`: the cast; `movies`: greetings; `bench`; `service`).
 
+mod analyze;
 mod bench;
 mod face;
 mod movies;
@@ -159,6 +160,28 @@ enum Cmd {
         #[arg(long)]
         threads: Option<usize>,
     },
+    /// Analyse a performer's video (H.264 MP4): its voice, lip track and overlay become a
+    /// message directory (message.json, voice.wav, overlay.mp4, tracks.png, tracks.csv).
+    Analyze {
+        /// The clip (MP4, H.264, at most 60 s and 1920x1080).
+        #[arg(long)]
+        video: PathBuf,
+        /// Output message directory (replaced whole if it exists).
+        #[arg(long)]
+        out: PathBuf,
+        /// What is said.
+        #[arg(long, requires = "lang")]
+        text: Option<String>,
+        /// Language of --text.
+        #[arg(long)]
+        lang: Option<String>,
+        /// Category slug.
+        #[arg(long, default_value = "")]
+        category: String,
+        /// Skip overlay.mp4 (the slowest part).
+        #[arg(long)]
+        no_overlay: bool,
+    },
     /// Benchmarks.
     Bench {
         #[command(subcommand)]
@@ -243,6 +266,14 @@ fn run(cmd: Cmd) -> anyhow::Result<()> {
             config,
         } => service::serve(addr, data_dir, config),
         Cmd::Health { url } => service::health(&url),
+        Cmd::Analyze {
+            video,
+            out,
+            text,
+            lang,
+            category,
+            no_overlay,
+        } => analyze::analyze(&video, &out, text, lang, category, !no_overlay),
         Cmd::Tts {
             lang,
             text,

@@ -7,6 +7,7 @@
 //! Errors are `anyhow` here for now: every failure is reported to a person (a job's error
 //! column, the command line), none is matched on. Typed errors are a later step.
 
+pub mod analysis;
 pub mod atomic;
 pub mod cast;
 pub mod font;

@@ -1,0 +1,363 @@
+//! A performer's clip → a message directory (paper §8): `message.json` with the lip track,
+//! `voice.wav` from the clip's sound, `overlay.mp4` (what the analysis saw, on the frames),
+//! `tracks.png` and `tracks.csv`. Everything is written into a staging directory beside the
+//! destination and renamed into place at the end, so a failure leaves nothing half-made.
+
+use crate::font::draw_text;
+use anyhow::Context;
+use movie::{Mp4Writer, VideoProfile, Voice};
+use raster::Frame as Picture;
+use std::fs::File;
+use std::io::{BufReader, BufWriter};
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+use tracks::{Life, Message, FORMAT_TAG, FORMAT_VERSION};
+use vision::overlay::{draw, Canvas};
+use vision::series::LipSeries;
+use vision::track::{LipTracker, Observation};
+use vision::VideoReader;
+
+/// What to make.
+#[derive(Debug, Clone, Default)]
+pub struct AnalyzeOptions {
+    /// What is said, when known.
+    pub text: Option<String>,
+    /// Its language.
+    pub lang: Option<String>,
+    /// Message id (default: the output directory's name).
+    pub id: Option<String>,
+    /// Category slug.
+    pub category: String,
+    /// Draw and encode `overlay.mp4` (the slowest part; off for benchmarks).
+    pub overlay: bool,
+}
+
+/// Where the time went.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct StageTimes {
+    /// Demux + H.264 decode.
+    pub decode: Duration,
+    /// Face finding + lip map + fit.
+    pub track: Duration,
+    /// AAC decode.
+    pub voice: Duration,
+    /// Drawing and encoding the overlay.
+    pub overlay: Duration,
+    /// Series, files.
+    pub write: Duration,
+}
+
+/// The outcome, for the command line and the job queue.
+#[derive(Debug, Clone)]
+pub struct AnalyzeReport {
+    /// The clip.
+    pub info: vision::ClipInfo,
+    /// The tracks.
+    pub series: LipSeries,
+    /// Frames whose reading was bridged from neighbours.
+    pub bridged: usize,
+    /// Stage times.
+    pub times: StageTimes,
+    /// The message written.
+    pub message: Message,
+}
+
+/// The analysis without files: decode, track, summarise. `progress(done, total)` is called
+/// per frame. `each` sees every frame with its observation (the overlay hooks in here).
+pub fn track_clip(
+    video: &Path,
+    progress: &mut dyn FnMut(usize, usize),
+    each: &mut dyn FnMut(&vision::Frame, &Observation, &LipTracker) -> anyhow::Result<()>,
+) -> anyhow::Result<(vision::ClipInfo, Vec<Observation>, StageTimes)> {
+    let f = File::open(video).with_context(|| format!("cannot open {}", video.display()))?;
+    let (mut reader, _) = VideoReader::open(BufReader::new(f))?;
+    let info = reader.info().clone();
+    let mut tracker = LipTracker::new()?;
+    let mut obs = Vec::with_capacity(info.frames);
+    let mut times = StageTimes::default();
+    loop {
+        let t = Instant::now();
+        let Some(frame) = reader.next() else { break };
+        let frame = frame?;
+        times.decode += t.elapsed();
+        let t = Instant::now();
+        let o = tracker.push(&frame);
+        times.track += t.elapsed();
+        each(&frame, &o, &tracker)?;
+        obs.push(o);
+        progress(obs.len(), info.frames);
+    }
+    Ok((info, obs, times))
+}
+
+/// Analyse `video` into the message directory `out`.
+pub fn analyze(
+    video: &Path,
+    out: &Path,
+    opts: &AnalyzeOptions,
+    progress: &mut dyn FnMut(usize, usize),
+) -> anyhow::Result<AnalyzeReport> {
+    let stage = staging_dir(out)?;
+    let result = (|| {
+        let t = Instant::now();
+        let mut f = BufReader::new(File::open(video)?);
+        let movie = vision::mp4::Movie::read(&mut f)?;
+        let voice = vision::audio::read_voice(&mut f, &movie)?;
+        let voice_time = t.elapsed();
+        let clip_fps = movie
+            .video()
+            .map(|t| t.shown_times().len() as f64 / t.duration().max(1e-9))
+            .unwrap_or(25.0);
+        let voice = voice.unwrap_or_else(|| Voice {
+            samples: Vec::new(),
+            rate: 44_100,
+        });
+        let mut writer: Option<Mp4Writer<BufWriter<File>>> = None;
+        let mut face = None;
+        let mut overlay_time = Duration::ZERO;
+        let (info, obs, mut times) = track_clip(video, progress, &mut |frame, o, tr| {
+            if !opts.overlay {
+                return Ok(());
+            }
+            let t = Instant::now();
+            let (w, h) = (frame.width & !1, frame.height & !1);
+            if writer.is_none() {
+                let profile = VideoProfile {
+                    width: w,
+                    height: h,
+                    fps: clip_fps.round().max(1.0) as u32,
+                    video_bps: 1_500_000,
+                    audio_bps: 96_000,
+                };
+                let file = BufWriter::new(File::create(stage.join("overlay.mp4"))?);
+                writer = Some(Mp4Writer::new(file, profile, &voice, &stage)?);
+            }
+            if let Some(b) = o.face {
+                face = Some((b.x, b.y, b.w, b.h));
+            }
+            let full = frame.rgba();
+            let mut rgba = Vec::with_capacity(w * h * 4);
+            for row in 0..h {
+                rgba.extend_from_slice(&full[row * frame.width * 4..(row * frame.width + w) * 4]);
+            }
+            let mut c = Canvas {
+                px: &mut rgba,
+                w,
+                h,
+            };
+            draw(&mut c, o, face, tr.map.as_ref());
+            if let Some(wr) = writer.as_mut() {
+                wr.push(&rgba)?;
+            }
+            overlay_time += t.elapsed();
+            Ok(())
+        })?;
+        times.voice = voice_time;
+        let t = Instant::now();
+        if let Some(wr) = writer.take() {
+            wr.finish()?;
+        }
+        times.overlay = overlay_time + t.elapsed();
+        let t = Instant::now();
+        let series = LipSeries::from_observations(&obs, info.fps);
+        let lips = series
+            .lip_track()
+            .context("no mouth was found in any frame: is there a face, lit from the front?")?;
+        let id = opts.id.clone().unwrap_or_else(|| {
+            out.file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_else(|| "analysed".into())
+        });
+        let duration = if voice.samples.is_empty() {
+            info.duration
+        } else {
+            voice.duration().min(info.duration.max(voice.duration()))
+        };
+        let message = Message {
+            format: FORMAT_TAG.into(),
+            version: FORMAT_VERSION,
+            id: id.clone(),
+            category: opts.category.clone(),
+            text: opts.text.clone().unwrap_or_default(),
+            lang: opts.lang.clone().unwrap_or_else(|| "und".into()),
+            speak: None,
+            voice: "voice.wav".into(),
+            duration: duration.min(tracks::MAX_DURATION),
+            phonemes: None,
+            lips: Some(lips),
+            expression: None,
+            life: Life {
+                seed: id
+                    .bytes()
+                    .fold(1u64, |h, b| h.wrapping_mul(31).wrapping_add(b as u64)),
+                ..Life::default()
+            },
+        };
+        message.check_size()?;
+        let pcm: Vec<i16> = voice
+            .samples
+            .iter()
+            .map(|s| (s.clamp(-1.0, 1.0) * 32767.0) as i16)
+            .collect();
+        std::fs::write(
+            stage.join("voice.wav"),
+            movie::audio::wav_bytes(&pcm, voice.rate)?,
+        )?;
+        std::fs::write(
+            stage.join("message.json"),
+            serde_json::to_string_pretty(&message)?,
+        )?;
+        std::fs::write(stage.join("tracks.csv"), series.csv())?;
+        let plot = plot_tracks(&series, &voice);
+        crate::png_io::write(&plot, &stage.join("tracks.png"))?;
+        times.write = t.elapsed();
+        let bridged = series.rows.iter().filter(|r| r.bridged).count();
+        Ok(AnalyzeReport {
+            info,
+            series,
+            bridged,
+            times,
+            message,
+        })
+    })();
+    match result {
+        Ok(r) => {
+            publish(&stage, out)?;
+            Ok(r)
+        }
+        Err(e) => {
+            let _ = std::fs::remove_dir_all(&stage);
+            Err(e)
+        }
+    }
+}
+
+/// A fresh staging directory beside `out`.
+fn staging_dir(out: &Path) -> anyhow::Result<PathBuf> {
+    let parent = out
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    std::fs::create_dir_all(parent)?;
+    let name = out
+        .file_name()
+        .context("the output directory has no name")?
+        .to_string_lossy()
+        .into_owned();
+    let stage = parent.join(format!(".{name}.tmp{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&stage);
+    std::fs::create_dir(&stage).with_context(|| format!("cannot create {}", stage.display()))?;
+    Ok(stage)
+}
+
+/// Put the staging directory in place of `out` (an earlier analysis there is replaced).
+fn publish(stage: &Path, out: &Path) -> anyhow::Result<()> {
+    if out.exists() {
+        let old = stage.with_extension("old");
+        std::fs::rename(out, &old)?;
+        std::fs::rename(stage, out)?;
+        let _ = std::fs::remove_dir_all(&old);
+    } else {
+        std::fs::rename(stage, out)?;
+    }
+    Ok(())
+}
+
+/// `tracks.png`: mouth opening and width over time above the voice's loudness, with frames
+/// the analysis was unsure of shaded.
+pub fn plot_tracks(s: &LipSeries, voice: &Voice) -> Picture {
+    let (w, h) = (960usize, 360usize);
+    let mut p = Picture {
+        width: w,
+        height: h,
+        rgba: [250u8, 250, 247, 255].repeat(w * h),
+    };
+    let (left, right, top) = (56usize, 16usize, 34usize);
+    let plot_w = w - left - right;
+    let (lip_h, env_top, env_h) = (200usize, top + 220, 80usize);
+    let n = s.rows.len().max(2);
+    let x_of = |i: usize| left as f64 + i as f64 / (n - 1) as f64 * plot_w as f64;
+    let set = |p: &mut Picture, x: i64, y: i64, c: [u8; 3]| {
+        if x >= 0 && y >= 0 && (x as usize) < w && (y as usize) < h {
+            let o = (y as usize * w + x as usize) * 4;
+            p.rgba[o..o + 3].copy_from_slice(&c);
+        }
+    };
+    // Doubtful frames.
+    for (i, r) in s.rows.iter().enumerate() {
+        if r.bridged {
+            let x0 = x_of(i) as i64;
+            for x in x0..x0 + (plot_w / n).max(1) as i64 + 1 {
+                for y in top..top + lip_h {
+                    set(&mut p, x, y as i64, [236, 226, 226]);
+                }
+            }
+        }
+    }
+    // Axes.
+    for x in left..w - right {
+        set(&mut p, x as i64, (top + lip_h) as i64, [160, 160, 160]);
+        set(&mut p, x as i64, (env_top + env_h) as i64, [160, 160, 160]);
+    }
+    let max_v = s
+        .rows
+        .iter()
+        .map(|r| r.width.max(r.opening))
+        .fold(0.05f64, f64::max)
+        * 1.1;
+    let y_of = |v: f64| (top + lip_h) as f64 - v / max_v * lip_h as f64;
+    let line = |p: &mut Picture, vals: &[f64], y: &dyn Fn(f64) -> f64, c: [u8; 3]| {
+        for i in 1..vals.len() {
+            let (x0, y0, x1, y1) = (x_of(i - 1), y(vals[i - 1]), x_of(i), y(vals[i]));
+            let steps = ((x1 - x0).abs().max((y1 - y0).abs()).ceil() as usize).max(1);
+            for k in 0..=steps {
+                let t = k as f64 / steps as f64;
+                let (x, yy) = (x0 + t * (x1 - x0), y0 + t * (y1 - y0));
+                for d in 0..2 {
+                    set(p, x.round() as i64, yy.round() as i64 + d, c);
+                }
+            }
+        }
+    };
+    let opening: Vec<f64> = s.rows.iter().map(|r| r.opening).collect();
+    let width: Vec<f64> = s.rows.iter().map(|r| r.width).collect();
+    line(&mut p, &width, &y_of, [40, 110, 200]);
+    line(&mut p, &opening, &y_of, [210, 60, 50]);
+    // Voice loudness per frame (RMS), as bars.
+    let env = voice.envelope(s.fps, s.rows.len());
+    let peak = env.iter().copied().fold(1e-6f64, f64::max);
+    for (i, e) in env.iter().enumerate() {
+        let bar = (e / peak * env_h as f64) as usize;
+        let (x0, x1) = (x_of(i) as i64, x_of(i + 1) as i64);
+        for x in x0..x1.max(x0 + 1) {
+            for y in 0..bar {
+                set(&mut p, x, (env_top + env_h - y) as i64, [150, 150, 150]);
+            }
+        }
+    }
+    draw_text(&mut p, left, 8, "mouth opening", 2, [210, 60, 50]);
+    draw_text(&mut p, left + 190, 8, "mouth width", 2, [40, 110, 200]);
+    draw_text(&mut p, left + 360, 8, "(per face width)", 2, [90, 90, 90]);
+    draw_text(
+        &mut p,
+        left,
+        env_top - 16,
+        "voice loudness",
+        2,
+        [90, 90, 90],
+    );
+    let secs = s.rows.last().map_or(0.0, |r| r.t);
+    let label = format!("{secs:.1} s");
+    draw_text(
+        &mut p,
+        w - right - 6 * 2 * label.len(),
+        h - 18,
+        &label,
+        2,
+        [90, 90, 90],
+    );
+    draw_text(&mut p, left, h - 18, "0 s", 2, [90, 90, 90]);
+    draw_text(&mut p, 4, top, &format!("{max_v:.2}"), 1, [90, 90, 90]);
+    draw_text(&mut p, 4, top + lip_h - 8, "0", 1, [90, 90, 90]);
+    p
+}
