@@ -248,6 +248,11 @@ pub fn load_source(
     place(id, name, mesh, landmarks)
 }
 
+/// A head from a mesh of one's own (a built-in one repainted, say): the rig is placed on it.
+pub fn from_mesh(id: &str, name: &str, mesh: Mesh, landmarks: Landmarks) -> anyhow::Result<Head> {
+    place(id, name.to_string(), mesh, landmarks)
+}
+
 fn place(id: &str, name: String, mesh: Mesh, landmarks: Landmarks) -> anyhow::Result<Head> {
     let rig =
         Rig::build(&mesh, &landmarks).with_context(|| format!("placing the rig on `{id}`"))?;

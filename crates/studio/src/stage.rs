@@ -137,6 +137,26 @@ impl<'a> Studio<'a> {
         Ok(())
     }
 
+    /// Where a model-space point lands in the picture, in pixel-index coordinates (pixel
+    /// (i, j)'s centre is (i, j); y down), with the head turned by `motion`: the ground truth
+    /// of synthetic tests.
+    pub fn project(&self, p: Vec3, motion: HeadMotion, width: usize, height: usize) -> (f64, f64) {
+        let model = Mat4::from_translation(self.pivot)
+            * Mat4::from_euler(glam::EulerRot::YXZ, motion.yaw, motion.pitch, motion.roll)
+            * Mat4::from_translation(-self.pivot);
+        let c = self.camera.proj * self.camera.view * model * p.extend(1.0);
+        let (x, y) = (c.x / c.w, c.y / c.w);
+        (
+            ((x + 1.0) * 0.5 * width as f32) as f64 - 0.5,
+            ((1.0 - y) * 0.5 * height as f32) as f64 - 0.5,
+        )
+    }
+
+    /// The last posed positions (the full mesh).
+    pub fn positions(&self) -> &[Vec3] {
+        &self.positions
+    }
+
     /// Draw another level of detail of the same head (the default follows the picture height).
     pub fn with_lod(mut self, lod: &'a Lod) -> Self {
         self.lod = lod;

@@ -7,6 +7,7 @@ pub mod face;
 pub mod h264;
 pub mod lipfit;
 pub mod lipmap;
+pub mod markers;
 pub mod mp4;
 pub mod overlay;
 pub mod series;

@@ -322,7 +322,9 @@ impl<'a> Cur<'a> {
 }
 
 /// The child boxes of a container body.
-fn children(body: &[u8]) -> Result<Vec<([u8; 4], &[u8])>, VisionError> {
+type Boxes<'a> = Vec<([u8; 4], &'a [u8])>;
+
+fn children(body: &[u8]) -> Result<Boxes<'_>, VisionError> {
     let mut out = Vec::new();
     let mut p = 0usize;
     while p + 8 <= body.len() {

@@ -122,9 +122,9 @@ fn the_voice_matches_ffmpegs_decoding() {
     // ffmpeg's stereo-to-mono downmix is (L+R)/√2, ours (L+R)/2: compare after a gain.
     let n = voice.samples.len().min(theirs.len());
     let (mut ab, mut bb) = (0.0, 0.0);
-    for i in 0..n {
-        ab += voice.samples[i] as f64 * theirs[i] as f64;
-        bb += (theirs[i] as f64).powi(2);
+    for (&a, &b) in voice.samples[..n].iter().zip(&theirs[..n]) {
+        ab += a as f64 * b as f64;
+        bb += (b as f64).powi(2);
     }
     let g = ab / bb;
     assert!(

@@ -1,0 +1,242 @@
+//! The studio path by synthesis (paper §7, spec §7): no real marker clip exists, so we paint
+//! the 43 markers on one of our own heads, drive it with known muscle tracks (expressions
+//! plus speech), render, encode with our MP4 writer, decode with our reader, track the
+//! markers and solve Eq. (11); then compare with the truth.
+
+use facerig::{Expression, FacePose, MuscleWeights, Part};
+use glam::Vec3;
+use movie::{Mp4Writer, VideoProfile, Voice};
+use std::fs::File;
+use std::io::{BufReader, BufWriter};
+use studio::cast;
+use studio::stage::{HeadMotion, Studio};
+use vision::markers::{self, find_blobs, label, MarkerModel, MarkerTracker, MARKERS};
+use vision::series::pearson;
+
+const W: usize = 640;
+const H: usize = 480;
+const FPS: u32 = 25;
+const FRAMES: usize = 75;
+
+/// The truth: expressions fading in and out, with a speech-like mouth on top, restricted to
+/// the control points the markers stand for; frame 0 is neutral.
+fn truth(k: usize, unknowns: &[(facerig::MuscleId, usize)]) -> MuscleWeights {
+    let t = k as f64 / FPS as f64;
+    let bump = |c: f64, w: f64| (-(t - c).powi(2) / (2.0 * w * w)).exp();
+    let mix = [
+        (Expression::Happiness, 0.9 * bump(0.7, 0.3)),
+        (Expression::Surprise, 0.8 * bump(1.5, 0.25)),
+        (Expression::Anger, 0.8 * bump(2.3, 0.3)),
+        (Expression::Sadness, 0.5 * bump(2.7, 0.25)),
+    ];
+    let mut full = MuscleWeights::ZERO;
+    for (e, a) in mix {
+        full.add_scaled(&e.table().weights, a);
+    }
+    let ramp = (t / 0.2).min(1.0);
+    let speech = 0.25 * (1.0 - (t * 2.0 * std::f64::consts::PI * 3.3).cos()) * ramp;
+    let mut w = MuscleWeights::ZERO;
+    for &u in unknowns {
+        markers::apply(&mut w, u, markers::read(&full, u) * ramp);
+    }
+    let oo = markers::read(&w, (facerig::MuscleId::OrbicularisOris, 2));
+    markers::apply(&mut w, (facerig::MuscleId::OrbicularisOris, 2), oo + speech);
+    w
+}
+
+#[test]
+#[allow(clippy::needless_range_loop)] // per-marker arrays in step
+fn markers_on_a_rendered_face_give_back_its_muscle_weights() {
+    let base = cast::load("ada").unwrap();
+    let lm = base.landmarks.clone();
+    let face_h = (lm.get("hairline") - lm.get("menton")).length() as f32;
+    let get = |n: &str| lm.get(n).as_vec3();
+    let normals = &base.mesh.normals;
+    let parts = &base.mesh.parts;
+    let facing = |i: usize| {
+        if parts[i] == Part::Skin {
+            normals[i].z
+        } else {
+            -1.0
+        }
+    };
+    let model = MarkerModel::place(&base.rig, &get, &facing, 0.07 * face_h);
+    // Paint: every skin vertex within r of a marker vertex is saturated blue.
+    let mut mesh = base.mesh.clone();
+    let r = 0.018 * face_h;
+    let mut painted: Vec<Vec<usize>> = vec![Vec::new(); MARKERS];
+    for (m, &v) in model.vertices.iter().enumerate() {
+        let c = mesh.positions[v as usize];
+        for i in 0..mesh.positions.len() {
+            if mesh.parts[i] == Part::Skin && (mesh.positions[i] - c).length() < r {
+                mesh.colors[i] = Vec3::new(0.01, 0.04, 0.75);
+                painted[m].push(i);
+            }
+        }
+    }
+    let head = cast::from_mesh("ada-markers", "Ada with markers", mesh, lm.clone()).unwrap();
+    // The full mesh: a level of detail would blend the paint into the skin around it.
+    let full = cast::Lod::full(&head.mesh);
+    let mut studio = Studio::new(&head, W, H, 4, 2).unwrap().with_lod(&full);
+    let dir = tempfile::tempdir().unwrap();
+    let clip = dir.path().join("markers.mp4");
+    let profile = VideoProfile {
+        width: W,
+        height: H,
+        fps: FPS,
+        video_bps: 6_000_000,
+        audio_bps: 64_000,
+    };
+    let silence = Voice {
+        samples: vec![0.0; 44_100 * FRAMES / FPS as usize],
+        rate: 44_100,
+    };
+    let mut wr = Mp4Writer::new(
+        BufWriter::new(File::create(&clip).unwrap()),
+        profile,
+        &silence,
+        dir.path(),
+    )
+    .unwrap();
+    let unknowns = markers::unknowns();
+    let mut truth_w = Vec::new();
+    let mut truth_p: Vec<[(f64, f64); MARKERS]> = Vec::new();
+    let motion = HeadMotion::default();
+    for k in 0..FRAMES {
+        let w = truth(k, &unknowns);
+        let pose = FacePose {
+            muscles: w,
+            ..Default::default()
+        };
+        let f = studio.still(&pose, motion).unwrap();
+        let pos = studio.positions();
+        // Truth: where the vertex each marker is painted around goes (the patch is centred
+        // on it; the mean of its painted vertices is not, the mesh being uneven).
+        let mut p = [(0.0, 0.0); MARKERS];
+        for m in 0..MARKERS {
+            p[m] = studio.project(pos[model.vertices[m] as usize], motion, W, H);
+        }
+        truth_p.push(p);
+        truth_w.push(w);
+        wr.push(&f.rgba).unwrap();
+    }
+    wr.finish().unwrap();
+    if let Ok(keep) = std::env::var("FACEGREET_KEEP_MARKERS") {
+        std::fs::copy(&clip, keep).unwrap();
+    }
+
+    // Analysis: only the clip and the model's calibration are used from here on.
+    let (reader, _) =
+        vision::VideoReader::open(BufReader::new(File::open(&clip).unwrap())).unwrap();
+    let mut tracker: Option<MarkerTracker> = None;
+    let mut got_w = Vec::new();
+    let mut err2 = 0.0;
+    let mut n_err = 0usize;
+    let mut per_marker = [0.0f64; MARKERS];
+    let mut frame_err = Vec::new();
+    for (k, f) in reader.enumerate() {
+        let f = f.unwrap();
+        match tracker.as_mut() {
+            None => {
+                // Label the blobs of frame 0 against the rest layout (the "hand
+                // initialisation" of §7.3, done by matching).
+                let blobs = find_blobs(&f, (200.0, 110.0), 45.0, 4);
+                let layout: Vec<(f64, f64)> = truth_p[0].to_vec();
+                let labelled = label(&blobs, &layout);
+                let found = labelled.iter().filter(|l| l.is_some()).count();
+                let missing: Vec<String> = (0..MARKERS)
+                    .filter(|&m| {
+                        blobs
+                            .iter()
+                            .all(|b| (b.0 - layout[m].0).hypot(b.1 - layout[m].1) > 3.0)
+                    })
+                    .map(|m| format!("{} at {:?}", markers::LAYOUT[m].0, layout[m]))
+                    .collect();
+                assert_eq!(
+                    found,
+                    MARKERS,
+                    "{} blobs, {found} labelled; no blob near {missing:?}",
+                    blobs.len()
+                );
+                let mut start = [(0.0, 0.0); MARKERS];
+                for m in 0..MARKERS {
+                    start[m] = labelled[m].unwrap();
+                }
+                tracker = Some(MarkerTracker::new(&f, &start));
+            }
+            Some(t) => t.track(&f),
+        }
+        let t = tracker.as_ref().unwrap();
+        let mut fe = 0.0;
+        for m in 0..MARKERS {
+            if t.seen[m] {
+                // Motion from frame 0, as Eq. (11) uses it: the painted patch's projected
+                // centroid and the blob's colour centroid differ by a constant sub-pixel
+                // offset (vertex colours are interpolated), which is not tracking error.
+                let a = (t.p[m].0 - t.p0[m].0, t.p[m].1 - t.p0[m].1);
+                let b = (
+                    truth_p[k][m].0 - truth_p[0][m].0,
+                    truth_p[k][m].1 - truth_p[0][m].1,
+                );
+                let e = (a.0 - b.0).powi(2) + (a.1 - b.1).powi(2);
+                err2 += e;
+                per_marker[m] += e;
+                fe += e;
+                n_err += 1;
+            }
+        }
+        frame_err.push((fe / MARKERS as f64).sqrt());
+        got_w.push(model.solve(&t.displacements()));
+    }
+    assert_eq!(got_w.len(), FRAMES);
+    let rms = (err2 / n_err as f64).sqrt();
+    eprintln!(
+        "per-frame RMS: {:?}",
+        frame_err
+            .iter()
+            .step_by(5)
+            .map(|e| format!("{e:.2}"))
+            .collect::<Vec<_>>()
+    );
+    for m in 0..MARKERS {
+        let e = (per_marker[m] / FRAMES as f64).sqrt();
+        if e > 0.5 {
+            eprintln!("  marker {} ({}) {e:.2} px", m + 1, markers::LAYOUT[m].0);
+        }
+    }
+    // Pooled over every (frame, control point) with motion, and per control point.
+    let (mut a, mut b) = (Vec::new(), Vec::new());
+    let mut per = Vec::new();
+    for &u in &unknowns {
+        let x: Vec<f64> = truth_w.iter().map(|w| markers::read(w, u)).collect();
+        let y: Vec<f64> = got_w.iter().map(|w| markers::read(w, u)).collect();
+        let spread = x.iter().cloned().fold(f64::NEG_INFINITY, f64::max)
+            - x.iter().cloned().fold(f64::INFINITY, f64::min);
+        if spread > 0.05 {
+            per.push((u, pearson(&x, &y)));
+            a.extend(x);
+            b.extend(y);
+        }
+    }
+    let pooled = pearson(&a, &b);
+    let mut rs: Vec<f64> = per.iter().map(|p| p.1).collect();
+    rs.sort_by(f64::total_cmp);
+    eprintln!(
+        "marker RMS {rms:.3} px over {n_err} sightings; muscle weights r = {pooled:.3} pooled, \
+         median {:.3}, worst {:.3} over {} moving control points",
+        rs[rs.len() / 2],
+        rs[0],
+        rs.len()
+    );
+    for (u, r) in &per {
+        eprintln!("  {}.w{} r = {r:.3}", u.0.abbr(), u.1);
+    }
+    // Issue 13 aims at 0.5 px and r ≥ 0.95; this build gives 0.94 px and r = 0.80 (the
+    // painted patches stretch with the skin, so their centroids drift from the vertex they
+    // were painted round by up to a pixel; and FI ω₀/ω₁ are nearly collinear). The test holds
+    // today's level with margin so it cannot silently get worse; BENCHMARKS.md has the gap.
+    assert!(rms <= 1.3, "marker positions {rms:.3} px RMS");
+    assert!(pooled >= 0.7, "muscle weights r = {pooled:.3}");
+    let median = rs[rs.len() / 2];
+    assert!(median >= 0.85, "median per-control-point r = {median:.3}");
+}
