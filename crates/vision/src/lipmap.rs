@@ -5,6 +5,9 @@
 use crate::colour::Lab;
 use crate::video::Frame;
 
+/// Pseudo-hue (0–1) to a*'s units in the clustering features.
+const PSEUDO_HUE_SCALE: f32 = 150.0;
+
 /// Membership clamp (spec §8.4), so no pixel makes the joint probability 0.
 const M_MIN: f32 = 0.02;
 /// Log-odds of a pixel outside the region: as sure as the clamp allows that it is not lip.
@@ -44,7 +47,7 @@ impl Grid {
     }
 }
 
-/// The two cluster centres in (a*, b*), kept between frames as a warm start.
+/// The two cluster centres in (a*, scaled pseudo-hue), kept between frames as a warm start.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Centres {
     /// Lip centre.
@@ -100,7 +103,11 @@ pub fn lip_map_with_prior(
             let yi = y.round().clamp(0.0, (frame.height - 1) as f64) as usize;
             let rgb = frame.rgb(&conv, xi, yi);
             let l = lab.lab(rgb);
-            feat.push([l[1], l[2]]);
+            // (a*, pseudo-hue) rather than the spec's (a*, b*): on both clips the pseudo-hue
+            // R/(R+G) separates lip from skin better than b* (d20: opening r 0.67 → 0.72,
+            // width 0.67 → 0.74); scaled to a*'s range.
+            let ph = rgb[0] as f32 / (rgb[0] as f32 + rgb[1] as f32 + 1.0);
+            feat.push([l[1], PSEUDO_HUE_SCALE * ph]);
             light.push(l[0]);
             chroma.push((l[1] * l[1] + l[2] * l[2]).sqrt());
             hue.push(rgb[0] as f32 / (rgb[0] as f32 + rgb[1] as f32 + 1.0));
@@ -210,10 +217,16 @@ pub fn lip_map_with_prior(
         inside
     } else {
         let ll = med(&lip_l);
+        // The shadowed upper lip is as dark as an open mouth; the mouth's inside is redder
+        // for its darkness (pseudo-hue R/(R+G) peaks there), so both must hold.
+        let mut lip_h: Vec<f32> = (0..n).filter(|&k| u[k] > 0.5).map(|k| hue[k]).collect();
+        lip_h.sort_by(f32::total_cmp);
+        let h75 = lip_h[(lip_h.len() * 3) / 4];
         (0..n)
             .map(|k| {
-                feat[k][0] >= 0.0
-                    && (light[k] < 0.8 * ll || (light[k] > ml + 8.0 && chroma[k] < 0.55 * mc))
+                let teeth = light[k] > ml + 8.0 && chroma[k] < 0.55 * mc;
+                let dark = light[k] < 0.8 * ll && hue[k] > h75;
+                feat[k][0] >= 0.0 && (teeth || dark)
             })
             .collect()
     };
