@@ -1,6 +1,7 @@
 //! The use cases, one file each: what a visitor can do, independent of HTTP. Handlers parse
 //! the request into these calls and map their answers; limits and idempotency live here.
 
+pub mod analyses;
 pub mod catalogue;
 pub mod greetings;
 pub mod sending;
@@ -46,6 +47,12 @@ pub enum Error {
     /// A limit (429).
     #[error("{0}")]
     TooMany(String),
+    /// Not from here (403).
+    #[error("{0}")]
+    Forbidden(String),
+    /// Too big (413).
+    #[error("{0}")]
+    TooLarge(String),
     /// Our fault (500, logged).
     #[error(transparent)]
     Internal(#[from] anyhow::Error),

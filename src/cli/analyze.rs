@@ -27,6 +27,7 @@ pub(super) fn analyze(
     let report = run(video, out, &opts, &mut |done, total| {
         bar.set_length(total as u64);
         bar.set_position(done as u64);
+        true
     });
     bar.finish_and_clear();
     let r = report?;

@@ -208,7 +208,10 @@ pub fn valid_media_key(k: &str) -> bool {
         && hash
             .bytes()
             .all(|b| b.is_ascii_hexdigit() && !b.is_ascii_uppercase())
-        && matches!(ext, "mp4" | "gif" | "png" | "wav" | "glb" | "bin")
+        && matches!(
+            ext,
+            "mp4" | "gif" | "png" | "wav" | "glb" | "json" | "csv" | "bin"
+        )
 }
 
 /// Where a character's head comes from.

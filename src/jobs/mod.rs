@@ -4,6 +4,7 @@
 //! process took it after a stall) the work is cancelled between frames and nothing of it is
 //! written. On shutdown claiming stops at once and running jobs are cancelled and handed back.
 
+mod analyse;
 mod heads;
 mod render;
 
@@ -130,7 +131,7 @@ impl Jobs {
 
     fn policy(&self) -> ClaimPolicy {
         ClaimPolicy {
-            kinds: vec![JobKind::Render],
+            kinds: vec![JobKind::Render, JobKind::Analyse],
             lease: self.cfg.lease,
             max_attempts: self.cfg.max_attempts,
         }
@@ -157,6 +158,7 @@ impl Jobs {
         let id = job.id;
         let outcome = match job.kind {
             JobKind::Render => render::run(self, &job).await,
+            JobKind::Analyse => analyse::run(self, &job).await,
             other => Outcome::Failed(format!("this server has no worker for `{other}` jobs")),
         };
         match outcome {
@@ -217,6 +219,11 @@ impl Jobs {
                 }
             }
         }
+    }
+
+    /// Where temp files go (same file system as the media store).
+    pub fn tmp_dir(&self) -> &std::path::Path {
+        &self.cfg.tmp
     }
 
     fn is_stopping(&self) -> bool {

@@ -34,6 +34,8 @@ pub fn ext_of(mime: &str) -> &'static str {
         "image/png" => "png",
         "audio/wav" => "wav",
         "model/gltf-binary" => "glb",
+        "application/json" => "json",
+        "text/csv" => "csv",
         _ => "bin",
     }
 }

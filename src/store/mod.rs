@@ -4,6 +4,7 @@
 //! renders), `jobs` (the queue with leases), `deliveries` (the outbox, limits, settings),
 //! `media` (files and their garbage collection).
 
+pub mod analyses;
 pub mod catalogue;
 pub mod deliveries;
 pub mod greetings;

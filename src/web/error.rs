@@ -65,6 +65,8 @@ impl From<app::Error> for AppError {
             app::Error::NotFound(_) => StatusCode::NOT_FOUND,
             app::Error::Conflict(_) => StatusCode::CONFLICT,
             app::Error::TooMany(_) => StatusCode::TOO_MANY_REQUESTS,
+            app::Error::Forbidden(_) => StatusCode::FORBIDDEN,
+            app::Error::TooLarge(_) => StatusCode::PAYLOAD_TOO_LARGE,
             app::Error::Internal(e) => return Self::internal(format!("{e:#}")),
         };
         Self::new(s, e.to_string())

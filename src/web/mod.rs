@@ -3,6 +3,7 @@
 //! (client address, stream caps), `csrf` (form tokens), `error` (one `AppError`, rendered as
 //! HTML or JSON by the layer of the router part that answered).
 
+mod analyses;
 mod api;
 pub mod cache;
 pub mod csrf;
@@ -114,10 +115,18 @@ pub fn router(state: AppState) -> Router {
         .route("/api/v1/greetings/{id}/retry", post(api::retry))
         .route("/api/v1/greetings/{id}/send", post(api::send))
         .route("/api/v1/deliveries/{id}", get(api::delivery))
+        .route("/api/v1/analyses/{id}", get(analyses::get))
         .route("/api/{*rest}", axum::routing::any(not_found))
         .layer(DefaultBodyLimit::max(FORM_LIMIT))
         .layer(MapResponseLayer::new(error::render_json));
-    api.merge(pages)
+    // Uploads stream their body themselves under their own cap (no body extractor, so the
+    // form limit above does not apply).
+    let uploads = Router::new()
+        .route("/api/v1/analyses", post(analyses::create))
+        .layer(MapResponseLayer::new(error::render_json));
+    uploads
+        .merge(api)
+        .merge(pages)
         .layer(tower_http::timeout::RequestBodyTimeoutLayer::new(
             state.body_timeout,
         ))

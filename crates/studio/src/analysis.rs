@@ -63,10 +63,11 @@ pub struct AnalyzeReport {
 }
 
 /// The analysis without files: decode, track, summarise. `progress(done, total)` is called
-/// per frame. `each` sees every frame with its observation (the overlay hooks in here).
+/// per frame and returns whether to go on (false: stop with [`crate::greeting::Cancelled`]).
+/// `each` sees every frame with its observation (the overlay hooks in here).
 pub fn track_clip(
     video: &Path,
-    progress: &mut dyn FnMut(usize, usize),
+    progress: &mut dyn FnMut(usize, usize) -> bool,
     each: &mut dyn FnMut(&vision::Frame, &Observation, &LipTracker) -> anyhow::Result<()>,
 ) -> anyhow::Result<(vision::ClipInfo, Vec<Observation>, StageTimes)> {
     let f = File::open(video).with_context(|| format!("cannot open {}", video.display()))?;
@@ -85,7 +86,9 @@ pub fn track_clip(
         times.track += t.elapsed();
         each(&frame, &o, &tracker)?;
         obs.push(o);
-        progress(obs.len(), info.frames);
+        if !progress(obs.len(), info.frames) {
+            return Err(crate::greeting::Cancelled.into());
+        }
     }
     Ok((info, obs, times))
 }
@@ -95,7 +98,7 @@ pub fn analyze(
     video: &Path,
     out: &Path,
     opts: &AnalyzeOptions,
-    progress: &mut dyn FnMut(usize, usize),
+    progress: &mut dyn FnMut(usize, usize) -> bool,
 ) -> anyhow::Result<AnalyzeReport> {
     let stage = staging_dir(out)?;
     let result = (|| {

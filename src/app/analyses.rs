@@ -1,0 +1,92 @@
+//! Analysing a performer's clip (issue 13): the upload is checked whole before anything is
+//! queued, stored under its hash, and handed to an `analyse` job.
+
+use super::{Ctx, Error, Result};
+use crate::store::analyses::AnalysisRow;
+use std::net::IpAddr;
+use std::path::PathBuf;
+
+/// Largest upload (a 60 s 1080p clip at a generous 25 Mbit/s is 190 MB).
+pub const MAX_VIDEO_BYTES: u64 = 256 << 20;
+
+/// What is said in the clip, when known.
+#[derive(Debug, Clone, Default, serde::Deserialize)]
+pub struct Said {
+    /// The words.
+    #[serde(default)]
+    pub text: String,
+    /// Their language (`en`, `yue`…).
+    #[serde(default)]
+    pub lang: String,
+}
+
+/// Until admin accounts exist, only this machine may start analyses.
+pub fn allowed(ip: IpAddr) -> Result<()> {
+    if ip.is_loopback() {
+        Ok(())
+    } else {
+        Err(Error::Forbidden(
+            "Analyses can be started only from this machine (127.0.0.1) until admin sign-in exists."
+                .into(),
+        ))
+    }
+}
+
+/// Queue the analysis of an uploaded clip already streamed to `tmp` (removed in any case).
+pub async fn create(ctx: &Ctx, ip: IpAddr, tmp: PathBuf, said: Said) -> Result<String> {
+    let cleanup = |p: PathBuf| async move {
+        let _ = tokio::fs::remove_file(p).await;
+    };
+    if let Err(e) = allowed(ip) {
+        cleanup(tmp).await;
+        return Err(e);
+    }
+    if said.text.chars().count() > 500 {
+        cleanup(tmp).await;
+        return Err(Error::Invalid("The text is over 500 characters.".into()));
+    }
+    let lang_ok = said.lang.is_empty()
+        || (said.lang.len() <= 12
+            && said
+                .lang
+                .bytes()
+                .all(|b| b.is_ascii_alphanumeric() || b == b'-'));
+    if !lang_ok {
+        cleanup(tmp).await;
+        return Err(Error::Invalid(format!(
+            "`{}` is not a language code (en, yue, cmn-latn-pinyin…).",
+            said.lang
+        )));
+    }
+    // Parse it now (tables only; no decoding): a bad file is refused with its reason.
+    let check = tmp.clone();
+    let verdict = tokio::task::spawn_blocking(move || -> std::result::Result<(), String> {
+        let f = std::fs::File::open(&check).map_err(|e| e.to_string())?;
+        vision::VideoReader::open(std::io::BufReader::new(f))
+            .map(|_| ())
+            .map_err(|e| e.to_string())
+    })
+    .await
+    .map_err(|e| Error::Internal(anyhow::anyhow!("checking the upload: {e}")))?;
+    if let Err(why) = verdict {
+        cleanup(tmp).await;
+        return Err(Error::Invalid(format!(
+            "This clip cannot be analysed: {why}."
+        )));
+    }
+    let key = ctx.store.put_media_file(tmp, "video/mp4").await?;
+    let id = ctx
+        .store
+        .create_analysis(&key, said.text.trim(), said.lang.trim())
+        .await?;
+    ctx.jobs.kick();
+    Ok(id)
+}
+
+/// One analysis.
+pub async fn by_id(ctx: &Ctx, id: &str) -> Result<AnalysisRow> {
+    ctx.store
+        .analysis(id)
+        .await?
+        .ok_or_else(|| Error::NotFound(format!("There is no analysis {id}.")))
+}

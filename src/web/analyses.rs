@@ -1,0 +1,123 @@
+//! `POST /api/v1/analyses` (the clip as the request body, streamed to a temp file under a
+//! size cap) and `GET /api/v1/analyses/{id}`. Loopback only until admin sign-in exists.
+
+use super::limits::ClientIp;
+use super::AppState;
+use crate::app::analyses::{self, Said, MAX_VIDEO_BYTES};
+use crate::app::Error;
+use crate::web::error::AppError;
+use axum::body::Body;
+use axum::extract::{Path, Query, State};
+use axum::http::StatusCode;
+use axum::Json;
+use futures_util::StreamExt;
+use tokio::io::AsyncWriteExt;
+
+pub(super) async fn create(
+    State(s): State<AppState>,
+    ClientIp(ip): ClientIp,
+    Query(said): Query<Said>,
+    body: Body,
+) -> Result<(StatusCode, Json<serde_json::Value>), AppError> {
+    // Refuse before reading a byte of someone else's upload.
+    analyses::allowed(ip)?;
+    let tmp = s
+        .ctx
+        .jobs
+        .tmp_dir()
+        .join(crate::tempfiles::temp_name("upload.mp4"));
+    if let Some(dir) = tmp.parent() {
+        tokio::fs::create_dir_all(dir)
+            .await
+            .map_err(|e| anyhow::anyhow!("temp dir: {e}"))?;
+    }
+    let written = stream_to(&tmp, body).await;
+    if let Err(e) = written {
+        let _ = tokio::fs::remove_file(&tmp).await;
+        return Err(e);
+    }
+    let id = analyses::create(&s.ctx, ip, tmp, said).await?;
+    let base = &s.ctx.public_url;
+    Ok((
+        StatusCode::ACCEPTED,
+        Json(serde_json::json!({
+            "id": id,
+            "state": "queued",
+            "status_url": format!("{base}/api/v1/analyses/{id}"),
+        })),
+    ))
+}
+
+/// Write the body to `path`, at most [`MAX_VIDEO_BYTES`].
+async fn stream_to(path: &std::path::Path, body: Body) -> Result<(), AppError> {
+    let mut f = tokio::fs::File::create(path)
+        .await
+        .map_err(|e| anyhow::anyhow!("temp file: {e}"))?;
+    let mut n = 0u64;
+    let mut stream = body.into_data_stream();
+    while let Some(chunk) = stream.next().await {
+        let chunk = chunk.map_err(|e| Error::BadRequest(format!("The upload broke off: {e}.")))?;
+        n += chunk.len() as u64;
+        if n > MAX_VIDEO_BYTES {
+            return Err(Error::TooLarge(format!(
+                "The clip is over the limit of {} MB.",
+                MAX_VIDEO_BYTES >> 20
+            ))
+            .into());
+        }
+        f.write_all(&chunk)
+            .await
+            .map_err(|e| anyhow::anyhow!("writing the upload: {e}"))?;
+    }
+    if n == 0 {
+        return Err(Error::BadRequest(
+            "The request has no body: send the MP4 itself (Content-Type: video/mp4).".into(),
+        )
+        .into());
+    }
+    f.sync_all()
+        .await
+        .map_err(|e| anyhow::anyhow!("writing the upload: {e}"))?;
+    Ok(())
+}
+
+pub(super) async fn get(
+    State(s): State<AppState>,
+    Path(id): Path<String>,
+) -> Result<Json<serde_json::Value>, AppError> {
+    let a = analyses::by_id(&s.ctx, &id).await?;
+    let base = &s.ctx.public_url;
+    let result: Option<serde_json::Value> = a
+        .result
+        .as_deref()
+        .and_then(|r| serde_json::from_str(r).ok());
+    let media = result.as_ref().map(|r| {
+        let url = |k: &str| {
+            r.get(k)
+                .and_then(|v| v.as_str())
+                .map(|key| format!("{base}/media/{key}"))
+        };
+        serde_json::json!({
+            "message": url("message"),
+            "voice": url("voice"),
+            "overlay": url("overlay"),
+            "tracks_png": url("tracks_png"),
+            "tracks_csv": url("tracks_csv"),
+        })
+    });
+    Ok(Json(serde_json::json!({
+        "id": a.id,
+        "state": a.state,
+        "progress": a.progress,
+        "attempts": a.attempts,
+        "error": a.error,
+        "text": a.text,
+        "lang": a.lang,
+        "source": format!("{base}/media/{}", a.source_key),
+        "frames": result.as_ref().and_then(|r| r.get("frames")).cloned(),
+        "fps": result.as_ref().and_then(|r| r.get("fps")).cloned(),
+        "bridged": result.as_ref().and_then(|r| r.get("bridged")).cloned(),
+        "duration": result.as_ref().and_then(|r| r.get("duration")).cloned(),
+        "media": media,
+    })))
+}

@@ -1,0 +1,135 @@
+//! The analysis API on a running server: a performer's clip goes in as the request body, a
+//! job analyses it, and the message files come out as media. Only this machine may start one.
+
+mod common;
+
+use common::{json, wait_done};
+use facegreet::config::Config;
+use facegreet::serve::start;
+use std::path::PathBuf;
+
+fn clip(name: &str) -> Option<PathBuf> {
+    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../shared/testdata/video")
+        .join(name);
+    if p.exists() {
+        return Some(p);
+    }
+    assert!(
+        std::env::var_os("FACEGREET_REQUIRE_TESTDATA").is_none(),
+        "../shared/testdata/video/{name} is required"
+    );
+    eprintln!("SKIPPED: ../shared/testdata/video/{name} is not beside the checkout");
+    None
+}
+
+async fn server(dir: &std::path::Path) -> (facegreet::serve::Running, String) {
+    let cfg = Config {
+        addr: "127.0.0.1:0".parse().unwrap(),
+        data_dir: dir.to_path_buf(),
+        workers: 1,
+        // Loopback is a trusted proxy here, so a forwarded address can stand for a visitor
+        // from elsewhere.
+        trusted_proxies: vec!["127.0.0.1/32".parse().unwrap()],
+        ..Config::default()
+    };
+    let r = start(cfg).await.unwrap();
+    let base = format!("http://{}", r.addr);
+    (r, base)
+}
+
+async fn upload(
+    c: &reqwest::Client,
+    url: &str,
+    body: Vec<u8>,
+    from: Option<&str>,
+) -> (u16, serde_json::Value) {
+    let mut r = c.post(url).header("content-type", "video/mp4").body(body);
+    if let Some(ip) = from {
+        r = r.header("x-forwarded-for", ip);
+    }
+    let r = r.send().await.unwrap();
+    (r.status().as_u16(), r.json().await.unwrap())
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_clip_becomes_a_message_and_bad_uploads_are_explained() {
+    let dir = tempfile::tempdir().unwrap();
+    let (srv, base) = server(dir.path()).await;
+    let c = common::client();
+    let url = format!("{base}/api/v1/analyses?text=hello&lang=en");
+
+    // From elsewhere: refused before the body is read.
+    let (s, v) = upload(&c, &url, b"anything".to_vec(), Some("203.0.113.7")).await;
+    assert_eq!(s, 403, "{v}");
+    assert!(
+        v["error"]
+            .as_str()
+            .unwrap()
+            .contains("only from this machine"),
+        "{v}"
+    );
+    // Not a clip: 422 with the reason, nothing queued.
+    let png = b"\x89PNG\r\n\x1a\n\0\0\0\rIHDR\0\0\0\x10\0\0\0\x10\x08\x02\0\0\0".to_vec();
+    let (s, v) = upload(&c, &url, png, None).await;
+    assert_eq!(s, 422, "{v}");
+    assert!(v["error"].as_str().unwrap().contains("not an MP4"), "{v}");
+    // No body.
+    let (s, v) = upload(&c, &url, Vec::new(), None).await;
+    assert_eq!(s, 400, "{v}");
+    // A bad language code.
+    let (s, v) = upload(
+        &c,
+        &format!("{base}/api/v1/analyses?lang=en%20gb"),
+        b"x".to_vec(),
+        None,
+    )
+    .await;
+    assert_eq!(s, 422, "{v}");
+    // Nothing of the refused uploads is left in the temp directory.
+    let tmp = dir.path().join("tmp");
+    let left: Vec<_> = std::fs::read_dir(&tmp)
+        .map(|d| d.flatten().map(|e| e.file_name()).collect())
+        .unwrap_or_default();
+    assert!(
+        left.iter().all(|n| !n.to_string_lossy().contains("upload")),
+        "{left:?}"
+    );
+    let (s, _) = json(&c, &format!("{base}/api/v1/analyses/0000")).await;
+    assert_eq!(s, 404);
+
+    if let Some(path) = clip("d20.mp4") {
+        let (s, v) = upload(&c, &url, std::fs::read(path).unwrap(), None).await;
+        assert_eq!(s, 202, "{v}");
+        let status = v["status_url"].as_str().unwrap().to_string();
+        let v = wait_done(&c, &status, 300).await;
+        assert_eq!(v["state"], "done", "{v}");
+        assert_eq!(v["frames"], 175, "{v}");
+        assert_eq!(v["text"], "hello");
+        for (k, ty) in [
+            ("message", "application/json"),
+            ("voice", "audio/"),
+            ("overlay", "video/mp4"),
+            ("tracks_png", "image/png"),
+            ("tracks_csv", "text/csv"),
+        ] {
+            let u = v["media"][k].as_str().unwrap();
+            let r = c.get(u).send().await.unwrap();
+            assert_eq!(r.status(), 200, "{k}");
+            let ct = r.headers()["content-type"].to_str().unwrap().to_string();
+            assert!(ct.starts_with(ty), "{k}: {ct}");
+        }
+        let m: serde_json::Value = c
+            .get(v["media"]["message"].as_str().unwrap())
+            .send()
+            .await
+            .unwrap()
+            .json()
+            .await
+            .unwrap();
+        assert_eq!(m["format"], "facegreet-message");
+        assert_eq!(m["lips"]["frames"].as_array().unwrap().len(), 175);
+        assert_eq!(m["text"], "hello");
+    }
+    srv.shutdown().await.unwrap();
+}
