@@ -40,6 +40,8 @@ pub struct LipSeries {
     pub fps: f64,
     /// The rest mouth (normalised shape) the lip track is relative to.
     pub rest: Option<LipShape>,
+    /// The inner opening at rest (face widths).
+    pub rest_opening: f64,
 }
 
 /// Linear interpolation over the gaps of `v` (None), holding the ends.
@@ -161,10 +163,23 @@ impl LipSeries {
                 }),
             })
             .collect();
-        LipSeries { rows, fps, rest }
+        LipSeries {
+            rows,
+            fps,
+            rest,
+            rest_opening: if rest_open.is_finite() {
+                rest_open
+            } else {
+                0.0
+            },
+        }
     }
 
     /// The message's lip track: p̂ = (w/w₀, h₁/h₁₀, h₂/h₂₀, x_off/x_off₀, δ − δ₀) per frame.
+    /// The lower lip's depth h₁ is taken as its rest depth plus the measured inner opening
+    /// beyond rest: the opening is read straight off the mouth's inside, the fitted outer
+    /// contour's lower edge only softly off the chin (d20 round trip: character against
+    /// performer r 0.75 with the fitted h₁).
     pub fn lip_track(&self) -> Option<LipTrack> {
         let rest = self.rest?;
         let ratio = |a: f64, b: f64| {
@@ -179,9 +194,10 @@ impl LipSeries {
             .iter()
             .map(|r| {
                 let s = r.shape.unwrap_or(rest);
+                let h1 = rest.h1 + (r.opening - self.rest_opening).max(0.0);
                 [
                     ratio(s.w, rest.w),
-                    ratio(s.h1, rest.h1),
+                    ratio(h1, rest.h1),
                     ratio(s.h2, rest.h2),
                     ratio(s.x_off, rest.x_off),
                     s.delta - rest.delta,
