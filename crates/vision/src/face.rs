@@ -56,16 +56,19 @@ impl FaceFinder {
     /// The largest face in the frame, if any (the whole frame at half size).
     pub fn detect(&mut self, f: &Frame) -> Option<FaceBox> {
         let s = if f.width.min(f.height) >= 360 { 2 } else { 1 };
-        self.detect_in(f, (0, 0, f.width, f.height), s)
+        self.detect_in(f, (0, 0, f.width, f.height), s, 40)
     }
 
-    /// The largest face inside `region` (x, y, w, h), `shrink` pixels to a detector pixel.
+    /// The largest face inside `region` (x, y, w, h), `shrink` pixels to a detector pixel,
+    /// no smaller than `min_face` detector pixels (fewer pyramid levels: faster).
     pub fn detect_in(
         &mut self,
         f: &Frame,
         region: (usize, usize, usize, usize),
         shrink: usize,
+        min_face: u32,
     ) -> Option<FaceBox> {
+        self.det.set_min_face_size(min_face.max(20));
         let s = shrink.max(1);
         self.scale = s;
         let (rx, ry) = (region.0.min(f.width), region.1.min(f.height));

@@ -59,6 +59,8 @@ impl LipTracker {
     fn find_face(&mut self, f: &Frame) -> Option<FaceBox> {
         let found = match self.face {
             // Near the last face, at a scale that makes it about 80 detector pixels wide.
+            // (Smaller scales and a raised minimum size are 15-35 % faster, but the boxes
+            // come out coarser and the d20 opening r fell from 0.72 to 0.50-0.66.)
             Some(b) => {
                 let shrink = ((b.w / 80.0).round() as usize).max(1);
                 let m = b.w * 0.6;
@@ -66,7 +68,7 @@ impl LipTracker {
                 let y = (b.y - m).max(0.0) as usize;
                 let r = (x, y, (b.w + 2.0 * m) as usize, (b.h + 2.0 * m) as usize);
                 self.finder
-                    .detect_in(f, r, shrink)
+                    .detect_in(f, r, shrink, 40)
                     .or_else(|| self.finder.detect(f))
             }
             None => self.finder.detect(f),
