@@ -53,7 +53,11 @@ fn main() {
         for _ in 0..runs {
             let t = Instant::now();
             let (r, _) = VideoReader::open(BufReader::new(File::open(&video).unwrap())).unwrap();
-            frames = r.map(|f| f.unwrap()).count();
+            frames = 0;
+            for f in r {
+                f.unwrap();
+                frames += 1;
+            }
             decode.push(t.elapsed().as_secs_f64());
             let t = Instant::now();
             let (r, _) = VideoReader::open(BufReader::new(File::open(&video).unwrap())).unwrap();
