@@ -23,6 +23,59 @@ pub fn contour(p: &LipParams, n: usize) -> Vec<(f64, f64)> {
     out
 }
 
+/// The contour's abscissa fractions t/w and their logarithms, computed once per fit: the
+/// cost is evaluated thousands of times a frame and `powf` was a tenth of the analysis.
+struct Abscissae {
+    /// (|t/w|, ln|t/w|) in contour order (upper left→right, then lower right→left).
+    upper: Vec<(f64, f64, f64)>,
+    lower: Vec<(f64, f64, f64)>,
+}
+
+impl Abscissae {
+    fn new(n: usize) -> Self {
+        let f = |k: usize| -1.0 + 2.0 * k as f64 / (n - 1) as f64;
+        let entry = |k: usize| {
+            let v: f64 = f(k);
+            (
+                v,
+                v.abs(),
+                if v == 0.0 {
+                    f64::NEG_INFINITY
+                } else {
+                    v.abs().ln()
+                },
+            )
+        };
+        Abscissae {
+            upper: (0..n).map(entry).collect(),
+            lower: (1..n - 1).rev().map(entry).collect(),
+        }
+    }
+
+    /// The same points as [`contour`], in grid coordinates, without allocating.
+    fn contour_into(&self, p: &LipParams, g: &crate::lipmap::Grid, out: &mut [(f64, f64)]) {
+        let sh = &p.shape;
+        let (sn, cs) = p.phi.sin_cos();
+        let place = |x: f64, y: f64| {
+            let (ix, iy) = (p.xc + x * cs - y * sn, p.yc - (x * sn + y * cs));
+            ((ix - g.x0) / g.step, (iy - g.y0) / g.step)
+        };
+        let e = 2.0 * (1.0 + sh.delta * sh.delta);
+        let mut k = 0;
+        for &(f, a, _) in &self.upper {
+            let q = (a * sh.w - sh.x_off) / (sh.w - sh.x_off);
+            let y = sh.h2 * (1.0 - q * q);
+            out[k] = place(f * sh.w + sh.s * y, y);
+            k += 1;
+        }
+        for &(f, _, ln) in &self.lower {
+            let y = -sh.h1 * (1.0 - (e * ln).exp());
+            out[k] = place(f * sh.w + sh.s * y, y);
+            k += 1;
+        }
+    }
+}
+
 /// The reparametrisation of spec §8.5: w = e^λw, h = e^λ, x_off = 0.45w·σ(ξ), δ = |δ|.
 fn decode(x: &[f64]) -> LipParams {
     let w = x[3].exp();
@@ -62,6 +115,7 @@ fn encode(p: &LipParams) -> [f64; 9] {
 /// need far fewer. Returns θ and J.
 pub fn fit(map: &LipMap, init: &LipParams, full: bool, max_w: f64) -> (LipParams, f64) {
     let g = map.grid;
+    let table = Abscissae::new(SAMPLES);
     let cost = |x: &[f64]| {
         let p = decode(x);
         let sh = &p.shape;
@@ -69,10 +123,8 @@ pub fn fit(map: &LipMap, init: &LipParams, full: bool, max_w: f64) -> (LipParams
         if sh.h1 > 1.2 * sh.w || sh.h2 > 0.8 * sh.w || sh.w < 2.0 * g.step || sh.w > max_w {
             return 1e9;
         }
-        let poly: Vec<(f64, f64)> = contour(&p, SAMPLES)
-            .into_iter()
-            .map(|q| g.to_grid(q))
-            .collect();
+        let mut poly = [(0.0, 0.0); 2 * SAMPLES - 2];
+        table.contour_into(&p, &g, &mut poly);
         -map.integral(&poly)
     };
     // Spec §8.5 steps, the pixel ones scaled from an 80-px mouth to this one.
@@ -237,6 +289,42 @@ mod tests {
                 skin: [0.0; 2],
             },
         )
+    }
+
+    #[test]
+    fn the_fast_contour_is_the_model_contour() {
+        let p = LipParams {
+            xc: 50.0,
+            yc: 40.0,
+            phi: 0.1,
+            shape: LipShape {
+                w: 30.0,
+                h1: 12.0,
+                h2: 9.0,
+                x_off: 7.0,
+                delta: 0.4,
+                s: 0.1,
+            },
+        };
+        let g = Grid {
+            x0: 10.0,
+            y0: 5.0,
+            step: 1.5,
+            w: 10,
+            h: 10,
+        };
+        let slow: Vec<(f64, f64)> = contour(&p, SAMPLES)
+            .into_iter()
+            .map(|q| g.to_grid(q))
+            .collect();
+        let mut fast = [(0.0, 0.0); 2 * SAMPLES - 2];
+        Abscissae::new(SAMPLES).contour_into(&p, &g, &mut fast);
+        for (a, b) in slow.iter().zip(&fast) {
+            assert!(
+                (a.0 - b.0).abs() < 1e-9 && (a.1 - b.1).abs() < 1e-9,
+                "{a:?} {b:?}"
+            );
+        }
     }
 
     #[test]

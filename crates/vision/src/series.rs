@@ -82,6 +82,25 @@ fn median3(v: &[f64]) -> Vec<f64> {
         .collect()
 }
 
+/// A [1 2 3 2 1]/9 filter: the fit's frame-to-frame jitter is noise, a mouth does not
+/// change shape at 12 Hz; symmetric, so it adds no lag.
+fn smooth5(v: &[f64]) -> Vec<f64> {
+    const K: [f64; 5] = [1.0, 2.0, 3.0, 2.0, 1.0];
+    (0..v.len())
+        .map(|i| {
+            let (mut s, mut w) = (0.0, 0.0);
+            for (d, k) in K.iter().enumerate() {
+                let j = i as i64 + d as i64 - 2;
+                if j >= 0 && (j as usize) < v.len() {
+                    s += k * v[j as usize];
+                    w += k;
+                }
+            }
+            s / w
+        })
+        .collect()
+}
+
 fn moving_average(v: &[f64], half: usize) -> Vec<f64> {
     (0..v.len())
         .map(|i| {
@@ -101,21 +120,28 @@ impl LipSeries {
         let half = (fps * 0.5).round().max(1.0) as usize;
         let face_w = moving_average(&bridge(&faces), half);
         let good = |o: &Observation| o.confidence >= MIN_CONFIDENCE && o.mouth.is_some();
-        let pick = |get: &dyn Fn(&MouthReading, f64) -> f64| -> Vec<f64> {
+        // `smooth`: the shape's slow parts; the opening keeps its quick peaks (a plosive
+        // opens the mouth for two or three frames), so it is only median-filtered.
+        let pick = |get: &dyn Fn(&MouthReading, f64) -> f64, smooth: bool| -> Vec<f64> {
             let raw: Vec<Option<f64>> = obs
                 .iter()
                 .zip(&face_w)
                 .map(|(o, &fw)| o.mouth.filter(|_| good(o) && fw > 0.0).map(|r| get(&r, fw)))
                 .collect();
-            median3(&bridge(&raw))
+            let v = median3(&bridge(&raw));
+            if smooth {
+                smooth5(&v)
+            } else {
+                v
+            }
         };
-        let opening = pick(&|m, fw| m.gap / fw);
-        let width = pick(&|m, fw| m.width / fw);
-        let sw = pick(&|m, fw| m.params.shape.w / fw);
-        let h1 = pick(&|m, fw| m.params.shape.h1 / fw);
-        let h2 = pick(&|m, fw| m.params.shape.h2 / fw);
-        let xo = pick(&|m, fw| m.params.shape.x_off / fw);
-        let dl = pick(&|m, _| m.params.shape.delta);
+        let opening = pick(&|m, fw| m.gap / fw, false);
+        let width = pick(&|m, fw| m.width / fw, true);
+        let sw = pick(&|m, fw| m.params.shape.w / fw, true);
+        let h1 = pick(&|m, fw| m.params.shape.h1 / fw, true);
+        let h2 = pick(&|m, fw| m.params.shape.h2 / fw, true);
+        let xo = pick(&|m, fw| m.params.shape.x_off / fw, true);
+        let dl = pick(&|m, _| m.params.shape.delta, true);
         let any = obs.iter().any(good);
         // Rest: the median shape over the least open fifth of the good frames.
         let mut order: Vec<usize> = (0..obs.len()).filter(|&i| good(&obs[i])).collect();

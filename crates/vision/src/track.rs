@@ -182,7 +182,8 @@ impl LipTracker {
         let map = lip_map_with_prior(f, grid, &self.lab, warm, prior);
         let max_w = 0.3 * fw;
         // Two starts, the better J kept: the last frame's mouth (warm, spec §8.5) and a fresh
-        // guess from this map's lip cells (so a bad frame is not inherited).
+        // guess from this map's lip cells (so a bad frame is not inherited). Running the
+        // fresh one on every other frame only is 10-25 % faster but cost d20's width r 0.1.
         let fresh = Self::initial(&map, fw);
         let fitted = match (self.last, fresh) {
             (Some((prev, _)), Some(init)) => {
