@@ -9,6 +9,10 @@ use crate::video::Frame;
 use crate::VisionError;
 use facerig::lips::{LipParams, LipShape};
 
+/// The mouth centre below the face box centre, in box widths (SeetaFace boxes run from the
+/// brows to the chin).
+const MOUTH_BELOW: f64 = 0.30;
+
 /// Frames between face detections.
 pub const DETECT_EVERY: usize = 5;
 
@@ -82,7 +86,7 @@ impl LipTracker {
     /// Where the mouth should be for this face box.
     fn expected_mouth(&self, b: &FaceBox) -> (f64, f64) {
         let (cx, cy) = b.centre();
-        let (ox, oy) = self.offset.unwrap_or((0.0, 0.30));
+        let (ox, oy) = self.offset.unwrap_or((0.0, MOUTH_BELOW));
         (cx + ox * b.w, cy + oy * b.w)
     }
 
@@ -207,10 +211,16 @@ impl LipTracker {
             self.last = Some((p, map.centres));
             let (cx, cy) = b.centre();
             let now = ((p.xc - cx) / fw, (p.yc - cy) / fw);
-            self.offset = Some(match self.offset {
+            // Learned slowly and kept near where mouths are in SeetaFace boxes, so a run of
+            // bad fits cannot walk the region off the face (it did, onto a pink shirt).
+            let o = match self.offset {
                 Some(o) => (0.8 * o.0 + 0.2 * now.0, 0.8 * o.1 + 0.2 * now.1),
                 None => now,
-            });
+            };
+            self.offset = Some((
+                o.0.clamp(-0.06, 0.06),
+                o.1.clamp(MOUTH_BELOW - 0.08, MOUTH_BELOW + 0.08),
+            ));
         } else {
             self.last = None;
         }
