@@ -128,7 +128,7 @@ fn sql_and_the_pool_live_only_in_the_store() {
 
 #[test]
 fn the_core_crates_know_nothing_of_the_service() {
-    for c in ["facerig", "raster", "movie"] {
+    for c in ["facerig", "raster", "movie", "tracks", "vision", "studio"] {
         let manifest =
             std::fs::read_to_string(root().join("crates").join(c).join("Cargo.toml")).unwrap();
         for dep in ["tokio", "axum", "sqlx", "hyper", "lettre"] {
