@@ -217,15 +217,13 @@ pub fn lip_map_with_prior(
         inside
     } else {
         let ll = med(&lip_l);
-        // The shadowed upper lip is as dark as an open mouth; the mouth's inside is redder
-        // for its darkness (pseudo-hue R/(R+G) peaks there), so both must hold.
-        let mut lip_h: Vec<f32> = (0..n).filter(|&k| u[k] > 0.5).map(|k| hue[k]).collect();
-        lip_h.sort_by(f32::total_cmp);
-        let h75 = lip_h[(lip_h.len() * 3) / 4];
+        // Clearly darker than the lips (0.6 of their median L*): a lip in shadow is darker
+        // than the lit one but not that dark (0.8 read d11's shadowed upper lip as an open
+        // mouth: opening r 0.25; 0.6: 0.44, and d20 0.70 → 0.80).
         (0..n)
             .map(|k| {
                 let teeth = light[k] > ml + 8.0 && chroma[k] < 0.55 * mc;
-                let dark = light[k] < 0.8 * ll && hue[k] > h75;
+                let dark = light[k] < 0.6 * ll;
                 feat[k][0] >= 0.0 && (teeth || dark)
             })
             .collect()
