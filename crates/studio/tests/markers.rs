@@ -74,6 +74,19 @@ fn markers_on_a_rendered_face_give_back_its_muscle_weights() {
             }
         }
     }
+    // The triangles wholly inside each patch (the patch as drawn; counting the fringe
+    // triangles by their painted share was no closer to what the tracker sees: 0.84 px
+    // against 0.81).
+    let tris: Vec<Vec<[u32; 3]>> = painted
+        .iter()
+        .map(|vs| {
+            mesh.indices
+                .chunks(3)
+                .filter(|t| t.iter().all(|i| vs.contains(&(*i as usize))))
+                .map(|t| [t[0], t[1], t[2]])
+                .collect()
+        })
+        .collect();
     let head = cast::from_mesh("ada-markers", "Ada with markers", mesh, lm.clone()).unwrap();
     // The full mesh: a level of detail would blend the paint into the skin around it.
     let full = cast::Lod::full(&head.mesh);
@@ -110,11 +123,27 @@ fn markers_on_a_rendered_face_give_back_its_muscle_weights() {
         };
         let f = studio.still(&pose, motion).unwrap();
         let pos = studio.positions();
-        // Truth: where the vertex each marker is painted around goes (the patch is centred
-        // on it; the mean of its painted vertices is not, the mesh being uneven).
+        // Truth: where each painted patch is, as a camera sees it: the area-weighted centroid
+        // of its triangles, projected (each triangle's projected area and centroid, so
+        // foreshortening counts as it does in the picture).
         let mut p = [(0.0, 0.0); MARKERS];
         for m in 0..MARKERS {
-            p[m] = studio.project(pos[model.vertices[m] as usize], motion, W, H);
+            let (mut sx, mut sy, mut sa) = (0.0, 0.0, 0.0);
+            for t in &tris[m] {
+                let q = t.map(|i| studio.project(pos[i as usize], motion, W, H));
+                let a = ((q[1].0 - q[0].0) * (q[2].1 - q[0].1)
+                    - (q[2].0 - q[0].0) * (q[1].1 - q[0].1))
+                    .abs()
+                    * 0.5;
+                sx += a * (q[0].0 + q[1].0 + q[2].0) / 3.0;
+                sy += a * (q[0].1 + q[1].1 + q[2].1) / 3.0;
+                sa += a;
+            }
+            p[m] = if sa > 0.0 {
+                (sx / sa, sy / sa)
+            } else {
+                studio.project(pos[model.vertices[m] as usize], motion, W, H)
+            };
         }
         truth_p.push(p);
         truth_w.push(w);
@@ -231,11 +260,11 @@ fn markers_on_a_rendered_face_give_back_its_muscle_weights() {
     for (u, r) in &per {
         eprintln!("  {}.w{} r = {r:.3}", u.0.abbr(), u.1);
     }
-    // Issue 13 aims at 0.5 px and r ≥ 0.95; this build gives 0.94 px and r = 0.80 (the
-    // painted patches stretch with the skin, so their centroids drift from the vertex they
-    // were painted round by up to a pixel; and FI ω₀/ω₁ are nearly collinear). The test holds
-    // today's level with margin so it cannot silently get worse; BENCHMARKS.md has the gap.
-    assert!(rms <= 1.3, "marker positions {rms:.3} px RMS");
+    // Issue 13 aims at 0.5 px and r ≥ 0.95; this build gives 0.81 px and r = 0.80 (FI ω₀/ω₁
+    // and AD ω₁ move the markers almost alike, so the solve trades one for the other). The
+    // test holds today's level with margin so it cannot silently get worse; BENCHMARKS.md
+    // has the gap.
+    assert!(rms <= 1.2, "marker positions {rms:.3} px RMS");
     assert!(pooled >= 0.7, "muscle weights r = {pooled:.3}");
     let median = rs[rs.len() / 2];
     assert!(median >= 0.85, "median per-control-point r = {median:.3}");
