@@ -159,6 +159,7 @@ fn markers_on_a_rendered_face_give_back_its_muscle_weights() {
         vision::VideoReader::open(BufReader::new(File::open(&clip).unwrap())).unwrap();
     let mut tracker: Option<MarkerTracker> = None;
     let mut got_w = Vec::new();
+    let mut scalar_w = Vec::new();
     let mut err2 = 0.0;
     let mut n_err = 0usize;
     let mut per_marker = [0.0f64; MARKERS];
@@ -215,7 +216,9 @@ fn markers_on_a_rendered_face_give_back_its_muscle_weights() {
             }
         }
         frame_err.push((fe / MARKERS as f64).sqrt());
-        got_w.push(model.solve(&t.displacements()));
+        let dp = t.displacements();
+        got_w.push(model.solve(&dp));
+        scalar_w.push(model.solve_scalar(&dp));
     }
     assert_eq!(got_w.len(), FRAMES);
     let rms = (err2 / n_err as f64).sqrt();
@@ -248,6 +251,22 @@ fn markers_on_a_rendered_face_give_back_its_muscle_weights() {
         }
     }
     let pooled = pearson(&a, &b);
+    // The paper's own Eq. (11), one marker per control point, for the record: the stacked
+    // solve is what the analysis uses because this is far worse.
+    let (mut sa, mut sb) = (Vec::new(), Vec::new());
+    for &u in &unknowns {
+        let x: Vec<f64> = truth_w.iter().map(|w| markers::read(w, u)).collect();
+        let spread = x.iter().cloned().fold(f64::NEG_INFINITY, f64::max)
+            - x.iter().cloned().fold(f64::INFINITY, f64::min);
+        if spread > 0.05 {
+            sb.extend(scalar_w.iter().map(|w| markers::read(w, u)));
+            sa.extend(x);
+        }
+    }
+    eprintln!(
+        "per-marker Eq. (11) (no stacking): r = {:.3} pooled",
+        pearson(&sa, &sb)
+    );
     let mut rs: Vec<f64> = per.iter().map(|p| p.1).collect();
     rs.sort_by(f64::total_cmp);
     eprintln!(

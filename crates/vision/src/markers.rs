@@ -242,6 +242,53 @@ impl MarkerModel {
     }
 }
 
+impl MarkerModel {
+    /// Eq. (11) as the paper states it (spec §7.5 "per frame"): each marker alone drives its
+    /// control point, Δω = S₁·(Δp̂·d̂) with d̂ = g/|g| and S₁ = 1/|g|; the commissures by the
+    /// 2×2 solve of ZM ω₀ and AD ω₀.
+    pub fn solve_scalar(&self, dp: &[Option<[f64; 2]>; MARKERS]) -> MuscleWeights {
+        let mut w = MuscleWeights::ZERO;
+        let col = |u: (MuscleId, usize)| self.unknowns.iter().position(|&x| x == u);
+        for m in 0..MARKERS {
+            let (Role::Drives(mu, i), Some(d)) = (LAYOUT[m].1, dp[m]) else {
+                continue;
+            };
+            if LAYOUT[m].0.starts_with("mouth corner") {
+                let ad = if mu == ZygomaticMajorL {
+                    AngularDepressorL
+                } else {
+                    AngularDepressorR
+                };
+                let (Some(a), Some(b)) = (col((mu, 0)), col((ad, 0))) else {
+                    continue;
+                };
+                let (ga, gb) = (self.g[m][a], self.g[m][b]);
+                let det = ga[0] * gb[1] - gb[0] * ga[1];
+                if det.abs() > 1e-12 {
+                    let x = (d[0] * gb[1] - gb[0] * d[1]) / det;
+                    let y = (ga[0] * d[1] - d[0] * ga[1]) / det;
+                    apply(&mut w, (mu, 0), x.clamp(-1.0, 1.5));
+                    apply(&mut w, (ad, 0), y.clamp(-1.0, 1.5));
+                }
+                continue;
+            }
+            let Some(k) = col((mu, i)) else { continue };
+            let g = self.g[m][k];
+            let n2 = g[0] * g[0] + g[1] * g[1];
+            if n2 < 1e-12 {
+                continue;
+            }
+            // S₁·(Δp̂·d̂) = (Δp̂·g)/|g|².
+            let v = (d[0] * g[0] + d[1] * g[1]) / n2;
+            // Two markers on one control point (the lower vermilion pair): their mean.
+            let prev = read(&w, (mu, i));
+            let v = if prev != 0.0 { 0.5 * (prev + v) } else { v };
+            apply(&mut w, (mu, i), v.clamp(-1.0, 1.5));
+        }
+        w
+    }
+}
+
 /// Gaussian elimination with partial pivoting (n ≈ 40).
 #[allow(clippy::needless_range_loop)] // matrix algebra reads clearer with indices
 fn solve_spd(mut a: Vec<Vec<f64>>, mut b: Vec<f64>) -> Vec<f64> {
