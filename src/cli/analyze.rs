@@ -10,6 +10,7 @@ pub(super) fn analyze(
     lang: Option<String>,
     category: String,
     overlay: bool,
+    markers: bool,
 ) -> anyhow::Result<()> {
     let bar = indicatif::ProgressBar::new(0);
     bar.set_style(
@@ -23,6 +24,7 @@ pub(super) fn analyze(
         id: None,
         category,
         overlay,
+        markers,
     };
     let report = run(video, out, &opts, &mut |done, total| {
         bar.set_length(total as u64);
@@ -31,6 +33,9 @@ pub(super) fn analyze(
     });
     bar.finish_and_clear();
     let r = report?;
+    if let Some(n) = r.markers {
+        println!("markers: {n} of 43 found in the first frame, tracked into the expression track");
+    }
     let t = r.times;
     let total = t.decode + t.track + t.voice + t.overlay + t.write;
     println!(

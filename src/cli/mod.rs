@@ -181,6 +181,10 @@ enum Cmd {
         /// Skip overlay.mp4 (the slowest part).
         #[arg(long)]
         no_overlay: bool,
+        /// Also track 43 blue markers (paper §7; the first frame at rest, face on) into the
+        /// message's expression track of muscle weights.
+        #[arg(long)]
+        markers: bool,
     },
     /// Benchmarks.
     Bench {
@@ -273,7 +277,8 @@ fn run(cmd: Cmd) -> anyhow::Result<()> {
             lang,
             category,
             no_overlay,
-        } => analyze::analyze(&video, &out, text, lang, category, !no_overlay),
+            markers,
+        } => analyze::analyze(&video, &out, text, lang, category, !no_overlay, markers),
         Cmd::Tts {
             lang,
             text,

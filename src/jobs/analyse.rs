@@ -43,6 +43,7 @@ async fn try_run(q: &Arc<Jobs>, job: &JobRow) -> anyhow::Result<Outcome> {
         id: Some(format!("analysis-{}", a.id)),
         category: String::new(),
         overlay: true,
+        markers: false,
     };
     let dir = out.clone();
     let (result, lost) = q

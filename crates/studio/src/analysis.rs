@@ -5,13 +5,16 @@
 
 use crate::font::draw_text;
 use anyhow::Context;
+use facerig::MuscleWeights;
 use movie::{Mp4Writer, VideoProfile, Voice};
 use raster::Frame as Picture;
 use std::fs::File;
 use std::io::{BufReader, BufWriter};
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
+use tracks::ExpressionTrack;
 use tracks::{Life, Message, FORMAT_TAG, FORMAT_VERSION};
+use vision::markers::{find_blobs, label, MarkerTracker, MARKERS};
 use vision::overlay::{draw, Canvas};
 use vision::series::LipSeries;
 use vision::track::{LipTracker, Observation};
@@ -30,6 +33,8 @@ pub struct AnalyzeOptions {
     pub category: String,
     /// Draw and encode `overlay.mp4` (the slowest part; off for benchmarks).
     pub overlay: bool,
+    /// Track 43 blue markers (paper §7) into an expression track of muscle weights.
+    pub markers: bool,
 }
 
 /// Where the time went.
@@ -60,6 +65,50 @@ pub struct AnalyzeReport {
     pub times: StageTimes,
     /// The message written.
     pub message: Message,
+    /// Markers found in the first frame (when asked for).
+    pub markers: Option<usize>,
+}
+
+/// Marker colour (BT.601 full-range Cb, Cr) and tolerance: saturated blue.
+const MARKER_CHROMA: (f64, f64) = (200.0, 110.0);
+const MARKER_TAU: f64 = 45.0;
+
+/// The marker side of an analysis, frame by frame.
+struct MarkerPass {
+    tracker: Option<MarkerTracker>,
+    weights: Vec<MuscleWeights>,
+    found: usize,
+}
+
+impl MarkerPass {
+    fn push(&mut self, frame: &vision::Frame) -> anyhow::Result<()> {
+        let reference = crate::markers::reference()?;
+        match self.tracker.as_mut() {
+            None => {
+                let blobs = find_blobs(frame, MARKER_CHROMA, MARKER_TAU, 4);
+                let labelled = label(&blobs, &reference.layout);
+                self.found = labelled.iter().filter(|l| l.is_some()).count();
+                if self.found < MARKERS {
+                    anyhow::bail!(
+                        "found {} of the {MARKERS} blue markers in the first frame ({} blue spots): \
+                         the first frame must show every marker, face on, at rest",
+                        self.found,
+                        blobs.len()
+                    );
+                }
+                let mut start = [(0.0, 0.0); MARKERS];
+                for (s, l) in start.iter_mut().zip(&labelled) {
+                    *s = l.unwrap_or_default();
+                }
+                self.tracker = Some(MarkerTracker::new(frame, &start));
+            }
+            Some(t) => t.track(frame),
+        }
+        if let Some(t) = &self.tracker {
+            self.weights.push(reference.model.solve(&t.displacements()));
+        }
+        Ok(())
+    }
 }
 
 /// The analysis without files: decode, track, summarise. `progress(done, total)` is called
@@ -116,9 +165,17 @@ pub fn analyze(
             rate: 44_100,
         });
         let mut writer: Option<Mp4Writer<BufWriter<File>>> = None;
+        let mut markers = opts.markers.then(|| MarkerPass {
+            tracker: None,
+            weights: Vec::new(),
+            found: 0,
+        });
         let mut face = None;
         let mut overlay_time = Duration::ZERO;
         let (info, obs, mut times) = track_clip(video, progress, &mut |frame, o, tr| {
+            if let Some(m) = markers.as_mut() {
+                m.push(frame)?;
+            }
             if !opts.overlay {
                 return Ok(());
             }
@@ -149,6 +206,16 @@ pub fn analyze(
                 h,
             };
             draw(&mut c, o, face, tr.map.as_ref());
+            if let Some(t) = markers.as_ref().and_then(|m| m.tracker.as_ref()) {
+                for (m, &p) in t.p.iter().enumerate() {
+                    let col = if t.seen[m] {
+                        [255, 255, 255]
+                    } else {
+                        [255, 60, 60]
+                    };
+                    c.cross(p, 4.0, col);
+                }
+            }
             if let Some(wr) = writer.as_mut() {
                 wr.push(&rgba)?;
             }
@@ -163,9 +230,14 @@ pub fn analyze(
         times.overlay = overlay_time + t.elapsed();
         let t = Instant::now();
         let series = LipSeries::from_observations(&obs, info.fps);
-        let lips = series
-            .lip_track()
-            .context("no mouth was found in any frame: is there a face, lit from the front?")?;
+        let lips = series.lip_track();
+        let expression = markers.as_ref().map(|m| ExpressionTrack::Muscles {
+            fps: info.fps,
+            frames: m.weights.clone(),
+        });
+        if lips.is_none() && expression.is_none() {
+            anyhow::bail!("no mouth was found in any frame: is there a face, lit from the front?");
+        }
         let id = opts.id.clone().unwrap_or_else(|| {
             out.file_name()
                 .map(|n| n.to_string_lossy().into_owned())
@@ -187,8 +259,8 @@ pub fn analyze(
             voice: "voice.wav".into(),
             duration: duration.min(tracks::MAX_DURATION),
             phonemes: None,
-            lips: Some(lips),
-            expression: None,
+            lips,
+            expression,
             life: Life {
                 seed: id
                     .bytes()
@@ -221,6 +293,7 @@ pub fn analyze(
             bridged,
             times,
             message,
+            markers: markers.map(|m| m.found),
         })
     })();
     match result {

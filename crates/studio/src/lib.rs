@@ -13,6 +13,7 @@ pub mod cast;
 pub mod font;
 pub mod gltf_io;
 pub mod greeting;
+pub mod markers;
 pub mod png_io;
 pub mod stage;
 

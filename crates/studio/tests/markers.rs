@@ -3,14 +3,13 @@
 //! plus speech), render, encode with our MP4 writer, decode with our reader, track the
 //! markers and solve Eq. (11); then compare with the truth.
 
-use facerig::{Expression, FacePose, MuscleWeights, Part};
-use glam::Vec3;
+use facerig::{Expression, FacePose, MuscleWeights};
 use movie::{Mp4Writer, VideoProfile, Voice};
 use std::fs::File;
 use std::io::{BufReader, BufWriter};
 use studio::cast;
 use studio::stage::{HeadMotion, Studio};
-use vision::markers::{self, find_blobs, label, MarkerModel, MarkerTracker, MARKERS};
+use vision::markers::{self, find_blobs, label, MarkerTracker, MARKERS};
 use vision::series::pearson;
 
 const W: usize = 640;
@@ -47,33 +46,13 @@ fn truth(k: usize, unknowns: &[(facerig::MuscleId, usize)]) -> MuscleWeights {
 #[test]
 #[allow(clippy::needless_range_loop)] // per-marker arrays in step
 fn markers_on_a_rendered_face_give_back_its_muscle_weights() {
-    let base = cast::load("ada").unwrap();
+    // The reference head of the marker analysis, painted.
+    let reference = studio::markers::reference().unwrap();
+    let base = &reference.head;
     let lm = base.landmarks.clone();
-    let face_h = (lm.get("hairline") - lm.get("menton")).length() as f32;
-    let get = |n: &str| lm.get(n).as_vec3();
-    let normals = &base.mesh.normals;
-    let parts = &base.mesh.parts;
-    let facing = |i: usize| {
-        if parts[i] == Part::Skin {
-            normals[i].z
-        } else {
-            -1.0
-        }
-    };
-    let model = MarkerModel::place(&base.rig, &get, &facing, 0.07 * face_h);
-    // Paint: every skin vertex within r of a marker vertex is saturated blue.
-    let mut mesh = base.mesh.clone();
-    let r = 0.018 * face_h;
-    let mut painted: Vec<Vec<usize>> = vec![Vec::new(); MARKERS];
-    for (m, &v) in model.vertices.iter().enumerate() {
-        let c = mesh.positions[v as usize];
-        for i in 0..mesh.positions.len() {
-            if mesh.parts[i] == Part::Skin && (mesh.positions[i] - c).length() < r {
-                mesh.colors[i] = Vec3::new(0.01, 0.04, 0.75);
-                painted[m].push(i);
-            }
-        }
-    }
+    let model = studio::markers::place(base);
+    assert_eq!(model.vertices, reference.model.vertices);
+    let (mesh, painted) = studio::markers::paint(base, &model);
     // The triangles wholly inside each patch (the patch as drawn; counting the fringe
     // triangles by their painted share was no closer to what the tracker sees: 0.84 px
     // against 0.81).
@@ -284,6 +263,30 @@ fn markers_on_a_rendered_face_give_back_its_muscle_weights() {
     // test holds today's level with margin so it cannot silently get worse; BENCHMARKS.md
     // has the gap.
     assert!(rms <= 1.2, "marker positions {rms:.3} px RMS");
+    // The product path: `analyze` with markers on the same clip writes the weights as the
+    // message's expression track.
+    let out = dir.path().join("analysed");
+    let opts = studio::analysis::AnalyzeOptions {
+        markers: true,
+        ..Default::default()
+    };
+    let report = studio::analysis::analyze(&clip, &out, &opts, &mut |_, _| true).unwrap();
+    assert_eq!(report.markers, Some(MARKERS));
+    let msg =
+        tracks::Message::from_json(&std::fs::read_to_string(out.join("message.json")).unwrap())
+            .unwrap();
+    let Some(tracks::ExpressionTrack::Muscles { frames, .. }) = msg.expression else {
+        panic!("no muscle track in the message");
+    };
+    assert_eq!(frames.len(), FRAMES);
+    let (mut x, mut y) = (Vec::new(), Vec::new());
+    for &u in &unknowns {
+        x.extend(truth_w.iter().map(|w| markers::read(w, u)));
+        y.extend(frames.iter().map(|w| markers::read(w, u)));
+    }
+    let r_cli = pearson(&x, &y);
+    eprintln!("analyze --markers: r = {r_cli:.3} over every control point");
+    assert!(r_cli >= 0.7, "r = {r_cli:.3}");
     assert!(pooled >= 0.7, "muscle weights r = {pooled:.3}");
     let median = rs[rs.len() / 2];
     assert!(median >= 0.85, "median per-control-point r = {median:.3}");

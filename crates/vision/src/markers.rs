@@ -359,13 +359,15 @@ fn is_skin((cb, cr): (f64, f64)) -> bool {
 }
 
 /// Blobs of a marker colour in a frame: connected pixels within τ of `reference` chroma,
-/// their centroids, largest first.
+/// their centroids, largest first. Blobs over 1/400 of the picture are not markers (a blue
+/// backdrop, a shirt) and are left out.
 pub fn find_blobs(
     f: &Frame,
     reference: (f64, f64),
     tau: f64,
     min_pixels: usize,
 ) -> Vec<(f64, f64)> {
+    let max_pixels = (f.width * f.height / 400).max(min_pixels + 1);
     let conv = f.colour.converter();
     let (w, h) = (f.width, f.height);
     let mut hit = vec![false; w * h];
@@ -403,7 +405,7 @@ pub fn find_blobs(
                 }
             }
         }
-        if n >= min_pixels {
+        if n >= min_pixels && n <= max_pixels {
             blobs.push((n, (sx / n as f64, sy / n as f64)));
         }
     }
