@@ -9,18 +9,7 @@ use facegreet::serve::start;
 use std::path::PathBuf;
 
 fn clip(name: &str) -> Option<PathBuf> {
-    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../shared/testdata/video")
-        .join(name);
-    if p.exists() {
-        return Some(p);
-    }
-    assert!(
-        std::env::var_os("FACEGREET_REQUIRE_TESTDATA").is_none(),
-        "../shared/testdata/video/{name} is required"
-    );
-    eprintln!("SKIPPED: ../shared/testdata/video/{name} is not beside the checkout");
-    None
+    studio::cast::test_clip(name)
 }
 
 async fn server(dir: &std::path::Path) -> (facegreet::serve::Running, String) {

@@ -140,18 +140,7 @@ impl Store {
         poster: Option<&str>,
     ) -> anyhow::Result<bool> {
         let mut tx = self.pool.begin().await?;
-        let ours = sqlx::query(
-            "UPDATE jobs SET state = 'done', progress = 1, error = NULL, lease_owner = NULL, lease_expires_at = NULL, updated_at = ?
-             WHERE id = ? AND lease_owner = ? AND state = 'running'",
-        )
-        .bind(now())
-        .bind(job)
-        .bind(owner)
-        .execute(&mut *tx)
-        .await?
-        .rows_affected()
-            == 1;
-        if !ours {
+        if !super::jobs::complete_job(&mut tx, job, owner).await? {
             tx.rollback().await?;
             return Ok(false);
         }

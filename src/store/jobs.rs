@@ -45,6 +45,26 @@ pub struct ClaimPolicy {
     pub max_attempts: i64,
 }
 
+/// Mark a running job done inside `tx`, only while `owner` holds its lease; false when it
+/// does not (the caller rolls back and records nothing).
+pub(super) async fn complete_job(
+    tx: &mut sqlx::Transaction<'_, sqlx::Sqlite>,
+    job: i64,
+    owner: &str,
+) -> anyhow::Result<bool> {
+    Ok(sqlx::query(
+        "UPDATE jobs SET state = 'done', progress = 1, error = NULL, lease_owner = NULL, lease_expires_at = NULL, updated_at = ?
+         WHERE id = ? AND lease_owner = ? AND state = 'running'",
+    )
+    .bind(now())
+    .bind(job)
+    .bind(owner)
+    .execute(&mut **tx)
+    .await?
+    .rows_affected()
+        == 1)
+}
+
 impl Store {
     /// The job for `content_key`, queued if new. Returns its id and whether it was created.
     pub async fn enqueue(

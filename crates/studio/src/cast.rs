@@ -168,6 +168,23 @@ pub fn testdata_dir() -> Option<PathBuf> {
         .find(|p| p.join("heads/LeePerrySmith.glb").exists())
 }
 
+/// A performer clip of the shared test data (`video/<name>`), if it is here. When it is not,
+/// the caller skips with a message, unless `FACEGREET_REQUIRE_TESTDATA` is set (CI), when its
+/// absence is a failure.
+pub fn test_clip(name: &str) -> Option<PathBuf> {
+    let found = testdata_dir()
+        .map(|d| d.join("video").join(name))
+        .filter(|p| p.exists());
+    if found.is_none() {
+        assert!(
+            std::env::var_os("FACEGREET_REQUIRE_TESTDATA").is_none(),
+            "../shared/testdata/video/{name} is required (FACEGREET_REQUIRE_TESTDATA is set)"
+        );
+        eprintln!("SKIPPED: ../shared/testdata/video/{name} is not beside the checkout");
+    }
+    found
+}
+
 /// (id, display name) of every head available here.
 pub fn list() -> Vec<(String, String)> {
     let mut v: Vec<(String, String)> = characters::cast()
