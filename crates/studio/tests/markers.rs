@@ -258,10 +258,9 @@ fn markers_on_a_rendered_face_give_back_its_muscle_weights() {
     for (u, r) in &per {
         eprintln!("  {}.w{} r = {r:.3}", u.0.abbr(), u.1);
     }
-    // Issue 13 aims at 0.5 px and r ≥ 0.95; this build gives 0.81 px and r = 0.80 (FI ω₀/ω₁
-    // and AD ω₁ move the markers almost alike, so the solve trades one for the other). The
-    // test holds today's level with margin so it cannot silently get worse; BENCHMARKS.md
-    // has the gap.
+    // Issue 13 aims at 0.5 px and r ≥ 0.95; this build gives 0.81 px and r = 0.80 (FI ω₁, FO
+    // ω₁ and AD ω₁ come out anti-correlated; why is not established). The test holds today's
+    // level with margin so it cannot silently get worse; BENCHMARKS.md has the gap.
     assert!(rms <= 1.2, "marker positions {rms:.3} px RMS");
     // The product path: `analyze` with markers on the same clip writes the weights as the
     // message's expression track.

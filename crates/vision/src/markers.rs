@@ -206,9 +206,8 @@ impl MarkerModel {
 
     /// Eq. (11) stacked (spec §7.5's refinement): solve G·Δω ≈ Δp̂ over every non-rigid
     /// marker that is seen, with Tikhonov regularisation, then clamp to the weight range.
-    /// λ is 1e-2 of GᵀG's largest diagonal rather than the spec's 1e-3: two control points
-    /// of one muscle (FI ω₀ and ω₁) move the markers almost alike, and the weaker damping
-    /// let them trade off against each other (r 0.79 pooled against 0.80, synthetic test).
+    /// λ is 1e-2 of GᵀG's largest diagonal rather than the spec's 1e-3 (synthetic test: r
+    /// 0.80 pooled against 0.79).
     #[allow(clippy::needless_range_loop)] // matrix algebra reads clearer with indices
     pub fn solve(&self, dp: &[Option<[f64; 2]>; MARKERS]) -> MuscleWeights {
         let n = self.unknowns.len();
