@@ -119,6 +119,25 @@ async fn a_clip_becomes_a_message_and_bad_uploads_are_explained() {
         assert_eq!(m["format"], "facegreet-message");
         assert_eq!(m["lips"]["frames"].as_array().unwrap().len(), 175);
         assert_eq!(m["text"], "hello");
+        assert!(
+            m["expression"].is_null(),
+            "no markers asked for, no expression track"
+        );
+
+        // Markers asked for on a clip without any: the job fails and says what it saw.
+        let (s, v) = upload(
+            &c,
+            &format!("{base}/api/v1/analyses?markers=true"),
+            std::fs::read(clip("d20.mp4").unwrap()).unwrap(),
+            None,
+        )
+        .await;
+        assert_eq!(s, 202, "{v}");
+        let v = wait_done(&c, v["status_url"].as_str().unwrap(), 300).await;
+        assert_eq!(v["state"], "failed", "{v}");
+        assert_eq!(v["markers"], true);
+        let why = v["error"].as_str().unwrap();
+        assert!(why.contains("of the 43 blue markers"), "{why}");
     }
     srv.shutdown().await.unwrap();
 }

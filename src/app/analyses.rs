@@ -18,6 +18,9 @@ pub struct Said {
     /// Their language (`en`, `yue`…).
     #[serde(default)]
     pub lang: String,
+    /// Track 43 blue markers too (`markers=true`).
+    #[serde(default)]
+    pub markers: bool,
 }
 
 /// Until admin accounts exist, only this machine may start analyses.
@@ -77,7 +80,7 @@ pub async fn create(ctx: &Ctx, ip: IpAddr, tmp: PathBuf, said: Said) -> Result<S
     let key = ctx.store.put_media_file(tmp, "video/mp4").await?;
     let id = ctx
         .store
-        .create_analysis(&key, said.text.trim(), said.lang.trim())
+        .create_analysis(&key, said.text.trim(), said.lang.trim(), said.markers)
         .await?;
     ctx.jobs.kick();
     Ok(id)

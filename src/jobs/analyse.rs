@@ -43,7 +43,7 @@ async fn try_run(q: &Arc<Jobs>, job: &JobRow) -> anyhow::Result<Outcome> {
         id: Some(format!("analysis-{}", a.id)),
         category: String::new(),
         overlay: true,
-        markers: false,
+        markers: a.markers,
     };
     let dir = out.clone();
     let (result, lost) = q
@@ -81,6 +81,7 @@ async fn try_run(q: &Arc<Jobs>, job: &JobRow) -> anyhow::Result<Outcome> {
         "height": report.info.height,
         "duration": report.message.duration,
         "bridged": report.bridged,
+        "markers_found": report.markers,
     });
     if let Some(m) = result.as_object_mut() {
         m.extend(keys);

@@ -17,6 +17,8 @@ pub struct AnalysisRow {
     pub text: String,
     /// Its language (may be empty).
     pub lang: String,
+    /// Whether markers are tracked too.
+    pub markers: bool,
     /// Unix seconds.
     pub created_at: i64,
     /// The result (JSON), once done.
@@ -39,6 +41,7 @@ impl Store {
         source_key: &str,
         text: &str,
         lang: &str,
+        markers: bool,
     ) -> anyhow::Result<String> {
         let id = random_hex(8);
         let mut tx = self.pool.begin().await?;
@@ -54,13 +57,14 @@ impl Store {
         .fetch_one(&mut *tx)
         .await?;
         sqlx::query(
-            "INSERT INTO analyses (id, job_id, source_key, text, lang, created_at) VALUES (?, ?, ?, ?, ?, ?)",
+            "INSERT INTO analyses (id, job_id, source_key, text, lang, markers, created_at) VALUES (?, ?, ?, ?, ?, ?, ?)",
         )
         .bind(&id)
         .bind(job)
         .bind(source_key)
         .bind(text)
         .bind(lang)
+        .bind(markers)
         .bind(t)
         .execute(&mut *tx)
         .await?;
@@ -71,7 +75,7 @@ impl Store {
     /// One analysis with its job's state.
     pub async fn analysis(&self, id: &str) -> anyhow::Result<Option<AnalysisRow>> {
         Ok(sqlx::query_as(
-            "SELECT a.id, a.job_id, a.source_key, a.text, a.lang, a.created_at, a.result,
+            "SELECT a.id, a.job_id, a.source_key, a.text, a.lang, a.markers, a.created_at, a.result,
                     j.state, j.progress, j.error, j.attempts
              FROM analyses a JOIN jobs j ON j.id = a.job_id WHERE a.id = ?",
         )

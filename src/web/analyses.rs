@@ -113,6 +113,8 @@ pub(super) async fn get(
         "error": a.error,
         "text": a.text,
         "lang": a.lang,
+        "markers": a.markers,
+        "markers_found": result.as_ref().and_then(|r| r.get("markers_found")).cloned(),
         "source": format!("{base}/media/{}", a.source_key),
         "frames": result.as_ref().and_then(|r| r.get("frames")).cloned(),
         "fps": result.as_ref().and_then(|r| r.get("fps")).cloned(),
