@@ -339,8 +339,8 @@ fn publish(stage: &Path, out: &Path) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// `tracks.png`: mouth opening and width over time above the voice's loudness, with frames
-/// the analysis was unsure of shaded.
+/// `tracks.png`: mouth width and opening over time, each on its own scale, above the voice's
+/// loudness, with the frames the analysis was unsure of shaded.
 pub fn plot_tracks(s: &LipSeries, voice: &Voice) -> Picture {
     let (w, h) = (960usize, 360usize);
     let mut p = Picture {
@@ -370,18 +370,22 @@ pub fn plot_tracks(s: &LipSeries, voice: &Voice) -> Picture {
             }
         }
     }
-    // Axes.
+    // Two bands, each on its own scale (an opening is a fraction of a width, and on one axis
+    // it was a flat line): width above, opening below.
+    let band = (lip_h - 12) / 2;
+    let (wid_top, open_top) = (top, top + band + 12);
     for x in left..w - right {
-        set(&mut p, x as i64, (top + lip_h) as i64, [160, 160, 160]);
+        set(&mut p, x as i64, (wid_top + band) as i64, [160, 160, 160]);
+        set(&mut p, x as i64, (open_top + band) as i64, [160, 160, 160]);
         set(&mut p, x as i64, (env_top + env_h) as i64, [160, 160, 160]);
     }
-    let max_v = s
-        .rows
-        .iter()
-        .map(|r| r.width.max(r.opening))
-        .fold(0.05f64, f64::max)
-        * 1.1;
-    let y_of = |v: f64| (top + lip_h) as f64 - v / max_v * lip_h as f64;
+    let top_of = |f: &dyn Fn(&vision::series::Row) -> f64| {
+        s.rows.iter().map(f).fold(0.02f64, f64::max) * 1.1
+    };
+    let max_w = top_of(&|r| r.width);
+    let max_o = top_of(&|r| r.opening);
+    let y_w = |v: f64| (wid_top + band) as f64 - v / max_w * band as f64;
+    let y_o = |v: f64| (open_top + band) as f64 - v / max_o * band as f64;
     let line = |p: &mut Picture, vals: &[f64], y: &dyn Fn(f64) -> f64, c: [u8; 3]| {
         for i in 1..vals.len() {
             let (x0, y0, x1, y1) = (x_of(i - 1), y(vals[i - 1]), x_of(i), y(vals[i]));
@@ -397,8 +401,13 @@ pub fn plot_tracks(s: &LipSeries, voice: &Voice) -> Picture {
     };
     let opening: Vec<f64> = s.rows.iter().map(|r| r.opening).collect();
     let width: Vec<f64> = s.rows.iter().map(|r| r.width).collect();
-    line(&mut p, &width, &y_of, [40, 110, 200]);
-    line(&mut p, &opening, &y_of, [210, 60, 50]);
+    line(&mut p, &width, &y_w, [40, 110, 200]);
+    line(&mut p, &opening, &y_o, [210, 60, 50]);
+    let (blue, red) = ([40, 110, 200], [210, 60, 50]);
+    draw_text(&mut p, 4, wid_top, &format!("{max_w:.2}"), 1, blue);
+    draw_text(&mut p, 4, wid_top + band - 8, "0", 1, blue);
+    draw_text(&mut p, 4, open_top, &format!("{max_o:.2}"), 1, red);
+    draw_text(&mut p, 4, open_top + band - 8, "0", 1, red);
     // Voice loudness per frame (RMS), as bars.
     let env = voice.envelope(s.fps, s.rows.len());
     let peak = env.iter().copied().fold(1e-6f64, f64::max);
@@ -433,7 +442,5 @@ pub fn plot_tracks(s: &LipSeries, voice: &Voice) -> Picture {
         [90, 90, 90],
     );
     draw_text(&mut p, left, h - 18, "0 s", 2, [90, 90, 90]);
-    draw_text(&mut p, 4, top, &format!("{max_v:.2}"), 1, [90, 90, 90]);
-    draw_text(&mut p, 4, top + lip_h - 8, "0", 1, [90, 90, 90]);
     p
 }
