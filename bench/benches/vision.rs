@@ -74,7 +74,7 @@ fn main() {
         let ours_w: Vec<f64> = s.rows.iter().map(|r| r.width).collect();
         let (ro, lo) = best_lagged_r(&ours_o, &gap, 2);
         let (rw, lw) = best_lagged_r(&ours_w, &width, 2);
-        let bridged = s.rows.iter().filter(|r| r.bridged).count();
+        let bridged = s.bridged();
         println!(
             "{{\"clip\":\"{clip}\",\"frames\":{frames},\"decode_fps\":{:.0},\"analysis_fps\":{:.0},\"analysis_fps_best\":{:.0},\"opening_r\":{ro:.3},\"opening_lag\":{lo},\"width_r\":{rw:.3},\"width_lag\":{lw},\"bridged\":{bridged}}}",
             frames as f64 / median(decode),

@@ -46,7 +46,7 @@ pub(super) fn analyze(
         r.info.height,
         r.info.fps,
         r.info.duration,
-        r.bridged
+        r.series.bridged()
     );
     println!(
         "times: decode {:.0} ms, face+lips {:.0} ms, voice {:.0} ms, overlay {:.0} ms, files {:.0} ms ({:.0} frames/s without the overlay)",

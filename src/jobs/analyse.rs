@@ -18,14 +18,7 @@ const FILES: [(&str, &str, &str); 5] = [
     ("tracks_csv", "tracks.csv", "text/csv"),
 ];
 
-pub(super) async fn run(q: &Arc<Jobs>, job: &JobRow) -> Outcome {
-    match try_run(q, job).await {
-        Ok(o) => o,
-        Err(e) => Outcome::Failed(format!("{e:#}")),
-    }
-}
-
-async fn try_run(q: &Arc<Jobs>, job: &JobRow) -> anyhow::Result<Outcome> {
+pub(super) async fn run(q: &Arc<Jobs>, job: &JobRow) -> anyhow::Result<Outcome> {
     let s = &q.store;
     let a = s
         .analysis_of_job(job.id)
@@ -51,7 +44,6 @@ async fn try_run(q: &Arc<Jobs>, job: &JobRow) -> anyhow::Result<Outcome> {
             job.id,
             |_| {},
             move |progress, cancel| {
-                std::fs::create_dir_all(dir.parent().unwrap_or(&dir))?;
                 analyze(&video, &dir, &opts, &mut |done, total| {
                     let p = 0.95 * done as f64 / total.max(1) as f64;
                     progress.store(p.to_bits(), Ordering::Relaxed);
@@ -80,7 +72,7 @@ async fn try_run(q: &Arc<Jobs>, job: &JobRow) -> anyhow::Result<Outcome> {
         "width": report.info.width,
         "height": report.info.height,
         "duration": report.message.duration,
-        "bridged": report.bridged,
+        "bridged": report.series.bridged(),
         "markers_found": report.markers,
     });
     if let Some(m) = result.as_object_mut() {

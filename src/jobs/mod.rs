@@ -159,8 +159,11 @@ impl Jobs {
         let outcome = match job.kind {
             JobKind::Render => render::run(self, &job).await,
             JobKind::Analyse => analyse::run(self, &job).await,
-            other => Outcome::Failed(format!("this server has no worker for `{other}` jobs")),
-        };
+            other => Err(anyhow::anyhow!(
+                "this server has no worker for `{other}` jobs"
+            )),
+        }
+        .unwrap_or_else(|e| Outcome::Failed(format!("{e:#}")));
         match outcome {
             Outcome::Done => tracing::info!(job = id, "job done"),
             Outcome::Interrupted => {

@@ -31,14 +31,7 @@ fn plan(f: RenderFormat) -> Vec<(Format, &'static str, f64)> {
     }
 }
 
-pub(super) async fn run(q: &Arc<Jobs>, job: &JobRow) -> Outcome {
-    match try_run(q, job).await {
-        Ok(o) => o,
-        Err(e) => Outcome::Failed(format!("{e:#}")),
-    }
-}
-
-async fn try_run(q: &Arc<Jobs>, job: &JobRow) -> anyhow::Result<Outcome> {
+pub(super) async fn run(q: &Arc<Jobs>, job: &JobRow) -> anyhow::Result<Outcome> {
     let s = &q.store;
     let r = s
         .render_of_job(job.id)

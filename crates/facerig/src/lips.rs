@@ -34,6 +34,19 @@ pub struct LipParams {
 }
 
 impl LipShape {
+    /// The first-frame guess of spec §8.5 for a half-width w: h₂ = 0.35w, h₁ = 0.45w,
+    /// x_off = 0.25w, δ = 0.3, no skew.
+    pub fn first_guess(w: f64) -> Self {
+        LipShape {
+            w,
+            h1: 0.45 * w,
+            h2: 0.35 * w,
+            x_off: 0.25 * w,
+            delta: 0.3,
+            s: 0.0,
+        }
+    }
+
     /// Upper lip y_U(t) = h₂·[1 − ((|t| − x_off)/(w − x_off))²] (Eq. 15 corrected).
     pub fn upper_y(&self, t: f64) -> f64 {
         let q = (t.abs() - self.x_off) / (self.w - self.x_off);

@@ -59,8 +59,6 @@ pub struct AnalyzeReport {
     pub info: vision::ClipInfo,
     /// The tracks.
     pub series: LipSeries,
-    /// Frames whose reading was bridged from neighbours.
-    pub bridged: usize,
     /// Stage times.
     pub times: StageTimes,
     /// The message written.
@@ -111,16 +109,15 @@ impl MarkerPass {
     }
 }
 
-/// The analysis without files: decode, track, summarise. `progress(done, total)` is called
-/// per frame and returns whether to go on (false: stop with [`crate::greeting::Cancelled`]).
-/// `each` sees every frame with its observation (the overlay hooks in here).
-pub fn track_clip(
-    video: &Path,
+/// The analysis without files: decode and track an opened clip. `progress(done, total)` is
+/// called per frame and returns whether to go on (false: stop with
+/// [`crate::greeting::Cancelled`]). `each` sees every frame with its observation (the overlay
+/// and the markers hook in here).
+fn track_clip<R: std::io::Read + std::io::Seek>(
+    mut reader: VideoReader<R>,
     progress: &mut dyn FnMut(usize, usize) -> bool,
     each: &mut dyn FnMut(&vision::Frame, &Observation, &LipTracker) -> anyhow::Result<()>,
 ) -> anyhow::Result<(vision::ClipInfo, Vec<Observation>, StageTimes)> {
-    let f = File::open(video).with_context(|| format!("cannot open {}", video.display()))?;
-    let (mut reader, _) = VideoReader::open(BufReader::new(f))?;
     let info = reader.info().clone();
     let mut tracker = LipTracker::new()?;
     let mut obs = Vec::with_capacity(info.frames);
@@ -151,15 +148,17 @@ pub fn analyze(
 ) -> anyhow::Result<AnalyzeReport> {
     let stage = staging_dir(out)?;
     let result = (|| {
+        let open = || {
+            File::open(video)
+                .map(BufReader::new)
+                .with_context(|| format!("cannot open {}", video.display()))
+        };
+        // One parse of the file's tables serves the pictures and the voice.
+        let (reader, movie) = VideoReader::open(open()?)?;
+        let clip_fps = reader.info().fps;
         let t = Instant::now();
-        let mut f = BufReader::new(File::open(video)?);
-        let movie = vision::mp4::Movie::read(&mut f)?;
-        let voice = vision::audio::read_voice(&mut f, &movie)?;
+        let voice = vision::audio::read_voice(&mut open()?, &movie)?;
         let voice_time = t.elapsed();
-        let clip_fps = movie
-            .video()
-            .map(|t| t.shown_times().len() as f64 / t.duration().max(1e-9))
-            .unwrap_or(25.0);
         let voice = voice.unwrap_or_else(|| Voice {
             samples: Vec::new(),
             rate: 44_100,
@@ -172,7 +171,7 @@ pub fn analyze(
         });
         let mut face = None;
         let mut overlay_time = Duration::ZERO;
-        let (info, obs, mut times) = track_clip(video, progress, &mut |frame, o, tr| {
+        let (info, obs, mut times) = track_clip(reader, progress, &mut |frame, o, tr| {
             if let Some(m) = markers.as_mut() {
                 m.push(frame)?;
             }
@@ -286,11 +285,9 @@ pub fn analyze(
         let plot = plot_tracks(&series, &voice);
         crate::png_io::write(&plot, &stage.join("tracks.png"))?;
         times.write = t.elapsed();
-        let bridged = series.rows.iter().filter(|r| r.bridged).count();
         Ok(AnalyzeReport {
             info,
             series,
-            bridged,
             times,
             message,
             markers: markers.map(|m| m.found),

@@ -32,8 +32,6 @@ impl FaceBox {
 pub struct FaceFinder {
     det: Box<dyn Detector>,
     small: Vec<u8>,
-    /// Downscale factor for detection.
-    pub scale: usize,
 }
 
 impl FaceFinder {
@@ -49,7 +47,6 @@ impl FaceFinder {
         Ok(FaceFinder {
             det,
             small: Vec::new(),
-            scale: 2,
         })
     }
 
@@ -70,7 +67,6 @@ impl FaceFinder {
     ) -> Option<FaceBox> {
         self.det.set_min_face_size(min_face.max(20));
         let s = shrink.max(1);
-        self.scale = s;
         let (rx, ry) = (region.0.min(f.width), region.1.min(f.height));
         let rw = region.2.min(f.width - rx);
         let rh = region.3.min(f.height - ry);

@@ -40,8 +40,6 @@ pub fn avcc_to_annexb(
 /// What the SPS says about the pictures.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct SpsInfo {
-    /// profile_idc (66 baseline, 77 main, 100 high…).
-    pub profile: u8,
     /// 1 = 4:2:0.
     pub chroma_format: u32,
     /// Luma bit depth.
@@ -186,7 +184,6 @@ pub fn parse_sps(nal: &[u8]) -> Result<SpsInfo, VisionError> {
         }
     }
     Ok(SpsInfo {
-        profile,
         chroma_format,
         bit_depth,
         matrix,

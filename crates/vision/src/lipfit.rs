@@ -343,20 +343,11 @@ mod tests {
             },
         };
         let map = synthetic(&truth, 0.15);
-        // Spec §8.5 first-frame guess: h₂ = 0.35w, h₁ = 0.45w, x_off = 0.25w, δ = 0.3.
-        let w = 34.0;
         let init = LipParams {
             xc: 84.0,
             yc: 57.0,
             phi: 0.0,
-            shape: LipShape {
-                w,
-                h1: 0.45 * w,
-                h2: 0.35 * w,
-                x_off: 0.25 * w,
-                delta: 0.3,
-                s: 0.0,
-            },
+            shape: LipShape::first_guess(34.0),
         };
         let (got, _) = fit(&map, &init, true, 60.0);
         let rel = |a: f64, b: f64| (a - b).abs() / b;

@@ -75,15 +75,11 @@ pub struct LipMap {
     pub iterations: usize,
 }
 
-/// Build the map on `grid` (spec §8.4), starting from `warm` centres when given.
-pub fn lip_map(frame: &Frame, grid: Grid, lab: &Lab, warm: Option<Centres>) -> LipMap {
-    lip_map_with_prior(frame, grid, lab, warm, None)
-}
-
-/// As [`lip_map`], with the lip membership weighted by where the mouth is expected: an
-/// elliptical Gaussian (centre and radii in pixels). Lip-coloured clothing or cheeks at the
-/// region's edge then do not pull the contour.
-pub fn lip_map_with_prior(
+/// Build the map on `grid` (spec §8.4), starting from `warm` centres when given, the lip
+/// membership weighted by where the mouth is expected when `prior` is given: an elliptical
+/// Gaussian (centre and radii in pixels), so lip-coloured clothing or cheeks at the region's
+/// edge do not pull the contour.
+pub fn lip_map(
     frame: &Frame,
     grid: Grid,
     lab: &Lab,

@@ -50,7 +50,7 @@ impl Canvas<'_> {
         self.line((x, y + h), (x, y), c, 1);
     }
 
-    /// A filled square marker.
+    /// A cross (a marker's position).
     pub fn cross(&mut self, (x, y): (f64, f64), r: f64, c: [u8; 3]) {
         self.line((x - r, y), (x + r, y), c, 1);
         self.line((x, y - r), (x, y + r), c, 1);

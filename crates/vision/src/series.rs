@@ -236,6 +236,11 @@ impl LipSeries {
         })
     }
 
+    /// Frames whose reading was bridged from their neighbours.
+    pub fn bridged(&self) -> usize {
+        self.rows.iter().filter(|r| r.bridged).count()
+    }
+
     /// `tracks.csv`: `frame,t,opening,width,jaw,confidence`.
     pub fn csv(&self) -> String {
         let mut s = String::from("frame,t,opening,width,jaw,confidence\n");

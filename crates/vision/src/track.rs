@@ -4,7 +4,7 @@
 use crate::colour::Lab;
 use crate::face::{FaceBox, FaceFinder};
 use crate::lipfit::{fit, read_mouth, MouthReading};
-use crate::lipmap::{lip_map_with_prior, Centres, Grid, LipMap};
+use crate::lipmap::{lip_map, Centres, Grid, LipMap};
 use crate::video::Frame;
 use crate::VisionError;
 use facerig::lips::{LipParams, LipShape};
@@ -129,14 +129,7 @@ impl LipTracker {
             xc: cx,
             yc: cy,
             phi: 0.0,
-            shape: LipShape {
-                w,
-                h1: 0.45 * w,
-                h2: 0.35 * w,
-                x_off: 0.25 * w,
-                delta: 0.3,
-                s: 0.0,
-            },
+            shape: LipShape::first_guess(w),
         })
     }
 
@@ -183,7 +176,7 @@ impl LipTracker {
             self.last.map(|l| l.1)
         };
         let prior = Some((anchor, (0.22 * fw, 0.13 * fw)));
-        let map = lip_map_with_prior(f, grid, &self.lab, warm, prior);
+        let map = lip_map(f, grid, &self.lab, warm, prior);
         let max_w = 0.3 * fw;
         // Two starts, the better J kept: the last frame's mouth (warm, spec §8.5) and a fresh
         // guess from this map's lip cells (so a bad frame is not inherited). Running the

@@ -115,8 +115,6 @@ pub struct ClipInfo {
     pub duration: f64,
     /// The colour interpretation used.
     pub colour: Colour,
-    /// Whether there is an AAC voice.
-    pub has_audio: bool,
 }
 
 /// Decodes the video track of an MP4 one frame at a time; memory stays at the decoder's
@@ -171,7 +169,8 @@ impl<R: Read + Seek> VideoReader<R> {
                 height: track.height,
             });
         }
-        let duration = track.duration();
+        let shown = track.shown_times();
+        let duration = track.duration(&shown);
         if duration > MAX_SECONDS {
             return Err(VisionError::TooLong(duration));
         }
@@ -179,7 +178,6 @@ impl<R: Read + Seek> VideoReader<R> {
             Some(c) => Colour::from_code(Some(c.matrix), c.full_range, track.height),
             None => Colour::from_code(sps.matrix.map(u16::from), sps.full_range, track.height),
         };
-        let shown = track.shown_times();
         if shown.is_empty() {
             return Err(VisionError::Malformed(
                 "the video track shows no frames".into(),
@@ -193,9 +191,6 @@ impl<R: Read + Seek> VideoReader<R> {
             fps,
             duration,
             colour,
-            has_audio: movie
-                .audio()
-                .is_some_and(|a| matches!(a.codec, Codec::Aac(_))),
         };
         let mut order: Vec<i64> = track.samples.iter().map(|s| s.cts).collect();
         order.sort_unstable();

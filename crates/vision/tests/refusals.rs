@@ -19,6 +19,15 @@ fn ffmpeg(dir: &Path, name: &str, args: &[&str]) -> PathBuf {
     out
 }
 
+/// An H.264 clip (yuv420p) of an ffmpeg test source, with `extra` output options.
+fn h264(dir: &Path, name: &str, source: &str, extra: &[&str]) -> PathBuf {
+    let mut args = vec![
+        "-f", "lavfi", "-i", source, "-c:v", "libx264", "-pix_fmt", "yuv420p",
+    ];
+    args.extend_from_slice(extra);
+    ffmpeg(dir, name, &args)
+}
+
 fn open(p: &Path) -> Result<(), VisionError> {
     VideoReader::open(BufReader::new(File::open(p).unwrap())).map(|_| ())
 }
@@ -90,38 +99,22 @@ fn other_codecs_are_named() {
 #[test]
 fn longer_than_a_minute_or_larger_than_1080p_is_refused() {
     let dir = tempfile::tempdir().unwrap();
-    let long = ffmpeg(
+    let long = h264(
         dir.path(),
         "long.mp4",
-        &[
-            "-f",
-            "lavfi",
-            "-i",
-            "color=c=gray:size=32x32:rate=2:duration=61",
-            "-c:v",
-            "libx264",
-            "-pix_fmt",
-            "yuv420p",
-        ],
+        "color=c=gray:size=32x32:rate=2:duration=61",
+        &[],
     );
     let why = refused(&long);
     assert!(
         why.contains("61.0 s") && why.contains("at most 60 s"),
         "{why}"
     );
-    let big = ffmpeg(
+    let big = h264(
         dir.path(),
         "big.mp4",
-        &[
-            "-f",
-            "lavfi",
-            "-i",
-            "color=c=gray:size=2560x1440:rate=1:duration=1",
-            "-c:v",
-            "libx264",
-            "-pix_fmt",
-            "yuv420p",
-        ],
+        "color=c=gray:size=2560x1440:rate=1:duration=1",
+        &[],
     );
     let why = refused(&big);
     assert!(
@@ -134,21 +127,11 @@ fn longer_than_a_minute_or_larger_than_1080p_is_refused() {
 fn a_truncated_file_is_refused_before_decoding() {
     let dir = tempfile::tempdir().unwrap();
     // moov first (faststart), then cut inside mdat: the sample table points past the end.
-    let clip = ffmpeg(
+    let clip = h264(
         dir.path(),
         "whole.mp4",
-        &[
-            "-f",
-            "lavfi",
-            "-i",
-            "testsrc=size=128x128:rate=10:duration=2",
-            "-c:v",
-            "libx264",
-            "-pix_fmt",
-            "yuv420p",
-            "-movflags",
-            "+faststart",
-        ],
+        "testsrc=size=128x128:rate=10:duration=2",
+        &["-movflags", "+faststart"],
     );
     assert!(open(&clip).is_ok());
     let bytes = std::fs::read(&clip).unwrap();
@@ -157,19 +140,11 @@ fn a_truncated_file_is_refused_before_decoding() {
     let why = refused(&cut);
     assert!(why.contains("truncated"), "{why}");
     // moov last (a recording that never finished): no movie header at all.
-    let late = ffmpeg(
+    let late = h264(
         dir.path(),
         "late.mp4",
-        &[
-            "-f",
-            "lavfi",
-            "-i",
-            "testsrc=size=128x128:rate=10:duration=2",
-            "-c:v",
-            "libx264",
-            "-pix_fmt",
-            "yuv420p",
-        ],
+        "testsrc=size=128x128:rate=10:duration=2",
+        &[],
     );
     let bytes = std::fs::read(&late).unwrap();
     let head = dir.path().join("unfinished.mp4");
@@ -181,21 +156,11 @@ fn a_truncated_file_is_refused_before_decoding() {
 #[test]
 fn a_small_h264_clip_decodes_whole() {
     let dir = tempfile::tempdir().unwrap();
-    let clip = ffmpeg(
+    let clip = h264(
         dir.path(),
         "ok.mp4",
-        &[
-            "-f",
-            "lavfi",
-            "-i",
-            "testsrc=size=96x64:rate=10:duration=1",
-            "-c:v",
-            "libx264",
-            "-pix_fmt",
-            "yuv420p",
-            "-bf",
-            "2",
-        ],
+        "testsrc=size=96x64:rate=10:duration=1",
+        &["-bf", "2"],
     );
     let (r, _) = VideoReader::open(BufReader::new(File::open(&clip).unwrap())).unwrap();
     let frames: Vec<_> = r.map(|f| f.unwrap()).collect();
