@@ -30,6 +30,10 @@ pub struct Config {
     pub trusted_proxies: Vec<ipnet::IpNet>,
     /// Connection timeouts and the shutdown bound.
     pub timeouts: Timeouts,
+    /// Largest character upload (`max_character_mb`, `FACEGREET_MAX_CHARACTER_MB`; 64 MB).
+    pub max_character_bytes: u64,
+    /// Admin session lifetimes (idle 2 h, absolute 12 h).
+    pub admin_sessions: crate::store::admins::SessionTimes,
 }
 
 /// How long the server waits for clients.
@@ -87,6 +91,11 @@ impl Default for Config {
             mail: None,
             trusted_proxies: Vec::new(),
             timeouts: Timeouts::default(),
+            max_character_bytes: 64 << 20,
+            admin_sessions: crate::store::admins::SessionTimes {
+                idle: 2 * 3600,
+                absolute: 12 * 3600,
+            },
         }
     }
 }
@@ -102,6 +111,7 @@ struct FileConfig {
     public_url: Option<String>,
     demo: Option<bool>,
     create_per_minute: Option<u32>,
+    max_character_mb: Option<u64>,
 }
 
 impl Config {
@@ -128,6 +138,9 @@ impl Config {
             c.public_url = f.public_url.or(c.public_url);
             c.demo = f.demo.unwrap_or(c.demo);
             c.create_per_minute = f.create_per_minute.unwrap_or(c.create_per_minute);
+            if let Some(mb) = f.max_character_mb {
+                c.max_character_bytes = mb.clamp(1, 4096) << 20;
+            }
         } else if file.is_some() {
             anyhow::bail!("config file {} does not exist", path.display());
         }
@@ -167,6 +180,13 @@ impl Config {
             c.create_per_minute = parse("FACEGREET_CREATE_PER_MINUTE", v)?
                 .parse()
                 .context("FACEGREET_CREATE_PER_MINUTE is not a number")?;
+        }
+        if let Some(v) = env("FACEGREET_MAX_CHARACTER_MB") {
+            let mb: u64 = parse("FACEGREET_MAX_CHARACTER_MB", v)?
+                .trim()
+                .parse()
+                .context("FACEGREET_MAX_CHARACTER_MB is not a number")?;
+            c.max_character_bytes = mb.clamp(1, 4096) << 20;
         }
         if let Some(v) = env("FACEGREET_TRUSTED_PROXIES") {
             c.trusted_proxies = parse_proxies(&v)?;

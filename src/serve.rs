@@ -61,6 +61,7 @@ pub async fn start(cfg: Config) -> anyhow::Result<Running> {
             lease: Duration::from_secs(10),
             max_attempts: 5,
             tmp,
+            kinds: crate::jobs::SERVICE_KINDS.to_vec(),
         },
     );
     let workers = jobs.start(cfg.workers);

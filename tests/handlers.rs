@@ -39,6 +39,7 @@ async fn spawn_app(tune: impl FnOnce(&mut Config, &mut MailConfig)) -> TestApp {
             lease: Duration::from_secs(10),
             max_attempts: 5,
             tmp: dir.path().join("tmp"),
+            kinds: facegreet::jobs::SERVICE_KINDS.to_vec(),
         },
     );
     let transport = Transport::new(&mail, dir.path().join("outbox")).unwrap();

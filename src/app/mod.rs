@@ -1,8 +1,10 @@
 //! The use cases, one file each: what a visitor can do, independent of HTTP. Handlers parse
 //! the request into these calls and map their answers; limits and idempotency live here.
 
+pub mod admin;
 pub mod analyses;
 pub mod catalogue;
+pub mod characters;
 pub mod greetings;
 pub mod sending;
 
@@ -47,6 +49,9 @@ pub enum Error {
     /// A limit (429).
     #[error("{0}")]
     TooMany(String),
+    /// Not signed in, or a wrong password (401).
+    #[error("{0}")]
+    Unauthorized(String),
     /// Not from here (403).
     #[error("{0}")]
     Forbidden(String),

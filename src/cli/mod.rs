@@ -1,6 +1,7 @@
 //! Command-line interface: the commands and their arguments here, each command a thin call
 //! into a crate in its own file (`face`: the cast; `movies`: greetings; `bench`; `service`).
 
+mod admin;
 mod analyze;
 mod bench;
 mod face;
@@ -186,10 +187,99 @@ enum Cmd {
         #[arg(long)]
         markers: bool,
     },
+    /// Admin accounts: add, passwd, list, remove, token, revoke, tokens.
+    Admin {
+        #[command(subcommand)]
+        what: AdminCmd,
+        /// Data directory (default ./data).
+        #[arg(long, global = true)]
+        data_dir: Option<PathBuf>,
+    },
+    /// Characters from files (glTF, GLB, VRM): add (checked, landmarks guessed, fitted),
+    /// publish, inspect (nothing stored).
+    Character {
+        #[command(subcommand)]
+        what: CharacterCmd,
+    },
     /// Benchmarks.
     Bench {
         #[command(subcommand)]
         what: BenchCmd,
+    },
+}
+
+#[derive(Subcommand)]
+enum AdminCmd {
+    /// Add an admin; the password is asked for (or read from the first line of stdin).
+    Add {
+        /// Sign-in address.
+        email: String,
+    },
+    /// Change a password (every session of the admin ends).
+    Passwd {
+        /// Sign-in address.
+        email: String,
+    },
+    /// List the admins.
+    List,
+    /// Remove an admin with their sessions and tokens.
+    Remove {
+        /// Sign-in address.
+        email: String,
+    },
+    /// Make an API token (`Authorization: Bearer …`) for the JSON API; shown once.
+    Token {
+        /// Whose.
+        email: String,
+        /// What it is for.
+        #[arg(long, default_value = "")]
+        label: String,
+    },
+    /// Revoke a token by its id.
+    Revoke {
+        /// Token id (see `admin tokens`).
+        id: i64,
+    },
+    /// List the tokens (never their secrets).
+    Tokens,
+}
+
+#[derive(Subcommand)]
+enum CharacterCmd {
+    /// Take a file in: validation report, landmarks guessed, rig fitted; prints the report and
+    /// the new id as JSON; exits 2 with the reasons when the file is refused.
+    Add {
+        /// The .glb, .gltf or .vrm file.
+        file: PathBuf,
+        /// Display name (default: the file's name).
+        #[arg(long)]
+        name: Option<String>,
+        /// Licence (required), e.g. "CC BY 4.0".
+        #[arg(long)]
+        licence: Option<String>,
+        /// Attribution.
+        #[arg(long)]
+        attribution: Option<String>,
+        /// Data directory (default ./data).
+        #[arg(long)]
+        data_dir: Option<PathBuf>,
+    },
+    /// Put a fitted character in the public gallery.
+    Publish {
+        /// Character id.
+        id: i64,
+        /// Data directory (default ./data).
+        #[arg(long)]
+        data_dir: Option<PathBuf>,
+    },
+    /// Check a file and write what an upload would show (report.json, landmarks.json,
+    /// front.png, side.png, sheet.png, poster.png) into DIR; nothing is stored.
+    Inspect {
+        /// The .glb, .gltf or .vrm file.
+        file: PathBuf,
+        /// Output directory.
+        #[arg(long)]
+        out: PathBuf,
     },
 }
 
@@ -240,8 +330,24 @@ enum BenchCmd {
 /// Entry point: run, print errors plainly, exit non-zero on failure.
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
-    match run(cli.cmd) {
-        Ok(()) => ExitCode::SUCCESS,
+    let result = match cli.cmd {
+        Cmd::Character {
+            what:
+                CharacterCmd::Add {
+                    file,
+                    name,
+                    licence,
+                    attribution,
+                    data_dir,
+                },
+        } => admin::character_add(&file, name, licence, attribution, data_dir),
+        Cmd::Character {
+            what: CharacterCmd::Inspect { file, out },
+        } => admin::character_inspect(&file, &out),
+        other => run(other).map(|()| ExitCode::SUCCESS),
+    };
+    match result {
+        Ok(code) => code,
         Err(e) => {
             eprintln!("error: {e:#}");
             ExitCode::FAILURE
@@ -270,6 +376,22 @@ fn run(cmd: Cmd) -> anyhow::Result<()> {
             config,
         } => service::serve(addr, data_dir, config),
         Cmd::Health { url } => service::health(&url),
+        Cmd::Admin { what, data_dir } => admin::admin(
+            match what {
+                AdminCmd::Add { email } => admin::AdminOp::Add(email),
+                AdminCmd::Passwd { email } => admin::AdminOp::Passwd(email),
+                AdminCmd::List => admin::AdminOp::List,
+                AdminCmd::Remove { email } => admin::AdminOp::Remove(email),
+                AdminCmd::Token { email, label } => admin::AdminOp::Token(email, label),
+                AdminCmd::Revoke { id } => admin::AdminOp::Revoke(id),
+                AdminCmd::Tokens => admin::AdminOp::Tokens,
+            },
+            data_dir,
+        ),
+        Cmd::Character {
+            what: CharacterCmd::Publish { id, data_dir },
+        } => admin::character_publish(id, data_dir),
+        Cmd::Character { .. } => unreachable!("handled in main"),
         Cmd::Analyze {
             video,
             out,

@@ -221,6 +221,9 @@ pub enum HeadSource {
     Builtin(String),
     /// A stored GLB, by media key.
     Glb(String),
+    /// An uploaded file (GLB, glTF, VRM) taken in by `studio::intake` at every load, by
+    /// media key.
+    Upload(String),
 }
 
 impl HeadSource {
@@ -229,6 +232,9 @@ impl HeadSource {
         match s.split_once(':') {
             Some(("builtin", id)) if !id.is_empty() => Ok(HeadSource::Builtin(id.to_string())),
             Some(("glb", key)) if valid_media_key(key) => Ok(HeadSource::Glb(key.to_string())),
+            Some(("upload", key)) if valid_media_key(key) => {
+                Ok(HeadSource::Upload(key.to_string()))
+            }
             _ => Err(Invalid(format!(
                 "head source {s:?} is neither builtin:<id> nor glb:<media key>"
             ))),
@@ -241,6 +247,7 @@ impl fmt::Display for HeadSource {
         match self {
             HeadSource::Builtin(id) => write!(f, "builtin:{id}"),
             HeadSource::Glb(key) => write!(f, "glb:{key}"),
+            HeadSource::Upload(key) => write!(f, "upload:{key}"),
         }
     }
 }

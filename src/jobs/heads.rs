@@ -45,6 +45,7 @@ impl HeadCache {
         }
         let store = self.store.clone();
         let (slug, source, lm) = (c.slug.clone(), c.head_source.clone(), c.landmarks.clone());
+        let fix = c.corrections.clone();
         let head = tokio::task::spawn_blocking(move || {
             let glb;
             let file = match &source {
@@ -52,6 +53,10 @@ impl HeadCache {
                 HeadSource::Glb(key) => {
                     glb = store.media_path(key);
                     HeadFile::Glb(&glb)
+                }
+                HeadSource::Upload(key) => {
+                    glb = store.media_path(key);
+                    HeadFile::Upload(&glb, &fix)
                 }
             };
             cast::load_source(&slug, file, lm.as_deref())

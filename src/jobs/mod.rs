@@ -5,6 +5,7 @@
 //! written. On shutdown claiming stops at once and running jobs are cancelled and handed back.
 
 mod analyse;
+mod fit;
 mod heads;
 mod render;
 
@@ -40,7 +41,12 @@ pub struct JobsConfig {
     pub max_attempts: i64,
     /// Temp files.
     pub tmp: PathBuf,
+    /// The kinds these workers run (the CLI's fit runs only fits).
+    pub kinds: Vec<JobKind>,
 }
+
+/// Every kind the service runs.
+pub const SERVICE_KINDS: [JobKind; 3] = [JobKind::Render, JobKind::Analyse, JobKind::Fit];
 
 /// Heartbeat and progress interval.
 pub const HEARTBEAT: Duration = Duration::from_millis(250);
@@ -131,7 +137,7 @@ impl Jobs {
 
     fn policy(&self) -> ClaimPolicy {
         ClaimPolicy {
-            kinds: vec![JobKind::Render, JobKind::Analyse],
+            kinds: self.cfg.kinds.clone(),
             lease: self.cfg.lease,
             max_attempts: self.cfg.max_attempts,
         }
@@ -159,6 +165,7 @@ impl Jobs {
         let outcome = match job.kind {
             JobKind::Render => render::run(self, &job).await,
             JobKind::Analyse => analyse::run(self, &job).await,
+            JobKind::Fit => fit::run(self, &job).await,
             other => Err(anyhow::anyhow!(
                 "this server has no worker for `{other}` jobs"
             )),

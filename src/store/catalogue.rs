@@ -56,6 +56,9 @@ pub struct CharacterRow {
     /// Life cycle.
     #[sqlx(try_from = "String")]
     pub state: CharacterState,
+    /// Part kinds corrected by an admin (JSON; uploaded heads only).
+    #[serde(skip)]
+    pub corrections: String,
 }
 
 /// A message.
@@ -132,7 +135,7 @@ pub struct Seed {
 }
 
 const MESSAGE_COLS: &str = "m.id, m.slug, c.slug AS category, m.lang, m.text, m.duration, m.voice_key, m.tracks, m.state, m.version";
-const CHARACTER_COLS: &str = "c.id, c.slug, c.name, c.version, c.triangles, c.head_source, c.landmarks, c.state,
+const CHARACTER_COLS: &str = "c.id, c.slug, c.name, c.version, c.triangles, c.head_source, c.landmarks, c.state, c.corrections,
     COALESCE(c.poster_key, (SELECT r.poster_key FROM renders r JOIN jobs j ON j.id = r.job_id
       WHERE r.character_id = c.id AND r.format = 'thumb' AND j.state = 'done' ORDER BY r.id LIMIT 1)) AS poster_key";
 

@@ -4,12 +4,14 @@
 //! renders), `jobs` (the queue with leases), `deliveries` (the outbox, limits, settings),
 //! `media` (files and their garbage collection).
 
+pub mod admins;
 pub mod analyses;
 pub mod catalogue;
 pub mod deliveries;
 pub mod greetings;
 pub mod jobs;
 pub mod media;
+pub mod uploads;
 
 pub use catalogue::{Category, CharacterRow, Language, MessageRow};
 pub use greetings::{GreetingRow, RenderRow};

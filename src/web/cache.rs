@@ -45,6 +45,13 @@ impl PageCache {
         }
     }
 
+    /// Forget everything (the gallery changed: a character published or retired).
+    pub fn clear(&self) {
+        if let Ok(mut m) = self.map.lock() {
+            m.clear();
+        }
+    }
+
     /// The cached bytes, or `build`'s (kept).
     pub async fn get_or<F, E>(&self, key: String, build: F) -> Result<Bytes, E>
     where

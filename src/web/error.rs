@@ -66,6 +66,7 @@ impl From<app::Error> for AppError {
             app::Error::Conflict(_) => StatusCode::CONFLICT,
             app::Error::TooMany(_) => StatusCode::TOO_MANY_REQUESTS,
             app::Error::Forbidden(_) => StatusCode::FORBIDDEN,
+            app::Error::Unauthorized(_) => StatusCode::UNAUTHORIZED,
             app::Error::TooLarge(_) => StatusCode::PAYLOAD_TOO_LARGE,
             app::Error::Internal(e) => return Self::internal(format!("{e:#}")),
         };

@@ -85,6 +85,14 @@ pub(super) async fn static_file(Path(file): Path<String>) -> Result<Response, Ap
             include_str!("../../static/app.js"),
             "text/javascript; charset=utf-8",
         ),
+        "admin.css" => (
+            include_str!("../../static/admin.css"),
+            "text/css; charset=utf-8",
+        ),
+        "admin.js" => (
+            include_str!("../../static/admin.js"),
+            "text/javascript; charset=utf-8",
+        ),
         _ => return Err(AppError::not_found("No such file.")),
     };
     Ok((

@@ -3,6 +3,9 @@
 //! (client address, stream caps), `csrf` (form tokens), `error` (one `AppError`, rendered as
 //! HTML or JSON by the layer of the router part that answered).
 
+mod admin;
+mod admin_characters;
+pub use admin::when;
 mod analyses;
 mod api;
 pub mod cache;
@@ -53,6 +56,12 @@ pub struct Shared {
     pub streams: Arc<limits::StreamCaps>,
     /// A request's body must arrive within this.
     pub body_timeout: std::time::Duration,
+    /// Admin session lifetimes.
+    pub admin_sessions: crate::store::admins::SessionTimes,
+    /// Mark the admin cookie `Secure` (the public URL is https).
+    pub secure_cookies: bool,
+    /// Largest character upload.
+    pub max_character_bytes: u64,
 }
 
 impl AppState {
@@ -66,6 +75,7 @@ impl AppState {
         shutdown: tokio::sync::watch::Receiver<bool>,
     ) -> anyhow::Result<Self> {
         let csrf_secret = store.secret("csrf").await?;
+        let secure_cookies = public_url.starts_with("https://");
         Ok(Self(Arc::new(Shared {
             ctx: Ctx {
                 store,
@@ -81,6 +91,9 @@ impl AppState {
             trusted_proxies: Arc::new(cfg.trusted_proxies.clone()),
             streams: Arc::default(),
             body_timeout: cfg.timeouts.body,
+            admin_sessions: cfg.admin_sessions,
+            secure_cookies,
+            max_character_bytes: cfg.max_character_bytes,
         })))
     }
 }
@@ -119,12 +132,97 @@ pub fn router(state: AppState) -> Router {
         .route("/api/{*rest}", axum::routing::any(not_found))
         .layer(DefaultBodyLimit::max(FORM_LIMIT))
         .layer(MapResponseLayer::new(error::render_json));
+    // The admin area: sign-in outside, everything else behind one middleware.
+    let admin_pages = Router::new()
+        .route("/admin", get(admin_characters::home))
+        .route(
+            "/admin/characters/{id}",
+            get(admin_characters::character_page),
+        )
+        .route(
+            "/admin/characters/{id}/preview.png",
+            get(admin_characters::preview_png),
+        )
+        .route(
+            "/admin/characters/{id}/views/{view}",
+            get(admin_characters::view_png),
+        )
+        .route(
+            "/admin/characters/{id}/landmarks",
+            post(admin_characters::landmark_form),
+        )
+        .route(
+            "/admin/characters/{id}/parts",
+            post(admin_characters::part_form),
+        )
+        .route(
+            "/admin/characters/{id}/{action}",
+            post(admin_characters::action_form),
+        )
+        .route("/admin/audit", get(admin::audit_page))
+        .route("/admin/logout", post(admin::logout))
+        .route("/admin/logout-everywhere", post(admin::logout_everywhere))
+        .route("/admin/{*rest}", axum::routing::any(not_found))
+        .layer(axum::middleware::from_fn_with_state(
+            state.clone(),
+            admin::require_session,
+        ))
+        .route("/admin/login", get(admin::login_page).post(admin::login))
+        .layer(DefaultBodyLimit::max(FORM_LIMIT))
+        .layer(MapResponseLayer::new(error::render_html));
+    let admin_api = Router::new()
+        .route("/api/v1/admin/audit", get(admin::audit_json))
+        .route("/api/v1/admin/characters", get(admin_characters::list_api))
+        .route(
+            "/api/v1/admin/characters/{id}",
+            get(admin_characters::get_api),
+        )
+        .route(
+            "/api/v1/admin/characters/{id}/landmarks",
+            post(admin_characters::landmark_api),
+        )
+        .route(
+            "/api/v1/admin/characters/{id}/views/{view}",
+            get(admin_characters::view_png),
+        )
+        .route(
+            "/api/v1/admin/characters/{id}/{action}",
+            post(admin_characters::action_api),
+        )
+        .route("/api/v1/admin/{*rest}", axum::routing::any(not_found))
+        .layer(axum::middleware::from_fn_with_state(
+            state.clone(),
+            admin::require_token,
+        ))
+        .layer(DefaultBodyLimit::max(FORM_LIMIT))
+        .layer(MapResponseLayer::new(error::render_json));
     // Uploads stream their body themselves under their own cap (no body extractor, so the
     // form limit above does not apply).
     let uploads = Router::new()
         .route("/api/v1/analyses", post(analyses::create))
+        .route(
+            "/api/v1/admin/characters",
+            post(admin_characters::upload_api).layer(axum::middleware::from_fn_with_state(
+                state.clone(),
+                admin::require_token,
+            )),
+        )
+        .layer(DefaultBodyLimit::disable())
         .layer(MapResponseLayer::new(error::render_json));
+    let upload_page = Router::new()
+        .route(
+            "/admin/characters",
+            post(admin_characters::upload_form).layer(axum::middleware::from_fn_with_state(
+                state.clone(),
+                admin::require_session,
+            )),
+        )
+        .layer(DefaultBodyLimit::disable())
+        .layer(MapResponseLayer::new(error::render_html));
     uploads
+        .merge(upload_page)
+        .merge(admin_pages)
+        .merge(admin_api)
         .merge(api)
         .merge(pages)
         .layer(tower_http::timeout::RequestBodyTimeoutLayer::new(

@@ -153,7 +153,8 @@ impl Head {
 
 /// The scanned head's id.
 pub const SCAN_ID: &str = "lee";
-const SCAN_LANDMARKS: &str = include_str!("../../../assets/heads/LeePerrySmith.landmarks.json");
+pub(crate) const SCAN_LANDMARKS: &str =
+    include_str!("../../../assets/heads/LeePerrySmith.landmarks.json");
 
 /// Where `shared/testdata` is: `$FACEGREET_TESTDATA`, or `../shared/testdata` from the
 /// working directory or from the source tree.
@@ -232,6 +233,9 @@ pub enum HeadFile<'a> {
     Builtin(&'a str),
     /// A GLB file.
     Glb(&'a std::path::Path),
+    /// An uploaded file, taken in again (orientation, scale, parts: deterministic), with the
+    /// part corrections (JSON) an admin made.
+    Upload(&'a std::path::Path, &'a str),
 }
 
 /// Load a character's head from where it points: a built-in generator (with its own landmarks
@@ -257,6 +261,16 @@ pub fn load_source(
             let mesh = crate::gltf_io::import(path, skin)
                 .with_context(|| format!("the head of `{id}`"))?;
             (id.to_string(), mesh, None)
+        }
+        HeadFile::Upload(path, fix) => {
+            let limits = crate::intake::Limits {
+                max_bytes: u64::MAX,
+                ..Default::default()
+            };
+            let fix = crate::intake::Corrections::from_json(fix);
+            let i = crate::intake::inspect_file(path, &limits, &fix)
+                .with_context(|| format!("the uploaded head of `{id}`"))?;
+            (id.to_string(), i.mesh, Some(i.landmarks))
         }
     };
     let landmarks = given

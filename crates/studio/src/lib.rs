@@ -10,9 +10,11 @@
 pub mod analysis;
 pub mod atomic;
 pub mod cast;
+pub mod fitting;
 pub mod font;
 pub mod gltf_io;
 pub mod greeting;
+pub mod intake;
 pub mod markers;
 pub mod png_io;
 pub mod stage;

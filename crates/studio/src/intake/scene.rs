@@ -1,0 +1,625 @@
+//! The scene as one mesh: every triangle primitive of the default scene in world space, skinned
+//! meshes in their rest pose (joints at their node transforms), morph targets at zero, accessors
+//! read by component type (so `KHR_mesh_quantization`'s normalised integers are read too), and
+//! each primitive's part recognised from its names.
+
+use super::container::{view_bytes, Container};
+use super::{Kind, Limits, PartInfo, Refusal};
+use glam::{Mat4, Quat, Vec3, Vec4};
+use serde_json::Value;
+
+/// The merged scene before orientation.
+pub(crate) struct Scene {
+    pub(crate) positions: Vec<Vec3>,
+    pub(crate) colors: Vec<Vec3>,
+    pub(crate) kinds: Vec<Kind>,
+    pub(crate) indices: Vec<u32>,
+    pub(crate) parts: Vec<PartInfo>,
+    pub(crate) meshes: usize,
+    pub(crate) skinned: bool,
+    pub(crate) morph_targets: usize,
+    /// A grey skin material was given a skin tone.
+    pub(crate) greyed: bool,
+}
+
+fn arr<'a>(j: &'a Value, k: &str) -> &'a [Value] {
+    j.get(k)
+        .and_then(Value::as_array)
+        .map(Vec::as_slice)
+        .unwrap_or(&[])
+}
+
+fn idx(v: &Value, k: &str) -> Option<usize> {
+    v.get(k).and_then(Value::as_u64).map(|u| u as usize)
+}
+
+/// Read an accessor as floats (`comps` per element), normalised integers scaled as glTF says.
+fn read_accessor(c: &Container, a: usize, limits: &Limits) -> Result<(Vec<f32>, usize), Refusal> {
+    let acc = arr(&c.json, "accessors")
+        .get(a)
+        .ok_or_else(|| Refusal::Json(format!("accessor {a} does not exist")))?;
+    if acc.get("sparse").is_some() {
+        return Err(Refusal::Json(format!(
+            "accessor {a} is sparse; re-export with sparse accessors baked (`npx @gltf-transform/cli copy`)"
+        )));
+    }
+    let comps = match acc.get("type").and_then(Value::as_str).unwrap_or("") {
+        "SCALAR" => 1,
+        "VEC2" => 2,
+        "VEC3" => 3,
+        "VEC4" => 4,
+        "MAT4" => 16,
+        t => return Err(Refusal::Json(format!("accessor {a} has type {t:?}"))),
+    };
+    let ct = acc
+        .get("componentType")
+        .and_then(Value::as_u64)
+        .unwrap_or(0);
+    let size = match ct {
+        5120 | 5121 => 1,
+        5122 | 5123 => 2,
+        5125 | 5126 => 4,
+        _ => {
+            return Err(Refusal::Json(format!(
+                "accessor {a} has component type {ct}"
+            )))
+        }
+    };
+    let norm = acc
+        .get("normalized")
+        .and_then(Value::as_bool)
+        .unwrap_or(false);
+    let count = idx(acc, "count").unwrap_or(0);
+    if count > limits.max_elements {
+        return Err(Refusal::TooMany {
+            what: "elements in one accessor",
+            n: count,
+            limit: limits.max_elements,
+        });
+    }
+    let Some(view) = idx(acc, "bufferView") else {
+        return Ok((vec![0.0; count * comps], comps));
+    };
+    let (bytes, stride) = view_bytes(&c.json, &c.buffers, view)?;
+    let elem = size * comps;
+    let stride = if stride == 0 { elem } else { stride };
+    let off = idx(acc, "byteOffset").unwrap_or(0);
+    if count > 0 {
+        let end = off
+            .checked_add(stride.saturating_mul(count - 1))
+            .and_then(|x| x.checked_add(elem));
+        if end.is_none_or(|e| e > bytes.len()) {
+            return Err(Refusal::ChunkLies(format!(
+                "accessor {a} ({count} × {elem} bytes) runs past its bufferView ({} bytes)",
+                bytes.len()
+            )));
+        }
+    }
+    let mut out = Vec::with_capacity(count * comps);
+    for i in 0..count {
+        let base = off + i * stride;
+        for k in 0..comps {
+            let p = base + k * size;
+            let b = &bytes[p..p + size];
+            let v = match ct {
+                5120 => {
+                    let x = f32::from(b[0] as i8);
+                    if norm {
+                        (x / 127.0).max(-1.0)
+                    } else {
+                        x
+                    }
+                }
+                5121 => {
+                    let x = f32::from(b[0]);
+                    if norm {
+                        x / 255.0
+                    } else {
+                        x
+                    }
+                }
+                5122 => {
+                    let x = f32::from(i16::from_le_bytes([b[0], b[1]]));
+                    if norm {
+                        (x / 32767.0).max(-1.0)
+                    } else {
+                        x
+                    }
+                }
+                5123 => {
+                    let x = f32::from(u16::from_le_bytes([b[0], b[1]]));
+                    if norm {
+                        x / 65535.0
+                    } else {
+                        x
+                    }
+                }
+                5125 => u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as f32,
+                _ => f32::from_le_bytes([b[0], b[1], b[2], b[3]]),
+            };
+            out.push(v);
+        }
+    }
+    Ok((out, comps))
+}
+
+/// Indices are read exactly (u32 through f32 would round above 2^24).
+fn read_indices(c: &Container, a: usize) -> Result<Vec<u32>, Refusal> {
+    let acc = arr(&c.json, "accessors")
+        .get(a)
+        .ok_or_else(|| Refusal::Json(format!("accessor {a} does not exist")))?;
+    let ct = acc
+        .get("componentType")
+        .and_then(Value::as_u64)
+        .unwrap_or(0);
+    let size = match ct {
+        5121 => 1,
+        5123 => 2,
+        5125 => 4,
+        _ => {
+            return Err(Refusal::Json(format!(
+                "index accessor {a} has component type {ct}"
+            )))
+        }
+    };
+    let count = idx(acc, "count").unwrap_or(0);
+    let view = idx(acc, "bufferView")
+        .ok_or_else(|| Refusal::Json(format!("index accessor {a} has no bufferView")))?;
+    let (bytes, stride) = view_bytes(&c.json, &c.buffers, view)?;
+    let stride = if stride == 0 { size } else { stride };
+    let off = idx(acc, "byteOffset").unwrap_or(0);
+    if count > 0 {
+        let end = off
+            .checked_add(stride.saturating_mul(count - 1))
+            .and_then(|x| x.checked_add(size));
+        if end.is_none_or(|e| e > bytes.len()) {
+            return Err(Refusal::ChunkLies(format!(
+                "index accessor {a} runs past its bufferView"
+            )));
+        }
+    }
+    Ok((0..count)
+        .map(|i| {
+            let p = off + i * stride;
+            match size {
+                1 => u32::from(bytes[p]),
+                2 => u32::from(u16::from_le_bytes([bytes[p], bytes[p + 1]])),
+                _ => u32::from_le_bytes([bytes[p], bytes[p + 1], bytes[p + 2], bytes[p + 3]]),
+            }
+        })
+        .collect())
+}
+
+fn local_matrix(n: &Value) -> Mat4 {
+    if let Some(m) = n.get("matrix").and_then(Value::as_array) {
+        let v: Vec<f32> = m
+            .iter()
+            .filter_map(Value::as_f64)
+            .map(|x| x as f32)
+            .collect();
+        if v.len() == 16 {
+            let mut a = [0f32; 16];
+            a.copy_from_slice(&v);
+            return Mat4::from_cols_array(&a);
+        }
+    }
+    let f = |k: &str, d: &[f32]| -> Vec<f32> {
+        n.get(k)
+            .and_then(Value::as_array)
+            .map(|a| {
+                a.iter()
+                    .filter_map(Value::as_f64)
+                    .map(|x| x as f32)
+                    .collect()
+            })
+            .filter(|v: &Vec<f32>| v.len() == d.len())
+            .unwrap_or_else(|| d.to_vec())
+    };
+    let t = f("translation", &[0.0, 0.0, 0.0]);
+    let r = f("rotation", &[0.0, 0.0, 0.0, 1.0]);
+    let s = f("scale", &[1.0, 1.0, 1.0]);
+    let q = Quat::from_xyzw(r[0], r[1], r[2], r[3]);
+    let q = if q.length_squared() > 1e-12 {
+        q.normalize()
+    } else {
+        Quat::IDENTITY
+    };
+    Mat4::from_scale_rotation_translation(
+        Vec3::new(s[0], s[1], s[2]),
+        q,
+        Vec3::new(t[0], t[1], t[2]),
+    )
+}
+
+/// What a primitive is, from its names: (kind, the word that decided).
+pub(crate) fn kind_from_names(names: &[&str]) -> (Kind, String) {
+    let joined = names.join(" ").to_lowercase();
+    let has = |w: &str| joined.contains(w);
+    let rules: [(&[&str], Kind); 8] = [
+        (&["lash", "brow", "eyeline", "eyelash"], Kind::Lashes),
+        (&["teeth", "tooth"], Kind::Teeth),
+        (&["tongue"], Kind::Tongue),
+        (
+            &[
+                "iris",
+                "pupil",
+                "eyewhite",
+                "eye_white",
+                "sclera",
+                "cornea",
+                "eyeball",
+                "eye",
+            ],
+            Kind::Eye,
+        ),
+        (
+            &[
+                "hair",
+                "bang",
+                "ponytail",
+                "fringe",
+                "beard",
+                "moustache",
+                "mustache",
+            ],
+            Kind::Hair,
+        ),
+        (
+            &[
+                "cloth", "shirt", "jacket", "coat", "dress", "skirt", "pants", "trouser", "shoe",
+                "boot", "glove", "sock", "hoodie", "collar", "tie",
+            ],
+            Kind::Clothes,
+        ),
+        (
+            &[
+                "hat", "cap", "glass", "helmet", "earring", "necklace", "accessor", "armor",
+                "armour",
+            ],
+            Kind::Accessory,
+        ),
+        (
+            &["face", "head", "skin", "body", "neck", "mouth", "lip"],
+            Kind::Skin,
+        ),
+    ];
+    for (words, k) in rules {
+        if let Some(w) = words.iter().find(|w| has(w)) {
+            return (k, format!("named “{w}”"));
+        }
+    }
+    (Kind::Skin, "no telling name: taken as skin".into())
+}
+
+/// sRGB-free: glTF factors are linear already.
+fn material_colour(json: &Value, m: Option<usize>) -> (Option<Vec3>, String, bool) {
+    let Some(mat) = m.and_then(|i| arr(json, "materials").get(i)) else {
+        return (None, String::new(), false);
+    };
+    let name = mat
+        .get("name")
+        .and_then(Value::as_str)
+        .unwrap_or("")
+        .to_string();
+    let pbr = mat.get("pbrMetallicRoughness");
+    let textured = pbr.and_then(|p| p.get("baseColorTexture")).is_some();
+    let f = pbr
+        .and_then(|p| p.get("baseColorFactor"))
+        .and_then(Value::as_array)
+        .map(|a| {
+            a.iter()
+                .filter_map(Value::as_f64)
+                .map(|x| x as f32)
+                .collect::<Vec<_>>()
+        })
+        .filter(|v| v.len() == 4)
+        .map(|v| Vec3::new(v[0], v[1], v[2]));
+    (f, name, textured)
+}
+
+/// Gather the scene.
+pub(crate) fn gather(c: &Container, limits: &Limits) -> Result<Scene, Refusal> {
+    let json = &c.json;
+    let nodes = arr(json, "nodes");
+    let meshes = arr(json, "meshes");
+    for (what, n) in [("nodes", nodes.len()), ("meshes", meshes.len())] {
+        if n > limits.max_list {
+            return Err(Refusal::TooMany {
+                what,
+                n,
+                limit: limits.max_list,
+            });
+        }
+    }
+    // World matrices of every node reached from the scene (cycles and depth checked).
+    let scene_i = idx(json, "scene").unwrap_or(0);
+    let roots: Vec<usize> = arr(json, "scenes")
+        .get(scene_i)
+        .map(|s| {
+            arr(s, "nodes")
+                .iter()
+                .filter_map(Value::as_u64)
+                .map(|u| u as usize)
+                .collect()
+        })
+        .unwrap_or_else(|| (0..nodes.len()).collect());
+    let mut world: Vec<Option<Mat4>> = vec![None; nodes.len()];
+    let mut order = Vec::new();
+    let mut stack: Vec<(usize, Mat4, usize)> = roots
+        .iter()
+        .rev()
+        .map(|&r| (r, Mat4::IDENTITY, 0))
+        .collect();
+    while let Some((n, parent, depth)) = stack.pop() {
+        let node = nodes
+            .get(n)
+            .ok_or_else(|| Refusal::Json(format!("node {n} does not exist")))?;
+        if world[n].is_some() {
+            return Err(Refusal::Json(format!(
+                "node {n} is reached twice: the node tree has a cycle or a shared child"
+            )));
+        }
+        if depth > 128 {
+            return Err(Refusal::Json("the node tree is deeper than 128".into()));
+        }
+        let w = parent * local_matrix(node);
+        world[n] = Some(w);
+        order.push(n);
+        for ch in arr(node, "children").iter().filter_map(Value::as_u64) {
+            stack.push((ch as usize, w, depth + 1));
+        }
+    }
+    // Count before reading: triangles and primitives.
+    let mut tris = 0usize;
+    let mut prims = 0usize;
+    for &n in &order {
+        if let Some(m) = idx(&nodes[n], "mesh").and_then(|m| meshes.get(m)) {
+            for p in arr(m, "primitives") {
+                prims += 1;
+                if p.get("mode").and_then(Value::as_u64).unwrap_or(4) != 4 {
+                    continue;
+                }
+                let count = match idx(p, "indices") {
+                    Some(a) => arr(json, "accessors").get(a).and_then(|a| idx(a, "count")),
+                    None => p
+                        .pointer("/attributes/POSITION")
+                        .and_then(Value::as_u64)
+                        .and_then(|a| arr(json, "accessors").get(a as usize))
+                        .and_then(|a| idx(a, "count")),
+                };
+                tris += count.unwrap_or(0) / 3;
+            }
+        }
+    }
+    if prims > limits.max_primitives {
+        return Err(Refusal::TooMany {
+            what: "mesh primitives",
+            n: prims,
+            limit: limits.max_primitives,
+        });
+    }
+    if tris > limits.max_triangles {
+        return Err(Refusal::TooManyTriangles {
+            n: tris,
+            limit: limits.max_triangles,
+        });
+    }
+    let mut s = Scene {
+        positions: Vec::new(),
+        colors: Vec::new(),
+        kinds: Vec::new(),
+        indices: Vec::new(),
+        parts: Vec::new(),
+        meshes: 0,
+        skinned: false,
+        morph_targets: 0,
+        greyed: false,
+    };
+    let skins = arr(json, "skins");
+    for &n in &order {
+        let node = &nodes[n];
+        let Some(mi) = idx(node, "mesh") else {
+            continue;
+        };
+        let mesh = meshes
+            .get(mi)
+            .ok_or_else(|| Refusal::Json(format!("node {n} points at no mesh {mi}")))?;
+        s.meshes += 1;
+        let node_world = world[n].unwrap_or(Mat4::IDENTITY);
+        // Skinned: joints at their rest transforms (the node's own transform is ignored, as
+        // glTF says).
+        let skin = idx(node, "skin").and_then(|k| skins.get(k));
+        let joint_mats: Option<Vec<Mat4>> = match skin {
+            Some(sk) => {
+                s.skinned = true;
+                let joints: Vec<usize> = arr(sk, "joints")
+                    .iter()
+                    .filter_map(Value::as_u64)
+                    .map(|u| u as usize)
+                    .collect();
+                let ibm = match idx(sk, "inverseBindMatrices") {
+                    Some(a) => {
+                        let (v, comps) = read_accessor(c, a, limits)?;
+                        if comps != 16 || v.len() / 16 < joints.len() {
+                            return Err(Refusal::Json(
+                                "a skin's inverse bind matrices are short".into(),
+                            ));
+                        }
+                        v.chunks_exact(16)
+                            .map(|m| {
+                                let mut a = [0f32; 16];
+                                a.copy_from_slice(m);
+                                Mat4::from_cols_array(&a)
+                            })
+                            .collect()
+                    }
+                    None => vec![Mat4::IDENTITY; joints.len()],
+                };
+                Some(
+                    joints
+                        .iter()
+                        .zip(ibm)
+                        .map(|(&j, ib)| {
+                            world.get(j).copied().flatten().unwrap_or(Mat4::IDENTITY) * ib
+                        })
+                        .collect(),
+                )
+            }
+            None => None,
+        };
+        let mesh_name = mesh.get("name").and_then(Value::as_str).unwrap_or("");
+        let node_name = node.get("name").and_then(Value::as_str).unwrap_or("");
+        for (pi, p) in arr(mesh, "primitives").iter().enumerate() {
+            if p.get("mode").and_then(Value::as_u64).unwrap_or(4) != 4 {
+                continue;
+            }
+            if p.pointer("/extensions/KHR_draco_mesh_compression")
+                .is_some()
+                && p.pointer("/attributes/POSITION").is_none()
+            {
+                return Err(Refusal::Extension {
+                    name: "KHR_draco_mesh_compression".into(),
+                    how: "Draco-compressed geometry cannot be read here yet; re-export without it: `npx @gltf-transform/cli copy in.glb out.glb`".into(),
+                });
+            }
+            s.morph_targets += arr(p, "targets").len();
+            let pa = p
+                .pointer("/attributes/POSITION")
+                .and_then(Value::as_u64)
+                .ok_or_else(|| Refusal::Json(format!("mesh {mi} primitive {pi} has no POSITION")))?
+                as usize;
+            let (pos, comps) = read_accessor(c, pa, limits)?;
+            if comps != 3 {
+                return Err(Refusal::Json(format!("mesh {mi} POSITION is not VEC3")));
+            }
+            let nv = pos.len() / 3;
+            let mut pts: Vec<Vec3> = pos
+                .chunks_exact(3)
+                .map(|v| Vec3::new(v[0], v[1], v[2]))
+                .collect();
+            match &joint_mats {
+                Some(jm) => {
+                    let jo = p.pointer("/attributes/JOINTS_0").and_then(Value::as_u64);
+                    let we = p.pointer("/attributes/WEIGHTS_0").and_then(Value::as_u64);
+                    if let (Some(jo), Some(we)) = (jo, we) {
+                        let (j, _) = read_accessor(c, jo as usize, limits)?;
+                        let (w, _) = read_accessor(c, we as usize, limits)?;
+                        if j.len() < nv * 4 || w.len() < nv * 4 {
+                            return Err(Refusal::Json(
+                                "JOINTS_0/WEIGHTS_0 are shorter than POSITION".into(),
+                            ));
+                        }
+                        for (v, pt) in pts.iter_mut().enumerate() {
+                            let mut acc = Vec4::ZERO;
+                            let mut tw = 0.0;
+                            for k in 0..4 {
+                                let wk = w[v * 4 + k];
+                                if wk <= 0.0 {
+                                    continue;
+                                }
+                                let m = jm
+                                    .get(j[v * 4 + k] as usize)
+                                    .copied()
+                                    .unwrap_or(Mat4::IDENTITY);
+                                acc += wk * (m * pt.extend(1.0));
+                                tw += wk;
+                            }
+                            if tw > 1e-6 {
+                                *pt = acc.truncate() / tw;
+                            } else {
+                                *pt = node_world.transform_point3(*pt);
+                            }
+                        }
+                    } else {
+                        for pt in &mut pts {
+                            *pt = node_world.transform_point3(*pt);
+                        }
+                    }
+                }
+                None => {
+                    for pt in &mut pts {
+                        *pt = node_world.transform_point3(*pt);
+                    }
+                }
+            }
+            let idxs = match idx(p, "indices") {
+                Some(a) => read_indices(c, a)?,
+                None => (0..nv as u32).collect(),
+            };
+            if let Some(bad) = idxs.iter().find(|&&i| i as usize >= nv) {
+                return Err(Refusal::Json(format!(
+                    "mesh {mi} primitive {pi} has index {bad} but {nv} vertices"
+                )));
+            }
+            let (factor, mat_name, textured) = material_colour(json, idx(p, "material"));
+            let (kind, why) = kind_from_names(&[&mat_name, mesh_name, node_name]);
+            let vcol: Option<Vec<Vec3>> =
+                match p.pointer("/attributes/COLOR_0").and_then(Value::as_u64) {
+                    Some(a) => {
+                        let (v, comps) = read_accessor(c, a as usize, limits)?;
+                        if comps < 3 || v.len() / comps != nv {
+                            return Err(Refusal::Json("COLOR_0 has the wrong length".into()));
+                        }
+                        Some(
+                            v.chunks_exact(comps)
+                                .map(|x| Vec3::new(x[0], x[1], x[2]))
+                                .collect(),
+                        )
+                    }
+                    None => None,
+                };
+            // A textured material with a white factor says nothing of its colour; the part's
+            // usual colour stands in (textures are not drawn).
+            // A washed-out skin (grey or lavender, saturation under 0.25) is an exporter's
+            // default on an untextured scan, not a colour anyone chose for a face: it gets a
+            // skin tone (the report says so).
+            let grey =
+                |f: Vec3| f.max_element() - f.min_element() < 0.25 * f.max_element().max(1e-6);
+            let base = match factor {
+                Some(f) if kind == Kind::Skin && grey(f) => {
+                    s.greyed = true;
+                    kind.default_colour()
+                }
+                Some(f) if !(textured && f.min_element() > 0.99) => f,
+                _ => kind.default_colour(),
+            };
+            let base_i = s.positions.len() as u32;
+            for v in 0..nv {
+                s.colors.push(vcol.as_ref().map_or(base, |vc| vc[v] * base));
+            }
+            s.kinds.extend(std::iter::repeat_n(kind, nv));
+            s.positions.extend(pts);
+            let flip = joint_mats.is_none() && node_world.determinant() < 0.0;
+            for t in idxs.chunks_exact(3) {
+                if flip {
+                    s.indices
+                        .extend_from_slice(&[t[0] + base_i, t[2] + base_i, t[1] + base_i]);
+                } else {
+                    s.indices
+                        .extend_from_slice(&[t[0] + base_i, t[1] + base_i, t[2] + base_i]);
+                }
+            }
+            let label = [mat_name.as_str(), mesh_name, node_name]
+                .iter()
+                .find(|n| !n.is_empty())
+                .map_or_else(|| format!("mesh {mi}.{pi}"), |n| n.to_string());
+            s.parts.push(PartInfo {
+                name: label,
+                kind,
+                triangles: idxs.len() / 3,
+                why,
+                first_vertex: base_i as usize,
+                vertices: nv,
+            });
+        }
+    }
+    if s.indices.is_empty() {
+        return Err(Refusal::NoMesh);
+    }
+    if s.positions.iter().any(|p| !p.is_finite()) {
+        return Err(Refusal::Json(
+            "a vertex position is not a finite number".into(),
+        ));
+    }
+    Ok(s)
+}
