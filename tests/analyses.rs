@@ -1,5 +1,5 @@
 //! The analysis API on a running server: a performer's clip goes in as the request body, a
-//! job analyses it, and the message files come out as media. Only this machine may start one.
+//! job analyses it, and the message files come out as media. Only an admin (a token) may.
 
 mod common;
 
@@ -12,7 +12,7 @@ fn clip(name: &str) -> Option<PathBuf> {
     studio::cast::test_clip(name)
 }
 
-async fn server(dir: &std::path::Path) -> (facegreet::serve::Running, String) {
+async fn server(dir: &std::path::Path) -> (facegreet::serve::Running, String, Config) {
     let cfg = Config {
         addr: "127.0.0.1:0".parse().unwrap(),
         data_dir: dir.to_path_buf(),
@@ -22,9 +22,9 @@ async fn server(dir: &std::path::Path) -> (facegreet::serve::Running, String) {
         trusted_proxies: vec!["127.0.0.1/32".parse().unwrap()],
         ..Config::default()
     };
-    let r = start(cfg).await.unwrap();
+    let r = start(cfg.clone()).await.unwrap();
     let base = format!("http://{}", r.addr);
-    (r, base)
+    (r, base, cfg)
 }
 
 async fn upload(
@@ -44,20 +44,16 @@ async fn upload(
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_clip_becomes_a_message_and_bad_uploads_are_explained() {
     let dir = tempfile::tempdir().unwrap();
-    let (srv, base) = server(dir.path()).await;
-    let c = common::client();
+    let (srv, base, cfg) = server(dir.path()).await;
     let url = format!("{base}/api/v1/analyses?text=hello&lang=en");
 
-    // From elsewhere: refused before the body is read.
-    let (s, v) = upload(&c, &url, b"anything".to_vec(), Some("203.0.113.7")).await;
-    assert_eq!(s, 403, "{v}");
-    assert!(
-        v["error"]
-            .as_str()
-            .unwrap()
-            .contains("only from this machine"),
-        "{v}"
-    );
+    // Without a token: refused before the body is read, even from this machine.
+    let (s, v) = upload(&common::client(), &url, b"anything".to_vec(), None).await;
+    assert_eq!(s, 401, "{v}");
+    assert!(v["error"].as_str().unwrap().contains("admin token"), "{v}");
+    let (s, _) = json(&common::client(), &format!("{base}/api/v1/analyses/0000")).await;
+    assert_eq!(s, 401);
+    let c = common::authed(&common::admin_token(&cfg, "ops@example.com").await);
     // Not a clip: 422 with the reason, nothing queued.
     let png = b"\x89PNG\r\n\x1a\n\0\0\0\rIHDR\0\0\0\x10\0\0\0\x10\x08\x02\0\0\0".to_vec();
     let (s, v) = upload(&c, &url, png, None).await;

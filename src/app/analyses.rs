@@ -3,7 +3,6 @@
 
 use super::{Ctx, Error, Result};
 use crate::store::analyses::AnalysisRow;
-use std::net::IpAddr;
 use std::path::PathBuf;
 
 /// Largest upload (a 60 s 1080p clip at a generous 25 Mbit/s is 190 MB).
@@ -23,27 +22,11 @@ pub struct Said {
     pub markers: bool,
 }
 
-/// Until admin accounts exist, only this machine may start analyses.
-pub fn allowed(ip: IpAddr) -> Result<()> {
-    if ip.is_loopback() {
-        Ok(())
-    } else {
-        Err(Error::Forbidden(
-            "Analyses can be started only from this machine (127.0.0.1) until admin sign-in exists."
-                .into(),
-        ))
-    }
-}
-
 /// Queue the analysis of an uploaded clip already streamed to `tmp` (removed in any case).
-pub async fn create(ctx: &Ctx, ip: IpAddr, tmp: PathBuf, said: Said) -> Result<String> {
+pub async fn create(ctx: &Ctx, actor: &str, tmp: PathBuf, said: Said) -> Result<String> {
     let cleanup = |p: PathBuf| async move {
         let _ = tokio::fs::remove_file(p).await;
     };
-    if let Err(e) = allowed(ip) {
-        cleanup(tmp).await;
-        return Err(e);
-    }
     if said.text.chars().count() > 500 {
         cleanup(tmp).await;
         return Err(Error::Invalid("The text is over 500 characters.".into()));
@@ -81,6 +64,9 @@ pub async fn create(ctx: &Ctx, ip: IpAddr, tmp: PathBuf, said: Said) -> Result<S
     let id = ctx
         .store
         .create_analysis(&key, said.text.trim(), said.lang.trim(), said.markers)
+        .await?;
+    ctx.store
+        .audit(actor, "analysis.create", &id, said.text.trim(), "")
         .await?;
     ctx.jobs.kick();
     Ok(id)

@@ -1,7 +1,6 @@
 //! `POST /api/v1/analyses` (the clip as the request body, streamed to a temp file under a
-//! size cap) and `GET /api/v1/analyses/{id}`. Loopback only until admin sign-in exists.
+//! size cap) and `GET /api/v1/analyses/{id}`, behind an admin token like `/api/v1/admin`.
 
-use super::limits::ClientIp;
 use super::AppState;
 use crate::app::analyses::{self, Said, MAX_VIDEO_BYTES};
 use crate::app::Error;
@@ -15,12 +14,10 @@ use tokio::io::AsyncWriteExt;
 
 pub(super) async fn create(
     State(s): State<AppState>,
-    ClientIp(ip): ClientIp,
+    axum::Extension(who): axum::Extension<super::admin::Signed>,
     Query(said): Query<Said>,
     body: Body,
 ) -> Result<(StatusCode, Json<serde_json::Value>), AppError> {
-    // Refuse before reading a byte of someone else's upload.
-    analyses::allowed(ip)?;
     let tmp = s
         .ctx
         .jobs
@@ -36,7 +33,7 @@ pub(super) async fn create(
         let _ = tokio::fs::remove_file(&tmp).await;
         return Err(e);
     }
-    let id = analyses::create(&s.ctx, ip, tmp, said).await?;
+    let id = analyses::create(&s.ctx, &who.admin.email, tmp, said).await?;
     let base = &s.ctx.public_url;
     Ok((
         StatusCode::ACCEPTED,

@@ -128,7 +128,6 @@ pub fn router(state: AppState) -> Router {
         .route("/api/v1/greetings/{id}/retry", post(api::retry))
         .route("/api/v1/greetings/{id}/send", post(api::send))
         .route("/api/v1/deliveries/{id}", get(api::delivery))
-        .route("/api/v1/analyses/{id}", get(analyses::get))
         .route("/api/{*rest}", axum::routing::any(not_found))
         .layer(DefaultBodyLimit::max(FORM_LIMIT))
         .layer(MapResponseLayer::new(error::render_json));
@@ -172,6 +171,7 @@ pub fn router(state: AppState) -> Router {
         .layer(MapResponseLayer::new(error::render_html));
     let admin_api = Router::new()
         .route("/api/v1/admin/audit", get(admin::audit_json))
+        .route("/api/v1/analyses/{id}", get(analyses::get))
         .route("/api/v1/admin/characters", get(admin_characters::list_api))
         .route(
             "/api/v1/admin/characters/{id}",
@@ -199,7 +199,13 @@ pub fn router(state: AppState) -> Router {
     // Uploads stream their body themselves under their own cap (no body extractor, so the
     // form limit above does not apply).
     let uploads = Router::new()
-        .route("/api/v1/analyses", post(analyses::create))
+        .route(
+            "/api/v1/analyses",
+            post(analyses::create).layer(axum::middleware::from_fn_with_state(
+                state.clone(),
+                admin::require_token,
+            )),
+        )
         .route(
             "/api/v1/admin/characters",
             post(admin_characters::upload_api).layer(axum::middleware::from_fn_with_state(

@@ -88,3 +88,30 @@ pub(crate) async fn message_id(c: &reqwest::Client, base: &str, category: &str, 
     .await;
     v["messages"][0]["id"].as_i64().expect("a message")
 }
+
+/// An admin and a token for the JSON admin API, made on the server's database (as the CLI
+/// does).
+pub(crate) async fn admin_token(cfg: &facegreet::config::Config, email: &str) -> String {
+    let store = facegreet::store::Store::open(&cfg.database_url(), &cfg.data_dir)
+        .await
+        .unwrap();
+    let _ = facegreet::app::admin::add(&store, email, "a long enough password").await;
+    facegreet::app::admin::new_token(&store, email, "tests")
+        .await
+        .unwrap()
+        .1
+}
+
+/// A client that sends `Authorization: Bearer token` with every request.
+pub(crate) fn authed(token: &str) -> reqwest::Client {
+    let mut h = reqwest::header::HeaderMap::new();
+    h.insert(
+        reqwest::header::AUTHORIZATION,
+        format!("Bearer {token}").parse().unwrap(),
+    );
+    reqwest::Client::builder()
+        .redirect(reqwest::redirect::Policy::none())
+        .default_headers(h)
+        .build()
+        .unwrap()
+}

@@ -27,7 +27,16 @@ pub fn write(frame: &Frame, path: &Path) -> anyhow::Result<()> {
 /// Read a PNG as an RGBA8 frame.
 pub fn read(path: &Path) -> anyhow::Result<Frame> {
     let f = std::fs::File::open(path).with_context(|| format!("cannot open {}", path.display()))?;
-    let mut dec = png::Decoder::new(std::io::BufReader::new(f));
+    from_reader(std::io::BufReader::new(f))
+}
+
+/// Decode PNG bytes (RGBA or grey + alpha).
+pub fn decode(bytes: &[u8]) -> anyhow::Result<Frame> {
+    from_reader(std::io::Cursor::new(bytes))
+}
+
+fn from_reader<R: std::io::BufRead + std::io::Seek>(r: R) -> anyhow::Result<Frame> {
+    let mut dec = png::Decoder::new(r);
     dec.set_transformations(png::Transformations::EXPAND | png::Transformations::ALPHA);
     let mut r = dec.read_info()?;
     let mut buf = vec![0; r.output_buffer_size()];
