@@ -22,6 +22,14 @@
   form.querySelectorAll('.view').forEach(function (fig) {
     var view = fig.getAttribute('data-view');
     var img = fig.querySelector('.view-img');
+    // With script the dots are elements (placed here: the page's CSP allows no inline style),
+    // so the picture is fetched without its own.
+    img.src = img.getAttribute('src') + '&dots=0';
+    fig.classList.add('live');
+    fig.querySelectorAll('.dot').forEach(function (dot) {
+      dot.style.left = dot.getAttribute('data-x') + '%';
+      dot.style.top = dot.getAttribute('data-y') + '%';
+    });
     // The image button also needs its view: the clicked one is sent by formaction's query.
     img.addEventListener('click', function (e) {
       e.preventDefault();

@@ -61,6 +61,7 @@ async fn pages_render_in_a_browser_and_the_preview_shows_the_movie() {
         workers: 2,
         ..Config::default()
     };
+    let cfg2 = cfg.clone();
     let srv = facegreet::serve::start(cfg).await.unwrap();
     let base = format!("http://{}", srv.addr);
     // Wait for the thumbnails so the home page shows faces.
@@ -152,6 +153,52 @@ async fn pages_render_in_a_browser_and_the_preview_shows_the_movie() {
         assert!(f.width == 1000 && f.height >= 900);
         if let Ok(keep) = std::env::var("FACEGREET_KEEP_SCREENSHOT") {
             std::fs::copy(&shot, keep).unwrap();
+        }
+
+        // An admin's walk (issue 11): sign in, upload the scan, drag a landmark, fit, approve,
+        // publish, then a visitor's greeting with it plays.
+        if let Some(lee) = studio::cast::testdata_dir().map(|d| d.join("heads/LeePerrySmith.glb")) {
+            let store = facegreet::store::Store::open(&cfg2.database_url(), &cfg2.data_dir)
+                .await
+                .unwrap();
+            facegreet::app::admin::add(&store, "ops@example.com", "correct horse battery staple")
+                .await
+                .unwrap();
+            let shots = dir.path().join("admin");
+            std::fs::create_dir_all(&shots).unwrap();
+            let out = {
+                let (e2e, shots, base) = (e2e.clone(), shots.clone(), base.clone());
+                tokio::task::spawn_blocking(move || {
+                    Command::new("node")
+                        .arg(e2e.join("admin.mjs"))
+                        .args([&base, "ops@example.com", "correct horse battery staple"])
+                        .arg(&lee)
+                        .arg(&shots)
+                        .env("CHROMIUM", which(bin))
+                        .output()
+                        .expect("node")
+                })
+                .await
+                .unwrap()
+            };
+            let log = String::from_utf8_lossy(&out.stdout);
+            assert!(
+                out.status.success(),
+                "{log}\n{}",
+                String::from_utf8_lossy(&out.stderr)
+            );
+            eprintln!("{log}");
+            for f in [
+                "admin-landmarks.png",
+                "admin-approval.png",
+                "admin-greeting.png",
+            ] {
+                let shot = studio::png_io::read(&shots.join(f)).unwrap();
+                assert!(colours(&shot) > 500, "{f} looks blank");
+                if let Ok(keep) = std::env::var("FACEGREET_KEEP_SCREENSHOTS") {
+                    std::fs::copy(shots.join(f), std::path::Path::new(&keep).join(f)).unwrap();
+                }
+            }
         }
     }
     srv.shutdown().await.unwrap();

@@ -62,6 +62,11 @@ impl HeadCache {
             cast::load_source(&slug, file, lm.as_deref())
         })
         .await??;
+        let mut head = head;
+        // An upload is shown by its display name (the file has none of its own).
+        if matches!(c.head_source, HeadSource::Upload(_)) {
+            head.name = c.name.clone();
+        }
         let head = Arc::new(head);
         if let Ok(mut m) = self.map.lock() {
             // Older versions of this character are never asked for again.

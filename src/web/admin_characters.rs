@@ -281,6 +281,7 @@ struct CharacterPage {
     kinds: Vec<&'static str>,
     fit_sheet: String,
     fit_movie: String,
+    fit_poster: String,
     fit_seconds: String,
     lod: (String, String),
     job_state: String,
@@ -527,6 +528,7 @@ pub(super) async fn character_page(
         kinds: Kind::ALL.iter().map(|k| k.as_str()).collect(),
         fit_sheet: json_str(&fit, "sheet"),
         fit_movie: json_str(&fit, "movie"),
+        fit_poster: json_str(&fit, "poster"),
         fit_seconds: format!(
             "{:.2} s (rig {:.2} s, levels of detail {:.2} s), pictures {:.1} s, test movie {:.1} s",
             sec("rig") + sec("lod"),
@@ -552,10 +554,34 @@ pub(super) struct ViewPath {
     view: String,
 }
 
-/// A landmark view as PNG (`front.png` or `side.png`), dots drawn in.
+#[derive(Deserialize)]
+pub(super) struct DotsQuery {
+    dots: Option<u8>,
+}
+
+/// The first guess's confidence of each landmark, from the report.
+fn confidences(row: &UploadRow) -> std::collections::HashMap<String, f32> {
+    row.report
+        .as_deref()
+        .and_then(|r| serde_json::from_str::<serde_json::Value>(r).ok())
+        .and_then(|r| r.get("guesses").and_then(|g| g.as_array()).cloned())
+        .unwrap_or_default()
+        .iter()
+        .filter_map(|g| {
+            Some((
+                g.get("name")?.as_str()?.to_string(),
+                g.get("confidence")?.as_f64()? as f32,
+            ))
+        })
+        .collect()
+}
+
+/// A landmark view as PNG (`front.png` or `side.png`), dots drawn in (`?dots=0`: without,
+/// for the page's script, which draws its own).
 pub(super) async fn view_png(
     State(s): State<AppState>,
     Path(p): Path<ViewPath>,
+    Query(q): Query<DotsQuery>,
 ) -> Result<Response, AppError> {
     let view = match p.view.as_str() {
         "front.png" => View::Front,
@@ -565,8 +591,14 @@ pub(super) async fn view_png(
     let c = characters::get(&s.ctx.store, p.id).await?;
     let (views, lm) = head_views(&s, &c).await?;
     let placed = characters::placed(&c);
+    let conf = confidences(&c);
+    let with_dots = q.dots != Some(0);
     let png = tokio::task::spawn_blocking(move || {
-        let dots = studio::fitting::dots(&lm, &|_| 0.5, &placed);
+        let dots = if with_dots {
+            studio::fitting::dots(&lm, &|n| conf.get(n).copied().unwrap_or(0.5), &placed)
+        } else {
+            Vec::new()
+        };
         studio::png_io::encode(&views.picture(view, &dots))
     })
     .await
