@@ -208,7 +208,12 @@ impl HeightField {
             return None;
         }
         let cell = (hi.1 - lo.1) / cells_tall as f32;
-        let w = (((hi.0 - lo.0) / cell).ceil() as usize + 1).min(4 * cells_tall);
+        if !(cell.is_finite() && cell > 0.0 && (hi.0 - lo.0).is_finite()) {
+            return None;
+        }
+        // A sliver of a model (far wider than tall) is cut at four times its height.
+        let w = (((hi.0 - lo.0) / cell).ceil().min(4.0 * cells_tall as f32) as usize + 1)
+            .min(4 * cells_tall);
         let h = cells_tall + 1;
         let mut depth = vec![f32::NAN; w * h];
         for t in indices.chunks_exact(3) {
@@ -377,12 +382,26 @@ fn yaw(quarter: u32) -> Mat3 {
 /// midline over the cheeks either side, over the head's width. Also the symmetry error.
 fn nose_score(f: &HeightField) -> (f32, f32) {
     let mid = centre_column(f);
-    let span = f.w as f32;
-    let off = (0.22 * span) as usize;
     let mut best = 0.0f32;
+    let mut width = 0.0f32;
     for y in f.h / 5..(4 * f.h / 5) {
         let row = |x: usize| f.depth.get(y * f.w + x).copied().filter(|d| !d.is_nan());
-        let (Some(c), Some(l), Some(r)) = (
+        // The head's own width on this row (a wider body or prop elsewhere does not count).
+        let (mut l, mut r) = (mid, mid);
+        if row(mid).is_none() {
+            continue;
+        }
+        while l > 0 && row(l - 1).is_some() {
+            l -= 1;
+        }
+        while r + 1 < f.w && row(r + 1).is_some() {
+            r += 1;
+        }
+        let off = (0.22 * (r - l) as f32) as usize;
+        if off < 2 {
+            continue;
+        }
+        let (Some(c), Some(a), Some(b)) = (
             (mid.saturating_sub(1)..=mid + 1)
                 .filter_map(row)
                 .reduce(f32::max),
@@ -391,8 +410,17 @@ fn nose_score(f: &HeightField) -> (f32, f32) {
         ) else {
             continue;
         };
-        best = best.max(c - l.max(r));
+        let w = (r - l + 1) as f32 * f.cell;
+        if (c - a.max(b)) / w > best {
+            best = (c - a.max(b)) / w;
+            width = w;
+        }
     }
+    let width = if width > 0.0 {
+        width
+    } else {
+        f.w as f32 * f.cell
+    };
     let mut err = 0.0;
     let mut n = 0;
     for y in 0..f.h {
@@ -409,11 +437,7 @@ fn nose_score(f: &HeightField) -> (f32, f32) {
             n += 1;
         }
     }
-    let width = span * f.cell;
-    (
-        best / width,
-        if n > 0 { err / n as f32 / width } else { 1.0 },
-    )
+    (best, if n > 0 { err / n as f32 / width } else { 1.0 })
 }
 
 /// The column of the symmetry plane: of the columns near the middle, the one about which the
@@ -635,6 +659,39 @@ pub(crate) fn place(
     }
     let head_w = (r - l + 1) as f32 * front.cell;
     let ratio = face / head_w;
+    // The nose: how far it stands out of the cheeks a third of a face either side, and how
+    // wide it is where it has fallen a tenth of a face below its tip.
+    let row = |x: usize| {
+        front
+            .depth
+            .get(tip_r * front.w + x)
+            .copied()
+            .filter(|d| !d.is_nan())
+    };
+    let off = ((0.3 * face) / front.cell) as usize;
+    let cheeks = mid
+        .checked_sub(off)
+        .and_then(row)
+        .unwrap_or(f32::MIN)
+        .max(row(mid + off).unwrap_or(f32::MIN));
+    let stand_out = (tip_z - cheeks) / face;
+    let mut half = 0usize;
+    while half < front.w && row(mid + half).is_some_and(|d| d > tip_z - 0.1 * face) {
+        half += 1;
+    }
+    let nose_w = 2.0 * half as f32 * front.cell / face;
+    // Measured on the cast, the scan and their variants: stand-out 0.26–0.29, width 0.22–0.30
+    // of a face; the robot's side "nose" (a disc) 0.04 and 0.79. Half and double of the human
+    // range are the bounds.
+    if stand_out < 0.12 || nose_w > 0.6 {
+        return Err(Refusal::NotAFace(format!(
+            "what stands out on the midline is not a nose (it rises {:.0} % of a face above the cheeks \
+             and is {:.0} % of a face wide, where a nose rises 25–30 % and is 20–30 % wide): \
+             this head has no human face to rig (a robot, a mask, a helmet?)",
+            100.0 * stand_out,
+            100.0 * nose_w
+        )));
+    }
     if !(0.35..=1.6).contains(&ratio) {
         return Err(Refusal::NotAFace(format!(
             "the nose, mouth and chin found span {:.0} % of the head's width, where a human face spans 60–100 %: \

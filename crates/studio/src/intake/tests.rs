@@ -295,3 +295,177 @@ fn the_robot_is_refused_with_the_reason_that_it_has_no_human_face() {
         Ok(i) => panic!("the robot was taken for a face: {:?}", i.report.changes),
     }
 }
+
+/// The JSON and BIN of a GLB we made.
+fn split(glb: &[u8]) -> (serde_json::Value, Vec<u8>) {
+    let jl = u32::from_le_bytes(glb[12..16].try_into().unwrap()) as usize;
+    let json = serde_json::from_slice(&glb[20..20 + jl]).unwrap();
+    (json, glb[20 + jl + 8..].to_vec())
+}
+
+#[test]
+fn parts_are_recognised_by_their_names() {
+    use super::scene::kind_from_names;
+    for (names, kind) in [
+        (&["EyeIris", "", ""][..], Kind::Eye),
+        (&["F00_000_00_EyeWhite_00_EYE", "", ""], Kind::Eye),
+        (&["", "Eyelashes", ""], Kind::Lashes),
+        (&["Hair_001", "", ""], Kind::Hair),
+        (&["", "teeth_upper", ""], Kind::Teeth),
+        (&["Tongue", "", ""], Kind::Tongue),
+        (&["", "", "Shirt"], Kind::Clothes),
+        (&["Glasses", "", ""], Kind::Accessory),
+        (&["FaceMouth", "", ""], Kind::Skin),
+        (&["Material.002", "LeePerrySmith", ""], Kind::Skin),
+    ] {
+        assert_eq!(kind_from_names(names).0, kind, "{names:?}");
+    }
+}
+
+#[test]
+fn quantized_positions_are_read_as_glb_says() {
+    // KHR_mesh_quantization: positions as normalised i16, the node's scale and offset bring
+    // them back (what `gltf-transform quantize` writes).
+    let (_, mesh, truth) = cast::load_mesh("ada").expect("cast");
+    let (lo, hi) = mesh.bounds();
+    let centre = 0.5 * (lo + hi);
+    let half = 0.5 * (hi - lo).max_element();
+    let (mut json, mut bin) = split(&export_glb(&mesh, "ada"));
+    let off = bin.len();
+    for p in &mesh.positions {
+        for c in ((*p - centre) / half).to_array() {
+            bin.extend(((c * 32767.0).round() as i16).to_le_bytes());
+        }
+        bin.extend([0u8, 0]); // glTF aligns each element to 4 bytes
+    }
+    json["bufferViews"]
+        .as_array_mut()
+        .unwrap()
+        .push(serde_json::json!({
+            "buffer": 0, "byteOffset": off, "byteLength": mesh.positions.len() * 8, "byteStride": 8
+        }));
+    let view = json["bufferViews"].as_array().unwrap().len() - 1;
+    json["accessors"][0] = serde_json::json!({
+        "bufferView": view, "componentType": 5122, "normalized": true,
+        "count": mesh.positions.len(), "type": "VEC3"
+    });
+    json["buffers"][0]["byteLength"] = bin.len().into();
+    json["nodes"][0]["scale"] = serde_json::json!([half, half, half]);
+    json["nodes"][0]["translation"] = serde_json::json!(centre.to_array());
+    json["extensionsUsed"] = serde_json::json!(["KHR_mesh_quantization"]);
+    json["extensionsRequired"] = serde_json::json!(["KHR_mesh_quantization"]);
+    let got = inspect(
+        &glb(&json, &bin),
+        &Limits::default(),
+        &Corrections::default(),
+    )
+    .expect("quantized file accepted");
+    let (mean, _, _) = errors(&got.landmarks, &truth);
+    assert!(mean < 0.2, "mean error {mean:.3} IOD");
+    assert!(got
+        .report
+        .extensions
+        .contains(&"KHR_mesh_quantization".to_string()));
+}
+
+#[test]
+fn vrm_licence_metadata_is_read_and_shown() {
+    let (_, mesh, _) = cast::load_mesh("mei").expect("cast");
+    let (mut json, bin) = split(&export_glb(&mesh, "mei"));
+    json["extensionsUsed"] = serde_json::json!(["VRM"]);
+    json["extensions"] = serde_json::json!({"VRM": {"meta": {
+        "title": "Mei", "author": "facegreet", "licenseName": "CC_BY",
+        "otherLicenseUrl": "https://example.org/licence", "commercialUssageName": "Allow"
+    }}});
+    let got = inspect(
+        &glb(&json, &bin),
+        &Limits::default(),
+        &Corrections::default(),
+    )
+    .expect("accepted");
+    let vrm = got.report.vrm.expect("VRM meta");
+    assert_eq!(vrm.version, "0.x");
+    assert_eq!(vrm.title, "Mei");
+    assert!(
+        vrm.licence.contains("CC_BY") && vrm.licence.contains("example.org"),
+        "{vrm:?}"
+    );
+    assert!(vrm
+        .notes
+        .iter()
+        .any(|n| n.contains("commercialUssageName: Allow")));
+    assert_eq!(got.report.format, "VRM 0.x");
+}
+
+#[test]
+fn a_full_body_keeps_its_head_and_named_parts_are_recognised() {
+    // Ada on a body: a tall box for a torso and legs below the neck, clothes by name, and the
+    // head's eyes as their own mesh named "Eyes".
+    let (_, mesh, truth) = cast::load_mesh("ada").expect("cast");
+    let (lo, hi) = mesh.bounds();
+    let w = hi.x - lo.x;
+    let mut body = facerig::Mesh::default();
+    // A torso as deep as the back half of the head (its front well behind the chin).
+    let (x0, x1, z0, z1) = (lo.x - 0.2 * w, hi.x + 0.2 * w, lo.z, 0.5 * (lo.z + hi.z));
+    let (y1, y0) = (lo.y, lo.y - 6.0 * (hi.y - lo.y));
+    let v = [
+        glam::Vec3::new(x0, y0, z0),
+        glam::Vec3::new(x1, y0, z0),
+        glam::Vec3::new(x1, y1, z0),
+        glam::Vec3::new(x0, y1, z0),
+        glam::Vec3::new(x0, y0, z1),
+        glam::Vec3::new(x1, y0, z1),
+        glam::Vec3::new(x1, y1, z1),
+        glam::Vec3::new(x0, y1, z1),
+    ];
+    body.positions = v.to_vec();
+    body.normals = vec![glam::Vec3::Z; 8];
+    body.colors = vec![glam::Vec3::splat(0.3); 8];
+    body.gloss = vec![0.1; 8];
+    body.parts = vec![facerig::Part::Skin; 8];
+    body.indices = vec![
+        0, 1, 2, 0, 2, 3, 4, 6, 5, 4, 7, 6, 0, 4, 5, 0, 5, 1, 3, 2, 6, 3, 6, 7, 0, 3, 7, 0, 7, 4,
+        1, 5, 6, 1, 6, 2,
+    ];
+    let body_glb = export_glb(&body, "Body");
+    let (mut json, mut bin) = split(&export_glb(&mesh, "Head"));
+    let (bj, bb) = split(&body_glb);
+    // Append the body's buffer views and accessors after the head's.
+    let off = bin.len();
+    bin.extend(&bb);
+    let nv = json["bufferViews"].as_array().unwrap().len();
+    let na = json["accessors"].as_array().unwrap().len();
+    for mut view in bj["bufferViews"].as_array().unwrap().clone() {
+        view["byteOffset"] = (view["byteOffset"].as_u64().unwrap() as usize + off).into();
+        json["bufferViews"].as_array_mut().unwrap().push(view);
+    }
+    for mut a in bj["accessors"].as_array().unwrap().clone() {
+        a["bufferView"] = (a["bufferView"].as_u64().unwrap() as usize + nv).into();
+        json["accessors"].as_array_mut().unwrap().push(a);
+    }
+    json["buffers"][0]["byteLength"] = bin.len().into();
+    json["meshes"].as_array_mut().unwrap().push(serde_json::json!({"name": "Body", "primitives": [{
+        "attributes": {"POSITION": na, "NORMAL": na + 1, "COLOR_0": na + 2}, "indices": na + 3, "mode": 4
+    }]}));
+    json["nodes"]
+        .as_array_mut()
+        .unwrap()
+        .push(serde_json::json!({"mesh": 1, "name": "Body"}));
+    json["scenes"][0]["nodes"] = serde_json::json!([0, 1]);
+    let got = inspect(
+        &glb(&json, &bin),
+        &Limits::default(),
+        &Corrections::default(),
+    )
+    .expect("accepted");
+    let c = got.report.changes.join("; ");
+    assert!(c.contains("kept the head of a full body"), "{c}");
+    // The body below the cut is gone from the parts.
+    assert!(got
+        .report
+        .parts
+        .iter()
+        .all(|p| p.name != "Body" || p.triangles < 12));
+    let (mean, _, _) = errors(&got.landmarks, &truth);
+    assert!(mean < 0.25, "mean error {mean:.3} IOD");
+}
