@@ -15,6 +15,8 @@ pub(crate) struct Container {
 /// Extensions we read (or that change nothing we use).
 const UNDERSTOOD: &[&str] = &[
     "KHR_mesh_quantization",
+    // Decoded by `draco-core` (pure Rust).
+    "KHR_draco_mesh_compression",
     "KHR_materials_unlit",
     "KHR_materials_emissive_strength",
     "KHR_materials_specular",
@@ -43,11 +45,6 @@ const UNDERSTOOD: &[&str] = &[
 /// What to do about an extension we cannot decode.
 fn how_to_reexport(ext: &str) -> Option<&'static str> {
     Some(match ext {
-        "KHR_draco_mesh_compression" => {
-            "Draco-compressed geometry cannot be read here yet; re-export without it: \
-             `npx @gltf-transform/cli copy in.glb out.glb` (copy decodes Draco and writes \
-             plain buffers)"
-        }
         "EXT_meshopt_compression" => {
             "meshopt-compressed buffers cannot be read here yet; re-export without it: \
              `npx @gltf-transform/cli copy in.glb out.glb`"

@@ -368,6 +368,42 @@ impl HeightField {
     }
 }
 
+/// A frontal face seen on a shaded picture of a height field (SeetaFace, the detector video
+/// analysis uses): its rows and centre column in field cells, if one is there. A sculpted or
+/// scanned face is found whatever else the model has (a bust, horns, a body); a robot or a
+/// ball is not, and the geometry alone decides.
+fn face_on(
+    f: &HeightField,
+    finder: &mut Option<vision::face::FaceFinder>,
+) -> Option<(f32, f32, f32)> {
+    let finder = finder.as_mut()?;
+    // About 200–250 pixels tall: a face of a fifth of the model is still 40 pixels.
+    let scale = (240 / f.h).clamp(1, 3);
+    let (w, h, rgba) = f.picture(scale);
+    let y: Vec<u8> = rgba
+        .chunks_exact(4)
+        .map(|p| ((u32::from(p[0]) * 77 + u32::from(p[1]) * 150 + u32::from(p[2]) * 29) >> 8) as u8)
+        .collect();
+    let frame = vision::Frame {
+        index: 0,
+        t: 0.0,
+        width: w,
+        height: h,
+        y,
+        u: Vec::new(),
+        v: Vec::new(),
+        colour: vision::colour::Colour::from_code(Some(1), true, h as u32),
+    };
+    let b = finder.detect_in(&frame, (0, 0, w, h), 1, 24)?;
+    // Picture rows count down from the top; field rows up from the bottom.
+    let to_row = |py: f64| f.h as f32 - (py as f32) / scale as f32;
+    Some((
+        to_row(b.y + b.h),
+        to_row(b.y),
+        (b.x + 0.5 * b.w) as f32 / scale as f32,
+    ))
+}
+
 /// The kinds whose surface the landmarks lie on (not hair, clothes, lashes or hats).
 fn face_kind(k: Kind) -> bool {
     matches!(k, Kind::Skin | Kind::Eye)
@@ -443,7 +479,42 @@ fn nose_score(f: &HeightField) -> (f32, f32) {
 /// The column of the symmetry plane: of the columns near the middle, the one about which the
 /// field is most symmetric.
 fn centre_column(f: &HeightField) -> usize {
-    let c = f.w / 2;
+    centre_column_near(f, f.w / 2)
+}
+
+/// The column about which rows `r0..=r1` are most symmetric over `half` columns either side,
+/// within a few columns of `c` (the face's own midline).
+fn face_symmetry(f: &HeightField, c: usize, r0: usize, r1: usize, half: usize) -> usize {
+    let radius = (half / 6).max(2);
+    let mut best = (f32::MAX, c);
+    for m in c.saturating_sub(radius)..=(c + radius).min(f.w.saturating_sub(1)) {
+        let (mut err, mut n) = (0.0, 0);
+        for y in r0..=r1 {
+            for dx in 1..half {
+                let (Some(a), Some(b)) = (
+                    m.checked_sub(dx)
+                        .and_then(|x| f.depth.get(y * f.w + x))
+                        .filter(|d| !d.is_nan()),
+                    f.depth
+                        .get(y * f.w + m + dx)
+                        .filter(|d| !d.is_nan() && m + dx < f.w),
+                ) else {
+                    continue;
+                };
+                err += (a - b).abs();
+                n += 1;
+            }
+        }
+        if n > 0 && err / (n as f32) < best.0 {
+            best = (err / n as f32, m);
+        }
+    }
+    best.1
+}
+
+/// The same search around column `c`.
+fn centre_column_near(f: &HeightField, c: usize) -> usize {
+    let c = c.min(f.w.saturating_sub(1));
     let mut best = (f32::MAX, c);
     let r = (f.w / 8).max(1);
     for m in c.saturating_sub(r)..=(c + r).min(f.w - 1) {
@@ -487,8 +558,10 @@ pub(crate) fn place(
     crop_to_head(s, changes)?;
     let kinds = s.kinds.clone();
     let keep_face = |i: usize| face_kind(kinds[i]);
-    // 1. The front.
+    // 1. The front: a face the detector sees wins; else the most nose-like midline.
+    let mut finder = vision::face::FaceFinder::new().ok();
     let mut best: Option<(f32, u32, f32, f32)> = None;
+    let mut seen = false;
     for q in 0..4u32 {
         let r = yaw(q);
         let pts: Vec<Vec3> = s.positions.iter().map(|p| r * *p).collect();
@@ -496,7 +569,9 @@ pub(crate) fn place(
             continue;
         };
         let (nose, asym) = nose_score(&f);
-        let score = nose - 0.5 * asym;
+        let face = face_on(&f, &mut finder).is_some();
+        let score = nose - 0.5 * asym + if face { 10.0 } else { 0.0 };
+        seen |= face;
         if best.is_none_or(|b| score > b.0) {
             best = Some((score, q, nose, asym));
         }
@@ -504,7 +579,7 @@ pub(crate) fn place(
     let Some((_, q, nose, asym)) = best else {
         return Err(Refusal::NotAFace("the surface is flat or empty".into()));
     };
-    if nose < 0.035 {
+    if nose < 0.035 && !seen {
         return Err(Refusal::NotAFace(format!(
             "no nose: seen from every side, nothing on the midline stands out of the cheeks \
              (at most {:.1} % of the head's width; a face has 8 % or more)",
@@ -532,7 +607,41 @@ pub(crate) fn place(
     let t = template();
     let front = HeightField::new(&s.positions, &s.indices, &keep_face, View::Front, 240)
         .ok_or_else(|| Refusal::NotAFace("the front of the head is empty".into()))?;
-    let mid = centre_column(&front);
+    // Where the detector sees the face (rows, centre column), if it does.
+    let face_box = face_on(&front, &mut finder);
+    let mid = match face_box {
+        // The nose is the most prominent point of the face the detector saw (the middle of
+        // its box); a face turned a little keeps its nose off the model's symmetry plane.
+        Some((bottom, top_row, cx)) => {
+            let span = top_row - bottom;
+            let (r0, r1) = (
+                (bottom + 0.2 * span) as usize,
+                (top_row - 0.25 * span) as usize,
+            );
+            let (c0, c1) = (
+                (cx - 0.25 * span).max(0.0) as usize,
+                (cx + 0.25 * span) as usize,
+            );
+            let mut best = (f32::MIN, cx as usize);
+            for r in r0..=r1.min(front.h - 1) {
+                for c in c0..=c1.min(front.w - 1) {
+                    let d = front.depth[r * front.w + c];
+                    if !d.is_nan() && d > best.0 {
+                        best = (d, c);
+                    }
+                }
+            }
+            // Then the symmetry plane of the face itself, near that point.
+            face_symmetry(
+                &front,
+                best.1,
+                r0,
+                r1.min(front.h - 1),
+                (0.2 * span) as usize,
+            )
+        }
+        None => centre_column(&front),
+    };
     let x0 = front.origin.0 + (mid as f32 + 0.0) * front.cell;
     let prof: Vec<Option<f32>> = (0..front.h)
         .map(|y| {
@@ -549,8 +658,18 @@ pub(crate) fn place(
         .collect();
     let row_y = |r: usize| front.origin.1 + r as f32 * front.cell;
     let top = front.h - 1;
-    let lo_r = front.h / 5;
-    let hi_r = 4 * front.h / 5;
+    // The nose tip is sought in the face the detector saw (its box spans brows to chin), else
+    // in the middle three fifths of the model.
+    let (lo_r, hi_r) = match face_box {
+        Some((bottom, top_row, _)) => {
+            let span = top_row - bottom;
+            (
+                (bottom + 0.2 * span).max(0.0) as usize,
+                ((top_row - 0.2 * span).max(0.0) as usize).min(top),
+            )
+        }
+        None => (front.h / 5, 4 * front.h / 5),
+    };
     let tip_r = (lo_r..hi_r)
         .filter_map(|r| prof[r].map(|d| (r, d)))
         .max_by(|a, b| a.1.total_cmp(&b.1))

@@ -348,6 +348,9 @@ pub fn inspect(bytes: &[u8], limits: &Limits, fix: &Corrections) -> Result<Intak
     let vrm = vrm_meta(&c.json);
     let mut changes = Vec::new();
     let mut warnings = Vec::new();
+    if scene.draco {
+        changes.push("its Draco-compressed geometry was decoded".into());
+    }
     if scene.greyed {
         changes.push("its skin's material was grey or nearly (no texture: an exporter's default); it was given a skin tone".into());
     }

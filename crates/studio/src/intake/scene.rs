@@ -20,6 +20,8 @@ pub(crate) struct Scene {
     pub(crate) morph_targets: usize,
     /// A grey skin material was given a skin tone.
     pub(crate) greyed: bool,
+    /// Some geometry was Draco-compressed (and decoded).
+    pub(crate) draco: bool,
 }
 
 fn arr<'a>(j: &'a Value, k: &str) -> &'a [Value] {
@@ -188,6 +190,67 @@ fn read_indices(c: &Container, a: usize) -> Result<Vec<u32>, Refusal> {
             }
         })
         .collect())
+}
+
+/// A `KHR_draco_mesh_compression` primitive decoded (pure Rust, `draco-core`): positions and
+/// triangles. A damaged bitstream is a refusal, never a panic of ours or the decoder's.
+fn draco_primitive(
+    c: &Container,
+    ext: &Value,
+    limits: &Limits,
+) -> Result<(Vec<Vec3>, Vec<u32>), Refusal> {
+    let damaged =
+        |why: String| Refusal::Json(format!("the Draco-compressed geometry is damaged: {why}"));
+    let view = idx(ext, "bufferView").ok_or_else(|| damaged("no bufferView".into()))?;
+    let pos_id = ext
+        .pointer("/attributes/POSITION")
+        .and_then(Value::as_u64)
+        .ok_or_else(|| damaged("no POSITION attribute".into()))? as u32;
+    let (bytes, _) = view_bytes(&c.json, &c.buffers, view)?;
+    let max = limits.max_elements;
+    let decoded = std::panic::catch_unwind(|| -> Result<(Vec<Vec3>, Vec<u32>), String> {
+        let mut buf = draco_core::DecoderBuffer::new(bytes);
+        let mut mesh = draco_core::Mesh::new();
+        draco_core::MeshDecoder::new()
+            .decode(&mut buf, &mut mesh)
+            .map_err(|e| format!("{e:?}"))?;
+        if mesh.num_points() > max || mesh.num_faces() > max {
+            return Err(format!(
+                "{} points, {} faces",
+                mesh.num_points(),
+                mesh.num_faces()
+            ));
+        }
+        let att = mesh
+            .attribute_by_unique_id(pos_id)
+            .ok_or("the POSITION attribute is not in the bitstream")?;
+        if att.data_type() != draco_core::DataType::Float32 || att.num_components() != 3 {
+            return Err("positions are not three floats".into());
+        }
+        let stride = att.byte_stride().max(12) as usize;
+        let data = att.buffer().data();
+        let mut pos = Vec::with_capacity(mesh.num_points());
+        for p in 0..mesh.num_points() {
+            let i = att.mapped_index(draco_core::PointIndex(p as u32)).0 as usize;
+            let o = i * stride;
+            let f = |k: usize| {
+                data.get(o + 4 * k..o + 4 * k + 4)
+                    .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+            };
+            match (f(0), f(1), f(2)) {
+                (Some(x), Some(y), Some(z)) => pos.push(Vec3::new(x, y, z)),
+                _ => return Err("a position lies outside its buffer".into()),
+            }
+        }
+        let mut idx = Vec::with_capacity(mesh.num_faces() * 3);
+        for f in 0..mesh.num_faces() {
+            let face = mesh.face(draco_core::FaceIndex(f as u32));
+            idx.extend(face.iter().map(|p| p.0));
+        }
+        Ok((pos, idx))
+    })
+    .map_err(|_| damaged("the decoder gave up".into()))?;
+    decoded.map_err(damaged)
 }
 
 fn local_matrix(n: &Value) -> Mat4 {
@@ -414,6 +477,7 @@ pub(crate) fn gather(c: &Container, limits: &Limits) -> Result<Scene, Refusal> {
         skinned: false,
         morph_targets: 0,
         greyed: false,
+        draco: false,
     };
     let skins = arr(json, "skins");
     for &n in &order {
@@ -473,35 +537,38 @@ pub(crate) fn gather(c: &Container, limits: &Limits) -> Result<Scene, Refusal> {
             if p.get("mode").and_then(Value::as_u64).unwrap_or(4) != 4 {
                 continue;
             }
-            if p.pointer("/extensions/KHR_draco_mesh_compression")
-                .is_some()
-                && p.pointer("/attributes/POSITION").is_none()
-            {
-                return Err(Refusal::Extension {
-                    name: "KHR_draco_mesh_compression".into(),
-                    how: "Draco-compressed geometry cannot be read here yet; re-export without it: `npx @gltf-transform/cli copy in.glb out.glb`".into(),
-                });
-            }
             s.morph_targets += arr(p, "targets").len();
-            let pa = p
-                .pointer("/attributes/POSITION")
-                .and_then(Value::as_u64)
-                .ok_or_else(|| Refusal::Json(format!("mesh {mi} primitive {pi} has no POSITION")))?
-                as usize;
-            let (pos, comps) = read_accessor(c, pa, limits)?;
-            if comps != 3 {
-                return Err(Refusal::Json(format!("mesh {mi} POSITION is not VEC3")));
-            }
-            let nv = pos.len() / 3;
-            let mut pts: Vec<Vec3> = pos
-                .chunks_exact(3)
-                .map(|v| Vec3::new(v[0], v[1], v[2]))
-                .collect();
+            let draco = p.pointer("/extensions/KHR_draco_mesh_compression");
+            let (mut pts, draco_idx) = match draco {
+                Some(ext) => {
+                    let (pts, idx) = draco_primitive(c, ext, limits)?;
+                    s.draco = true;
+                    (pts, Some(idx))
+                }
+                None => {
+                    let pa = p
+                        .pointer("/attributes/POSITION")
+                        .and_then(Value::as_u64)
+                        .ok_or_else(|| {
+                            Refusal::Json(format!("mesh {mi} primitive {pi} has no POSITION"))
+                        })? as usize;
+                    let (pos, comps) = read_accessor(c, pa, limits)?;
+                    if comps != 3 {
+                        return Err(Refusal::Json(format!("mesh {mi} POSITION is not VEC3")));
+                    }
+                    let pts: Vec<Vec3> = pos
+                        .chunks_exact(3)
+                        .map(|v| Vec3::new(v[0], v[1], v[2]))
+                        .collect();
+                    (pts, None)
+                }
+            };
+            let nv = pts.len();
             match &joint_mats {
                 Some(jm) => {
                     let jo = p.pointer("/attributes/JOINTS_0").and_then(Value::as_u64);
                     let we = p.pointer("/attributes/WEIGHTS_0").and_then(Value::as_u64);
-                    if let (Some(jo), Some(we)) = (jo, we) {
+                    if let (Some(jo), Some(we), None) = (jo, we, draco) {
                         let (j, _) = read_accessor(c, jo as usize, limits)?;
                         let (w, _) = read_accessor(c, we as usize, limits)?;
                         if j.len() < nv * 4 || w.len() < nv * 4 {
@@ -542,9 +609,10 @@ pub(crate) fn gather(c: &Container, limits: &Limits) -> Result<Scene, Refusal> {
                     }
                 }
             }
-            let idxs = match idx(p, "indices") {
-                Some(a) => read_indices(c, a)?,
-                None => (0..nv as u32).collect(),
+            let idxs = match (draco_idx, idx(p, "indices")) {
+                (Some(d), _) => d,
+                (None, Some(a)) => read_indices(c, a)?,
+                (None, None) => (0..nv as u32).collect(),
             };
             if let Some(bad) = idxs.iter().find(|&&i| i as usize >= nv) {
                 return Err(Refusal::Json(format!(

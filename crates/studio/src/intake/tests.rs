@@ -117,17 +117,26 @@ fn a_sphere_with_a_skeleton_is_refused_as_not_a_face() {
     }
 }
 
+/// The statue (Draco geometry, WebP textures, 320k triangles, a bust with horns and a face
+/// turned a little): the geometry is decoded, the face found by the detector on the front
+/// view, and the rig placed.
 #[test]
-fn draco_and_webp_are_named_with_how_to_re_export() {
+fn a_draco_compressed_statue_is_decoded_and_its_face_found() {
     let Some(bytes) = head("nemetona.glb") else {
         return;
     };
-    let e = inspect(&bytes, &Limits::default(), &Corrections::default())
-        .err()
-        .expect("refused");
-    let msg = e.to_string();
-    assert!(msg.contains("KHR_draco_mesh_compression"), "{msg}");
-    assert!(msg.contains("gltf-transform"), "{msg}");
+    let t = std::time::Instant::now();
+    let got = inspect(&bytes, &Limits::default(), &Corrections::default()).expect("accepted");
+    eprintln!("nemetona: {:?}, {:?}", t.elapsed(), got.report.changes);
+    assert!(got.report.changes.iter().any(|c| c.contains("Draco")));
+    assert!(got.report.triangles_in_file > 300_000);
+    assert!(got.report.triangles > 100_000, "the head is kept whole");
+    let lm = &got.landmarks;
+    // The nose is in front of the eyes, the mouth below the nose, the chin below the mouth.
+    assert!(lm.get("nose_tip").z > lm.get("eye_inner_l").z);
+    assert!(lm.get("mouth_line").y < lm.get("nose_tip").y);
+    assert!(lm.get("menton").y < lm.get("mouth_line").y);
+    assert!(facerig::Rig::build(&got.mesh, &got.landmarks).is_ok());
 }
 
 /// A GLB from JSON and a binary chunk.
