@@ -15,6 +15,8 @@ pub(crate) struct Container {
 /// Extensions we read (or that change nothing we use).
 const UNDERSTOOD: &[&str] = &[
     "KHR_mesh_quantization",
+    // Decoded here (meshoptimizer's decoders), views rewritten to plain buffers.
+    "EXT_meshopt_compression",
     // Decoded by `draco-core` (pure Rust).
     "KHR_draco_mesh_compression",
     "KHR_materials_unlit",
@@ -45,10 +47,6 @@ const UNDERSTOOD: &[&str] = &[
 /// What to do about an extension we cannot decode.
 fn how_to_reexport(ext: &str) -> Option<&'static str> {
     Some(match ext {
-        "EXT_meshopt_compression" => {
-            "meshopt-compressed buffers cannot be read here yet; re-export without it: \
-             `npx @gltf-transform/cli copy in.glb out.glb`"
-        }
         "EXT_mesh_gpu_instancing" => {
             "instanced meshes are not supported; bake the instances: \
              `npx @gltf-transform/cli flatten in.glb out.glb`"
@@ -130,8 +128,14 @@ pub(crate) fn parse(bytes: &[u8], limits: &Limits) -> Result<Container, Refusal>
     let mut blob = blob;
     for (i, b) in list.iter().enumerate() {
         let len = b.get("byteLength").and_then(Value::as_u64).unwrap_or(0);
+        let fallback = b
+            .pointer("/extensions/EXT_meshopt_compression/fallback")
+            .and_then(Value::as_bool)
+            .unwrap_or(false);
         let data = match b.get("uri").and_then(Value::as_str) {
             Some(uri) => decode_data_uri(uri).ok_or_else(|| Refusal::ExternalUri(short(uri)))?,
+            // A meshopt fallback holds nothing: its views are decoded from another buffer.
+            None if fallback => Vec::new(),
             None if i == 0 && glb => blob.take().ok_or(Refusal::Truncated(
                 "the GLB has no BIN chunk but its first buffer needs one".into(),
             ))?,
@@ -141,7 +145,7 @@ pub(crate) fn parse(bytes: &[u8], limits: &Limits) -> Result<Container, Refusal>
                 )))
             }
         };
-        if (data.len() as u64) < len {
+        if !fallback && (data.len() as u64) < len {
             return Err(Refusal::Truncated(format!(
                 "buffer {i} says {len} bytes but holds {}",
                 data.len()
@@ -149,6 +153,8 @@ pub(crate) fn parse(bytes: &[u8], limits: &Limits) -> Result<Container, Refusal>
         }
         buffers.push(data);
     }
+    let mut json = json;
+    decode_meshopt(&mut json, &mut buffers, limits)?;
     check_images(&json, &buffers, limits)?;
     Ok(Container {
         kind: if glb { "GLB" } else { "glTF (embedded)" },
@@ -282,6 +288,112 @@ fn base64_decode(s: &str) -> Option<Vec<u8>> {
     Some(out)
 }
 
+/// `EXT_meshopt_compression`: every compressed view is decoded into a buffer of its own and
+/// the view pointed at it, so the rest of the reader sees plain data. Attributes and triangle
+/// lists are decoded (with the exponential filter for floats); index sequences and the
+/// octahedral and quaternion filters (normals, tangents, rotations: nothing we read) are
+/// refused or left encoded, said in the report's extensions list.
+fn decode_meshopt(
+    json: &mut Value,
+    buffers: &mut Vec<Vec<u8>>,
+    limits: &Limits,
+) -> Result<(), Refusal> {
+    let Some(views) = json.get_mut("bufferViews").and_then(Value::as_array_mut) else {
+        return Ok(());
+    };
+    for (i, v) in views.iter_mut().enumerate() {
+        let Some(ext) = v.pointer("/extensions/EXT_meshopt_compression").cloned() else {
+            continue;
+        };
+        let bad = |why: &str| Refusal::Json(format!("meshopt bufferView {i}: {why}"));
+        let get = |k: &str| ext.get(k).and_then(Value::as_u64).map(|x| x as usize);
+        let buf = get("buffer").ok_or_else(|| bad("no buffer"))?;
+        let off = get("byteOffset").unwrap_or(0);
+        let len = get("byteLength").ok_or_else(|| bad("no byteLength"))?;
+        let stride = get("byteStride").ok_or_else(|| bad("no byteStride"))?;
+        let count = get("count").ok_or_else(|| bad("no count"))?;
+        if count > limits.max_elements || stride == 0 || stride > 256 {
+            return Err(bad("count or stride out of range"));
+        }
+        let src = buffers
+            .get(buf)
+            .and_then(|b| b.get(off..off.checked_add(len)?))
+            .ok_or_else(|| {
+                Refusal::ChunkLies(format!("meshopt bufferView {i} runs past its buffer"))
+            })?;
+        let mode = ext
+            .get("mode")
+            .and_then(Value::as_str)
+            .unwrap_or("ATTRIBUTES");
+        let filter = ext.get("filter").and_then(Value::as_str).unwrap_or("NONE");
+        let mut data = match mode {
+            "ATTRIBUTES" => decode_attributes(src, count, stride)
+                .ok_or_else(|| bad("the data does not decode"))?,
+            "TRIANGLES" => match stride {
+                2 => meshopt::decode_index_buffer::<u16>(src, count)
+                    .map_err(|_| bad("the indices do not decode"))?
+                    .iter()
+                    .flat_map(|x| x.to_le_bytes())
+                    .collect(),
+                4 => meshopt::decode_index_buffer::<u32>(src, count)
+                    .map_err(|_| bad("the indices do not decode"))?
+                    .iter()
+                    .flat_map(|x| x.to_le_bytes())
+                    .collect(),
+                _ => return Err(bad("index stride is neither 2 nor 4")),
+            },
+            other => {
+                return Err(Refusal::Extension {
+                    name: "EXT_meshopt_compression".into(),
+                    how: format!(
+                        "its {other} mode is not decoded here; re-export with \
+                         `npx @gltf-transform/cli copy in.glb out.glb` (plain buffers) or \
+                         `gltfpack -i in.glb -o out.glb -noq` (without -c)"
+                    ),
+                })
+            }
+        };
+        if filter == "EXPONENTIAL" {
+            for w in data.chunks_exact_mut(4) {
+                let v = i32::from_le_bytes([w[0], w[1], w[2], w[3]]);
+                let e = v >> 24;
+                let m = (v << 8) >> 8;
+                let f = m as f32 * 2f32.powi(e);
+                w.copy_from_slice(&f.to_le_bytes());
+            }
+        }
+        let k = buffers.len();
+        buffers.push(data);
+        let mut plain =
+            serde_json::json!({"buffer": k, "byteOffset": 0, "byteLength": buffers[k].len()});
+        if mode == "ATTRIBUTES" {
+            plain["byteStride"] = stride.into();
+        }
+        *v = plain;
+    }
+    Ok(())
+}
+
+/// meshoptimizer's vertex codec for one stride (its decoder takes the element type's size as
+/// the stride; glTF allows multiples of 4 up to 256, files use a handful).
+fn decode_attributes(src: &[u8], count: usize, stride: usize) -> Option<Vec<u8>> {
+    // An element of `k` u32s is `4k` bytes of memory as the decoder wrote them (native order).
+    macro_rules! by_stride {
+        ($($k:literal)*) => {
+            match stride / 4 {
+                $($k => meshopt::decode_vertex_buffer::<[u32; $k]>(src, count).ok().map(|v| {
+                    v.iter().flat_map(|e| e.iter().flat_map(|w| w.to_ne_bytes())).collect()
+                }),)*
+                _ => None,
+            }
+        };
+    }
+    if stride % 4 != 0 {
+        return None;
+    }
+    by_stride!(1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16 17 18 19 20 21 22 23 24 25 26 27 28 29 30 31 32)
+}
+
 /// The bytes a buffer view covers, checked.
 pub(crate) fn view_bytes<'a>(
     json: &Value,
@@ -292,16 +404,6 @@ pub(crate) fn view_bytes<'a>(
         .get("bufferViews")
         .and_then(|a| a.get(view))
         .ok_or_else(|| Refusal::Json(format!("bufferView {view} does not exist")))?;
-    if v.pointer("/extensions/EXT_meshopt_compression").is_some()
-        && v.get("buffer").and_then(Value::as_u64).is_none()
-    {
-        return Err(Refusal::Extension {
-            name: "EXT_meshopt_compression".into(),
-            how: how_to_reexport("EXT_meshopt_compression")
-                .unwrap_or_default()
-                .into(),
-        });
-    }
     let buf = v.get("buffer").and_then(Value::as_u64).unwrap_or(u64::MAX) as usize;
     let data = buffers
         .get(buf)

@@ -478,3 +478,56 @@ fn a_full_body_keeps_its_head_and_named_parts_are_recognised() {
     let (mean, _, _) = errors(&got.landmarks, &truth);
     assert!(mean < 0.25, "mean error {mean:.3} IOD");
 }
+
+#[test]
+fn meshopt_compressed_geometry_is_decoded() {
+    // EXT_meshopt_compression as gltfpack writes it: the views' data in a compressed buffer,
+    // a fallback buffer with no bytes, positions (stride 12) and triangles (u32) encoded.
+    let (_, mesh, truth) = cast::load_mesh("kofi").expect("cast");
+    let (mut json, bin) = split(&export_glb(&mesh, "kofi"));
+    let pos: Vec<[f32; 3]> = mesh.positions.iter().map(|p| p.to_array()).collect();
+    let vpos = meshopt::encode_vertex_buffer(&pos).unwrap();
+    let vidx = meshopt::encode_index_buffer(&mesh.indices, mesh.positions.len()).unwrap();
+    let mut packed = vpos.clone();
+    while packed.len() % 4 != 0 {
+        packed.push(0);
+    }
+    let idx_off = packed.len();
+    packed.extend(&vidx);
+    let mut all = bin.clone();
+    let packed_off = all.len();
+    all.extend(&packed);
+    json["buffers"] = serde_json::json!([
+        {"byteLength": all.len()},
+        {"byteLength": mesh.positions.len() * 12 + mesh.indices.len() * 4,
+         "extensions": {"EXT_meshopt_compression": {"fallback": true}}}
+    ]);
+    json["bufferViews"][0] = serde_json::json!({
+        "buffer": 1, "byteOffset": 0, "byteLength": mesh.positions.len() * 12, "byteStride": 12,
+        "extensions": {"EXT_meshopt_compression": {"buffer": 0, "byteOffset": packed_off,
+            "byteLength": vpos.len(), "byteStride": 12, "count": mesh.positions.len(), "mode": "ATTRIBUTES"}}
+    });
+    json["bufferViews"][3] = serde_json::json!({
+        "buffer": 1, "byteOffset": mesh.positions.len() * 12, "byteLength": mesh.indices.len() * 4,
+        "extensions": {"EXT_meshopt_compression": {"buffer": 0, "byteOffset": packed_off + idx_off,
+            "byteLength": vidx.len(), "byteStride": 4, "count": mesh.indices.len(), "mode": "TRIANGLES"}}
+    });
+    json["extensionsUsed"] = serde_json::json!(["EXT_meshopt_compression"]);
+    json["extensionsRequired"] = serde_json::json!(["EXT_meshopt_compression"]);
+    let got = inspect(
+        &glb(&json, &all),
+        &Limits::default(),
+        &Corrections::default(),
+    )
+    .expect("meshopt file accepted");
+    assert_eq!(got.mesh.triangle_count(), mesh.triangle_count());
+    let (mean, _, _) = errors(&got.landmarks, &truth);
+    assert!(mean < 0.2, "mean error {mean:.3} IOD");
+    // A mode we do not decode is named with how to re-export.
+    json["bufferViews"][3]["extensions"]["EXT_meshopt_compression"]["mode"] = "INDICES".into();
+    let e = refusal(&glb(&json, &all)).to_string();
+    assert!(
+        e.contains("EXT_meshopt_compression") && e.contains("gltf-transform"),
+        "{e}"
+    );
+}
