@@ -77,7 +77,7 @@ fn glb_with_texture(mesh: &facerig::Mesh, png_side: u32) -> Vec<u8> {
     }
     let off = bin.len();
     bin.extend_from_slice(&png);
-    while bin.len() % 4 != 0 {
+    while !bin.len().is_multiple_of(4) {
         bin.push(0);
     }
     json["bufferViews"]
@@ -91,7 +91,7 @@ fn glb_with_texture(mesh: &facerig::Mesh, png_side: u32) -> Vec<u8> {
     json["materials"] = serde_json::json!([{"name": "Skin", "pbrMetallicRoughness": {"baseColorTexture": {"index": 0}}}]);
     json["meshes"][0]["primitives"][0]["material"] = 0.into();
     let mut js = serde_json::to_vec(&json).unwrap();
-    while js.len() % 4 != 0 {
+    while !js.len().is_multiple_of(4) {
         js.push(b' ');
     }
     let total = 12 + 8 + js.len() + 8 + bin.len();

@@ -31,7 +31,7 @@ fn seeds() -> &'static Vec<Vec<u8>> {
                 "buffers": [{"byteLength": 44}]
             });
             let mut js = serde_json::to_vec(&json).unwrap();
-            while js.len() % 4 != 0 {
+            while !js.len().is_multiple_of(4) {
                 js.push(b' ');
             }
             let mut bin: Vec<u8> = [0f32, 0., 0., 1., 0., 0., 0., 1., 0.]

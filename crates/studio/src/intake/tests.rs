@@ -142,11 +142,11 @@ fn a_draco_compressed_statue_is_decoded_and_its_face_found() {
 /// A GLB from JSON and a binary chunk.
 fn glb(json: &serde_json::Value, bin: &[u8]) -> Vec<u8> {
     let mut js = serde_json::to_vec(json).unwrap();
-    while js.len() % 4 != 0 {
+    while !js.len().is_multiple_of(4) {
         js.push(b' ');
     }
     let mut bin = bin.to_vec();
-    while bin.len() % 4 != 0 {
+    while !bin.len().is_multiple_of(4) {
         bin.push(0);
     }
     let total = 12 + 8 + js.len() + if bin.is_empty() { 0 } else { 8 + bin.len() };
@@ -489,7 +489,7 @@ fn meshopt_compressed_geometry_is_decoded() {
     let vpos = meshopt::encode_vertex_buffer(&pos).unwrap();
     let vidx = meshopt::encode_index_buffer(&mesh.indices, mesh.positions.len()).unwrap();
     let mut packed = vpos.clone();
-    while packed.len() % 4 != 0 {
+    while !packed.len().is_multiple_of(4) {
         packed.push(0);
     }
     let idx_off = packed.len();
