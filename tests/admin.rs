@@ -501,6 +501,30 @@ async fn a_third_party_head_goes_from_file_to_greeting_through_the_api() {
         .unwrap();
     assert_eq!(r.status(), 422);
 
+    // A new file (here the same scan again) is version 3, back to draft, the placed nose kept.
+    let r = c
+        .post(format!("{base}/api/v1/admin/characters/{id}/file"))
+        .body(std::fs::read(&lee).unwrap())
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.status(), 200);
+    let d3: serde_json::Value = r.json().await.unwrap();
+    assert_eq!(d3["version"], 3);
+    assert_eq!(
+        d3["landmarks"]["nose_tip"], d["landmarks"]["nose_tip"],
+        "the placed point stays"
+    );
+    let r = c
+        .post(format!("{base}/api/v1/admin/characters/{id}/file"))
+        .body(b"not a model at all".to_vec())
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.status(), 422, "a bad new file changes nothing");
+    let (_, still) = json(&c, &format!("{base}/api/v1/admin/characters/{id}")).await;
+    assert_eq!(still["version"], 3);
+
     // Publishing before the fit is refused with what to do.
     let r = c
         .post(format!("{base}/api/v1/admin/characters/{id}/publish"))
@@ -535,7 +559,7 @@ async fn a_third_party_head_goes_from_file_to_greeting_through_the_api() {
         let u = d["fit"][k].as_str().unwrap_or_else(|| panic!("{k}: {d}"));
         assert_eq!(client().get(u).send().await.unwrap().status(), 200, "{k}");
     }
-    assert_eq!(d["fit"]["version"], 2);
+    assert_eq!(d["fit"]["version"], 3);
     let r = c
         .post(format!("{base}/api/v1/admin/characters/{id}/publish"))
         .send()

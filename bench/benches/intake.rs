@@ -159,6 +159,25 @@ fn main() {
             "ratio_median": om / pm, "budget_s": 1.0})
     );
 
+    // 1b. The Draco statue (3.8 MB, 320k triangles), beside the peer reading it (the gltf
+    // crate does not decode Draco: it reads the container and refuses the primitive data).
+    let statue = testdata().join("heads/nemetona.glb");
+    if let Ok(b) = std::fs::read(&statue) {
+        let mut t_ours = Vec::new();
+        for _ in 0..runs.min(3) {
+            let t = Instant::now();
+            let i = intake::inspect(&b, &limits, &fix).expect("the statue is taken in");
+            t_ours.push(t.elapsed().as_secs_f64());
+            assert!(i.report.triangles_in_file > 300_000);
+        }
+        let (sb, sm) = stats(t_ours);
+        println!(
+            "{}",
+            serde_json::json!({"figure": "validate_draco_statue", "bytes": b.len(), "triangles": 320_352,
+                "ours_best_s": sb, "ours_median_s": sm, "budget_s": 1.0})
+        );
+    }
+
     // 2. Fitting a 50k-triangle head.
     let lee_path = testdata().join("heads/LeePerrySmith.glb");
     let Ok(lee) = std::fs::read(&lee_path) else {

@@ -137,6 +137,91 @@ pub async fn upload(
     Ok(Uploaded { id, report })
 }
 
+/// A new file for an uploaded character (version n+1): taken in whole first (a refusal changes
+/// nothing); the points the admin placed are kept, everything else is guessed again.
+pub async fn replace_file(
+    store: &Store,
+    who: &Who,
+    id: i64,
+    tmp: PathBuf,
+    max_bytes: u64,
+) -> Result<i64> {
+    let row = match get(store, id).await {
+        Ok(r) => r,
+        Err(e) => {
+            let _ = tokio::fs::remove_file(&tmp).await;
+            return Err(e);
+        }
+    };
+    if let Err(e) = uploaded_file(store, &row) {
+        let _ = tokio::fs::remove_file(&tmp).await;
+        return Err(e);
+    }
+    let path = tmp.clone();
+    let limits = Limits {
+        max_bytes,
+        ..Limits::default()
+    };
+    let taken = tokio::task::spawn_blocking(move || {
+        intake::inspect_file(&path, &limits, &Corrections::default())
+    })
+    .await
+    .map_err(|e| Error::Internal(e.into()))?;
+    let intake = match taken {
+        Ok(i) => i,
+        Err(e) => {
+            let _ = tokio::fs::remove_file(&tmp).await;
+            let msg = refusal_message(&e);
+            store
+                .audit(
+                    &who.actor,
+                    "character.refused",
+                    &id.to_string(),
+                    &msg,
+                    &who.address,
+                )
+                .await?;
+            return Err(Error::Invalid(msg));
+        }
+    };
+    let mut points = intake.landmarks.points().clone();
+    if let Some(old) = row
+        .landmarks
+        .as_deref()
+        .and_then(|l| Landmarks::from_json(l).ok())
+    {
+        for n in placed(&row) {
+            if let Some(p) = old.points().get(&n) {
+                points.insert(n, *p);
+            }
+        }
+    }
+    let lm = Landmarks::new(intake.landmarks.source().to_string(), points)
+        .map_err(|e| Error::Invalid(format!("{e}.")))?;
+    let key = store.put_media_file(tmp, "model/gltf-binary").await?;
+    let report = serde_json::to_string(&intake.report).map_err(anyhow::Error::from)?;
+    let version = store
+        .replace_upload(
+            id,
+            &HeadSource::Upload(key),
+            &lm.to_json(),
+            &report,
+            intake.mesh.triangle_count() as i64,
+        )
+        .await?
+        .ok_or_else(|| Error::NotFound(format!("There is no character {id}.")))?;
+    store
+        .audit(
+            &who.actor,
+            "character.file",
+            &id.to_string(),
+            &format!("new file → version {version}"),
+            &who.address,
+        )
+        .await?;
+    Ok(version)
+}
+
 /// A character with its admin columns.
 pub async fn get(store: &Store, id: i64) -> Result<UploadRow> {
     store

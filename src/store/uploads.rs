@@ -164,6 +164,31 @@ impl Store {
         .await?)
     }
 
+    /// A new file for a character (re-upload): head, landmarks, report and triangles replaced,
+    /// corrections and the fit cleared, a version up, back to draft. The new version.
+    pub async fn replace_upload(
+        &self,
+        id: i64,
+        head: &HeadSource,
+        landmarks: &str,
+        report: &str,
+        triangles: i64,
+    ) -> anyhow::Result<Option<i64>> {
+        Ok(sqlx::query_scalar(
+            "UPDATE characters SET head_source = ?, landmarks = ?, report = ?, triangles = ?,
+                 corrections = '[]', fit = NULL, version = version + 1,
+                 state = CASE WHEN state = 'retired' THEN 'retired' ELSE 'draft' END
+             WHERE id = ? RETURNING version",
+        )
+        .bind(head.to_string())
+        .bind(landmarks)
+        .bind(report)
+        .bind(triangles)
+        .bind(id)
+        .fetch_optional(&self.pool)
+        .await?)
+    }
+
     /// The fit job was queued.
     pub async fn fitting(&self, id: i64, job: i64) -> anyhow::Result<()> {
         sqlx::query("UPDATE characters SET state = 'fitting', fit_job_id = ? WHERE id = ?")

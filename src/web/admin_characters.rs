@@ -206,6 +206,90 @@ pub(super) async fn upload_form(
     }
 }
 
+/// A new file for a character from its page (multipart `file`, CSRF in the query).
+pub(super) async fn replace_form(
+    State(s): State<AppState>,
+    ClientIp(ip): ClientIp,
+    Extension(signed): Extension<Signed>,
+    Path(id): Path<i64>,
+    headers: HeaderMap,
+    Query(q): Query<CsrfQuery>,
+    mut form: Multipart,
+) -> Result<Response, AppError> {
+    signed.check(&s, &q.csrf, &headers)?;
+    let tmp = temp_upload(&s);
+    ensure_tmp(&tmp).await?;
+    let mut n = 0;
+    let got: Result<(), AppError> = async {
+        while let Some(field) = form
+            .next_field()
+            .await
+            .map_err(|e| Error::BadRequest(format!("The form did not arrive whole: {e}.")))?
+        {
+            if field.name() == Some("file") {
+                n = stream_to(&tmp, field, s.max_character_bytes).await?;
+            }
+        }
+        Ok(())
+    }
+    .await;
+    if let Err(e) = got {
+        let _ = tokio::fs::remove_file(&tmp).await;
+        return Err(e);
+    }
+    if n == 0 {
+        let _ = tokio::fs::remove_file(&tmp).await;
+        return Err(AppError::new(
+            StatusCode::UNPROCESSABLE_ENTITY,
+            "Choose a .glb, .gltf or .vrm file to upload.",
+        ));
+    }
+    characters::replace_file(
+        &s.ctx.store,
+        &who(&signed, ip),
+        id,
+        tmp,
+        s.max_character_bytes,
+    )
+    .await?;
+    Ok(Redirect::to(&format!("/admin/characters/{id}")).into_response())
+}
+
+/// A new file for a character through the API (the body, like the first upload).
+pub(super) async fn replace_api(
+    State(s): State<AppState>,
+    ClientIp(ip): ClientIp,
+    Extension(signed): Extension<Signed>,
+    Path(id): Path<i64>,
+    body: Body,
+) -> Result<Json<serde_json::Value>, AppError> {
+    let tmp = temp_upload(&s);
+    ensure_tmp(&tmp).await?;
+    let n = match stream_to(&tmp, body.into_data_stream(), s.max_character_bytes).await {
+        Ok(n) => n,
+        Err(e) => {
+            let _ = tokio::fs::remove_file(&tmp).await;
+            return Err(e);
+        }
+    };
+    if n == 0 {
+        let _ = tokio::fs::remove_file(&tmp).await;
+        return Err(
+            Error::BadRequest("The request has no body: send the file itself.".into()).into(),
+        );
+    }
+    characters::replace_file(
+        &s.ctx.store,
+        &who(&signed, ip),
+        id,
+        tmp,
+        s.max_character_bytes,
+    )
+    .await?;
+    let c = characters::get(&s.ctx.store, id).await?;
+    Ok(Json(detail(&s, &c)))
+}
+
 /// The JSON upload: the file as the body, the rest in the query.
 pub(super) async fn upload_api(
     State(s): State<AppState>,

@@ -213,9 +213,23 @@ pub fn router(state: AppState) -> Router {
                 admin::require_token,
             )),
         )
+        .route(
+            "/api/v1/admin/characters/{id}/file",
+            post(admin_characters::replace_api).layer(axum::middleware::from_fn_with_state(
+                state.clone(),
+                admin::require_token,
+            )),
+        )
         .layer(DefaultBodyLimit::disable())
         .layer(MapResponseLayer::new(error::render_json));
     let upload_page = Router::new()
+        .route(
+            "/admin/characters/{id}/file",
+            post(admin_characters::replace_form).layer(axum::middleware::from_fn_with_state(
+                state.clone(),
+                admin::require_session,
+            )),
+        )
         .route(
             "/admin/characters",
             post(admin_characters::upload_form).layer(axum::middleware::from_fn_with_state(

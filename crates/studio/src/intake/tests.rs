@@ -531,3 +531,56 @@ fn meshopt_compressed_geometry_is_decoded() {
         "{e}"
     );
 }
+
+#[test]
+fn more_than_half_a_million_triangles_are_refused_before_they_are_read() {
+    // The index accessor claims 1.8 M indices (600k triangles); the count alone refuses it.
+    let mut j = triangle_json(None);
+    j["accessors"]
+        .as_array_mut()
+        .unwrap()
+        .push(serde_json::json!(
+            {"bufferView": 0, "componentType": 5125, "count": 1_800_000, "type": "SCALAR"}
+        ));
+    j["meshes"][0]["primitives"][0]["indices"] = 1.into();
+    let e = refusal(&glb(&j, &tri_bin()));
+    assert!(
+        matches!(
+            e,
+            Refusal::TooManyTriangles {
+                n: 600_000,
+                limit: 500_000
+            }
+        ),
+        "{e}"
+    );
+    assert!(e.to_string().contains("simplify"), "{e}");
+}
+
+#[test]
+fn vrm_1_metadata_is_read_too() {
+    let (_, mesh, _) = cast::load_mesh("kofi").expect("cast");
+    let (mut json, bin) = split(&export_glb(&mesh, "kofi"));
+    json["extensionsUsed"] = serde_json::json!(["VRMC_vrm"]);
+    json["extensions"] = serde_json::json!({"VRMC_vrm": {"specVersion": "1.0", "meta": {
+        "name": "Kofi", "authors": ["A", "B"], "licenseUrl": "https://vrm.dev/licenses/1.0/",
+        "commercialUsage": "personalNonProfit"
+    }}});
+    let got = inspect(
+        &glb(&json, &bin),
+        &Limits::default(),
+        &Corrections::default(),
+    )
+    .expect("accepted");
+    let vrm = got.report.vrm.expect("VRM meta");
+    assert_eq!(
+        (
+            vrm.version.as_str(),
+            vrm.title.as_str(),
+            vrm.author.as_str()
+        ),
+        ("1.0", "Kofi", "A, B")
+    );
+    assert!(vrm.licence.contains("vrm.dev"));
+    assert!(vrm.notes.iter().any(|n| n.contains("personalNonProfit")));
+}
