@@ -3,7 +3,7 @@
 //! publish, unpublish, retire. Every change is a new version and is in the audit log.
 
 use super::{Error, Result};
-use crate::domain::{CharacterState, HeadSource, JobKind};
+use crate::domain::{CharacterState, HeadSource};
 use crate::jobs::Jobs;
 use crate::store::uploads::{NewUpload, UploadRow};
 use crate::store::Store;
@@ -379,13 +379,15 @@ pub async fn fit(store: &Store, jobs: &Jobs, who: &Who, id: i64) -> Result<i64> 
             "A retired character is not fitted again.".into(),
         ));
     }
+    // The same version again: a failed fit is run again, a done one stands (and the
+    // character is ready again at once: the job's end already recorded its fit).
     let key = format!("fit:{id}:v{}", row.version);
-    let (job, created) = store.enqueue(JobKind::Fit, &key, 5).await?;
-    if !created {
-        // The same version again: a failed fit is run again, a done one stands.
-        store.retry_job(job).await?;
+    let job = store.queue_fit(id, &key).await?;
+    if row.fit.is_some() {
+        store
+            .set_character_state(id, CharacterState::Ready, &[CharacterState::Fitting])
+            .await?;
     }
-    store.fitting(id, job).await?;
     jobs.kick();
     store
         .audit(

@@ -92,7 +92,10 @@ impl Store {
         priority: i64,
     ) -> anyhow::Result<RenderRow> {
         let key = Self::content_key(c, m, format);
-        let (job, _) = self.enqueue(JobKind::Render, &key, priority).await?;
+        // The job and its render row in one transaction: a worker that claims the job at
+        // once finds the row (it did not always: "job N has no render").
+        let mut tx = self.pool.begin().await?;
+        let (job, _) = super::jobs::enqueue_in(&mut tx, JobKind::Render, &key, priority).await?;
         sqlx::query(
             "INSERT OR IGNORE INTO renders (job_id, message_id, message_version, character_id, character_version, format, created_at)
              VALUES (?, ?, ?, ?, ?, ?, ?)",
@@ -104,8 +107,9 @@ impl Store {
         .bind(c.version)
         .bind(format.as_str())
         .bind(now())
-        .execute(&self.pool)
+        .execute(&mut *tx)
         .await?;
+        tx.commit().await?;
         self.render_of_job(job)
             .await?
             .context("render row vanished")

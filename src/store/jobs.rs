@@ -65,6 +65,35 @@ pub(super) async fn complete_job(
         == 1)
 }
 
+/// [`Store::enqueue`] on a connection (inside the caller's transaction, so that a job and the
+/// row saying what it is for appear together: a worker never claims a job it cannot place).
+pub(super) async fn enqueue_in(
+    conn: &mut sqlx::SqliteConnection,
+    kind: JobKind,
+    content_key: &str,
+    priority: i64,
+) -> anyhow::Result<(i64, bool)> {
+    let t = now();
+    let created = sqlx::query(
+        "INSERT OR IGNORE INTO jobs (kind, content_key, state, priority, created_at, updated_at)
+         VALUES (?, ?, 'queued', ?, ?, ?)",
+    )
+    .bind(kind.as_str())
+    .bind(content_key)
+    .bind(priority)
+    .bind(t)
+    .bind(t)
+    .execute(&mut *conn)
+    .await?
+    .rows_affected()
+        == 1;
+    let id = sqlx::query_scalar("SELECT id FROM jobs WHERE content_key = ?")
+        .bind(content_key)
+        .fetch_one(&mut *conn)
+        .await?;
+    Ok((id, created))
+}
+
 impl Store {
     /// The job for `content_key`, queued if new. Returns its id and whether it was created.
     pub async fn enqueue(
@@ -73,25 +102,8 @@ impl Store {
         content_key: &str,
         priority: i64,
     ) -> anyhow::Result<(i64, bool)> {
-        let t = now();
-        let created = sqlx::query(
-            "INSERT OR IGNORE INTO jobs (kind, content_key, state, priority, created_at, updated_at)
-             VALUES (?, ?, 'queued', ?, ?, ?)",
-        )
-        .bind(kind.as_str())
-        .bind(content_key)
-        .bind(priority)
-        .bind(t)
-        .bind(t)
-        .execute(&self.pool)
-        .await?
-        .rows_affected()
-            == 1;
-        let id = sqlx::query_scalar("SELECT id FROM jobs WHERE content_key = ?")
-            .bind(content_key)
-            .fetch_one(&self.pool)
-            .await?;
-        Ok((id, created))
+        let mut conn = self.pool.acquire().await?;
+        enqueue_in(&mut conn, kind, content_key, priority).await
     }
 
     /// One job.

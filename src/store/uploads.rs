@@ -189,14 +189,27 @@ impl Store {
         .await?)
     }
 
-    /// The fit job was queued.
-    pub async fn fitting(&self, id: i64, job: i64) -> anyhow::Result<()> {
+    /// Queue the fit of a character under `key` (a failed one again), the character pointed at
+    /// it in the same transaction (a worker claiming it at once finds what it fits). The job.
+    pub async fn queue_fit(&self, id: i64, key: &str) -> anyhow::Result<i64> {
+        let mut tx = self.pool.begin().await?;
+        let (job, _) =
+            super::jobs::enqueue_in(&mut tx, crate::domain::JobKind::Fit, key, 5).await?;
+        sqlx::query(
+            "UPDATE jobs SET state = 'queued', error = NULL, progress = 0, attempts = 0, updated_at = ?
+             WHERE id = ? AND state = 'failed'",
+        )
+        .bind(now())
+        .bind(job)
+        .execute(&mut *tx)
+        .await?;
         sqlx::query("UPDATE characters SET state = 'fitting', fit_job_id = ? WHERE id = ?")
             .bind(job)
             .bind(id)
-            .execute(&self.pool)
+            .execute(&mut *tx)
             .await?;
-        Ok(())
+        tx.commit().await?;
+        Ok(job)
     }
 
     /// Record a fit of `version` and finish its job, only while `owner` holds the lease; the

@@ -13,10 +13,10 @@ use glam::Vec3;
 use std::path::Path;
 use std::time::Instant;
 
-/// The talking test: a short English line in our demo voice, compiled in so the fit needs
+/// The talking test (3.3 s): a short English line in our demo voice, compiled in so the fit needs
 /// nothing at run time.
-const TEST_MESSAGE: &str = include_str!("../../../assets/messages/thanks-en/message.json");
-const TEST_VOICE: &[u8] = include_bytes!("../../../assets/messages/thanks-en/voice.wav");
+const TEST_MESSAGE: &str = include_str!("../../../assets/messages/birthday-en/message.json");
+const TEST_VOICE: &[u8] = include_bytes!("../../../assets/messages/birthday-en/voice.wav");
 
 /// What a fit made and how long each part took (seconds).
 #[derive(Debug, Clone, Default, serde::Serialize)]
