@@ -46,7 +46,8 @@ fn graph(src: &Path) -> BTreeMap<String, BTreeSet<String>> {
     let mut g: BTreeMap<String, BTreeSet<String>> = BTreeMap::new();
     for f in &files {
         let m = module_of(src, f);
-        if m == "lib" || m == "main" {
+        // `tests.rs` beside a module is its `#[cfg(test)] mod tests`: test code, not an edge.
+        if m == "lib" || m == "main" || f.file_name().is_some_and(|n| n == "tests.rs") {
             continue;
         }
         let text = std::fs::read_to_string(f).unwrap();

@@ -241,7 +241,7 @@ fn uploaded_file(store: &Store, row: &UploadRow) -> Result<PathBuf> {
 
 /// Names placed by hand.
 pub fn placed(row: &UploadRow) -> Vec<String> {
-    serde_json::from_str(&row.placed).unwrap_or_default()
+    row.placed_names()
 }
 
 /// Move one landmark to the surface point under a click on a view; a new version. The fresh

@@ -47,7 +47,7 @@ pub(super) async fn run(q: &Arc<Jobs>, job: &JobRow) -> anyhow::Result<Outcome> 
         .and_then(|g| serde_json::from_value::<Vec<GuessConf>>(g).ok())
         .map(|v| v.into_iter().map(|g| (g.name, g.confidence)).collect())
         .unwrap_or_default();
-    let placed = crate::app::characters::placed(&row);
+    let placed = row.placed_names();
     let dir = out.clone();
     let (result, lost) = q
         .supervise(

@@ -52,6 +52,13 @@ pub struct UploadRow {
     pub greetings: i64,
 }
 
+impl UploadRow {
+    /// Landmark names placed by hand.
+    pub fn placed_names(&self) -> Vec<String> {
+        serde_json::from_str(&self.placed).unwrap_or_default()
+    }
+}
+
 const COLS: &str = "c.id, c.slug, c.name, c.version, c.triangles, c.head_source, c.landmarks, c.state,
     c.licence, c.attribution, c.report, c.placed, c.corrections, c.fit, c.fit_job_id, c.poster_key,
     (SELECT COUNT(*) FROM greetings g JOIN renders r ON r.id = g.render_id WHERE r.character_id = c.id) AS greetings";

@@ -153,8 +153,7 @@ impl Head {
 
 /// The scanned head's id.
 pub const SCAN_ID: &str = "lee";
-pub(crate) const SCAN_LANDMARKS: &str =
-    include_str!("../../../assets/heads/LeePerrySmith.landmarks.json");
+use crate::intake::SCAN_LANDMARKS;
 
 /// Where `shared/testdata` is: `$FACEGREET_TESTDATA`, or `../shared/testdata` from the
 /// working directory or from the source tree.

@@ -98,7 +98,7 @@ fn template() -> &'static Template {
             .map(|l| l.get("nasion").y - l.get("menton").y)
             .sum::<f64>()
             / sets.len() as f64;
-        if let Ok(scan) = Landmarks::from_json(crate::cast::SCAN_LANDMARKS) {
+        if let Ok(scan) = Landmarks::from_json(super::SCAN_LANDMARKS) {
             sets.push(scan);
         }
         let n = sets.len() as f64;

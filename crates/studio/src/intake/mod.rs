@@ -13,6 +13,11 @@ pub mod views;
 
 pub use guess::{Guess, HeightField, View};
 
+/// The scanned head's hand-placed landmarks (one of the sets the mean face is made from, and
+/// the scan's own in the cast).
+pub(crate) const SCAN_LANDMARKS: &str =
+    include_str!("../../../../assets/heads/LeePerrySmith.landmarks.json");
+
 use facerig::{Landmarks, Mesh, Part};
 use glam::Vec3;
 use serde::Serialize;

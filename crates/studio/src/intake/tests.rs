@@ -53,7 +53,7 @@ fn the_scanned_head_gets_landmarks_near_the_hand_placed_ones_and_a_rig() {
     let t = std::time::Instant::now();
     let got = inspect(&bytes, &Limits::default(), &Corrections::default()).expect("accepted");
     eprintln!("intake of Lee: {:?}", t.elapsed());
-    let truth = Landmarks::from_json(cast::SCAN_LANDMARKS).expect("hand landmarks");
+    let truth = Landmarks::from_json(super::SCAN_LANDMARKS).expect("hand landmarks");
     let (mean, worst, which) = errors(&got.landmarks, &truth);
     eprintln!(
         "Lee: mean {mean:.3} IOD, worst {worst:.3} IOD ({which}); changes {:?}",
