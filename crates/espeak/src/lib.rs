@@ -69,6 +69,32 @@ const EVENT_PHONEME: c_int = 7;
 const POS_CHARACTER: c_int = 1;
 const CHARS_UTF8: c_uint = 1;
 const PARAM_RATE: c_int = 1;
+const PARAM_PITCH: c_int = 3;
+
+/// `espeak_VOICE` (speak_lib.h).
+#[repr(C)]
+struct RawVoice {
+    name: *const c_char,
+    languages: *const c_char,
+    identifier: *const c_char,
+    gender: u8,
+    age: u8,
+    variant: u8,
+    xx1: u8,
+    score: c_int,
+    spare: *mut c_void,
+}
+
+/// A voice eSpeak NG has.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Voice {
+    /// Display name (`English (Great Britain)`).
+    pub name: String,
+    /// The name `speak` takes (`en`, `yue`, `cmn-latn-pinyin`): the first language code.
+    pub code: String,
+    /// File identifier (`gmw/en`).
+    pub identifier: String,
+}
 
 type Callback = unsafe extern "C" fn(*mut c_short, c_int, *mut RawEvent) -> c_int;
 
@@ -87,6 +113,7 @@ struct Lib {
         *mut c_void,
     ) -> c_int,
     synchronize: unsafe extern "C" fn() -> c_int,
+    list_voices: unsafe extern "C" fn(*const RawVoice) -> *const *const RawVoice,
     rate: u32,
 }
 
@@ -159,6 +186,7 @@ fn bind(lib: libloading::Library) -> Result<Lib, SpeakError> {
         let set_param = *lib.get(b"espeak_SetParameter\0").map_err(miss)?;
         let synth = *lib.get(b"espeak_Synth\0").map_err(miss)?;
         let synchronize = *lib.get(b"espeak_Synchronize\0").map_err(miss)?;
+        let list_voices = *lib.get(b"espeak_ListVoices\0").map_err(miss)?;
         let rate = init(
             AUDIO_OUTPUT_SYNCHRONOUS,
             0,
@@ -175,6 +203,7 @@ fn bind(lib: libloading::Library) -> Result<Lib, SpeakError> {
             set_param,
             synth,
             synchronize,
+            list_voices,
             rate: rate as u32,
         })
     }
@@ -185,9 +214,65 @@ pub fn available() -> bool {
     speak("", "en", 170).is_ok()
 }
 
+/// Every voice the installed eSpeak NG has (its languages), from the library itself, sorted
+/// by display name.
+pub fn voices() -> Result<Vec<Voice>, SpeakError> {
+    let mut engine = ENGINE.lock().map_err(|_| SpeakError::Init)?;
+    if engine.is_none() {
+        *engine = Some(load()?);
+    }
+    let Some(lib) = engine.as_ref() else {
+        return Err(SpeakError::Init);
+    };
+    let text = |p: *const c_char| -> String {
+        if p.is_null() {
+            String::new()
+        } else {
+            // SAFETY: eSpeak's strings are NUL-terminated and live as long as the library.
+            unsafe { CStr::from_ptr(p) }.to_string_lossy().into_owned()
+        }
+    };
+    let mut out = Vec::new();
+    // SAFETY: a NULL spec lists every voice; the array is NULL-terminated and owned by
+    // eSpeak (valid until the next call, which ENGINE's lock keeps out).
+    unsafe {
+        let list = (lib.list_voices)(std::ptr::null());
+        let mut i = 0;
+        while !list.is_null() {
+            let v = *list.add(i);
+            if v.is_null() {
+                break;
+            }
+            let v = &*v;
+            // `languages`: a priority byte, then a NUL-terminated code; the first is the one.
+            let code = if v.languages.is_null() {
+                String::new()
+            } else {
+                text(v.languages.add(1))
+            };
+            if !code.is_empty() {
+                out.push(Voice {
+                    name: text(v.name),
+                    code,
+                    identifier: text(v.identifier),
+                });
+            }
+            i += 1;
+        }
+    }
+    out.sort_by(|a, b| a.name.cmp(&b.name));
+    out.dedup_by(|a, b| a.code == b.code);
+    Ok(out)
+}
+
 /// Speak `text` with the voice for `lang` (an eSpeak voice name such as `en`, `yue`,
 /// `cmn-latn-pinyin`) at `wpm` words per minute.
 pub fn speak(text: &str, lang: &str, wpm: u32) -> Result<Speech, SpeakError> {
+    speak_with(text, lang, wpm, 50)
+}
+
+/// [`speak`] at a pitch (0–100; eSpeak's default is 50).
+pub fn speak_with(text: &str, lang: &str, wpm: u32, pitch: u32) -> Result<Speech, SpeakError> {
     let mut engine = ENGINE.lock().map_err(|_| SpeakError::Init)?;
     if engine.is_none() {
         *engine = Some(load()?);
@@ -207,6 +292,7 @@ pub fn speak(text: &str, lang: &str, wpm: u32) -> Result<Speech, SpeakError> {
             return Err(SpeakError::Voice(lang.into()));
         }
         (lib.set_param)(PARAM_RATE, wpm.clamp(80, 450) as c_int, 0);
+        (lib.set_param)(PARAM_PITCH, pitch.min(100) as c_int, 0);
         let bytes = CStr::from_ptr(text_c.as_ptr()).to_bytes_with_nul().len();
         let e = (lib.synth)(
             text_c.as_ptr() as *const c_void,
@@ -259,5 +345,15 @@ mod tests {
         assert!(names.contains(&"h") && names.contains(&"b"), "{names:?}");
         assert!(s.phonemes.windows(2).all(|w| w[0].start <= w[1].start));
         assert!(s.phonemes.iter().all(|p| p.start <= dur));
+        // The library lists its own voices: English and Cantonese among them.
+        let v = voices().expect("voices");
+        assert!(v.len() > 50, "{} voices", v.len());
+        for code in ["en-gb", "yue", "fr-fr", "cmn-latn-pinyin"] {
+            assert!(v.iter().any(|x| x.code == code), "{code} in {v:?}");
+        }
+        // Each listed code is a voice `speak` takes.
+        for code in ["en-gb", "fr-fr", "yue"] {
+            assert!(speak("a", code, 160).is_ok(), "{code}");
+        }
     }
 }
