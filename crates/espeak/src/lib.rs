@@ -90,9 +90,9 @@ struct RawVoice {
 pub struct Voice {
     /// Display name (`English (Great Britain)`).
     pub name: String,
-    /// The name `speak` takes (`en`, `yue`, `cmn-latn-pinyin`): the first language code.
+    /// Its first language code (`en-gb`, `yue`, `cmn-latn-pinyin`).
     pub code: String,
-    /// File identifier (`gmw/en`).
+    /// File identifier (`gmw/en`): what [`speak`] takes to use this voice.
     pub identifier: String,
 }
 
@@ -351,9 +351,9 @@ mod tests {
         for code in ["en-gb", "yue", "fr-fr", "cmn-latn-pinyin"] {
             assert!(v.iter().any(|x| x.code == code), "{code} in {v:?}");
         }
-        // Each listed code is a voice `speak` takes.
-        for code in ["en-gb", "fr-fr", "yue"] {
-            assert!(speak("a", code, 160).is_ok(), "{code}");
+        // Each listed identifier is a voice `speak` takes.
+        for v in v.iter().filter(|v| ["en-gb", "fr-fr", "yue", "en-us"].contains(&v.code.as_str())) {
+            assert!(speak("a", &v.identifier, 160).is_ok(), "{v:?}");
         }
     }
 }
