@@ -5,6 +5,7 @@ pub mod admin;
 pub mod analyses;
 pub mod catalogue;
 pub mod characters;
+pub mod editorial;
 pub mod greetings;
 pub mod sending;
 

@@ -266,3 +266,93 @@ pub(super) fn character_inspect(file: &Path, out: &Path) -> anyhow::Result<std::
     );
     Ok(std::process::ExitCode::SUCCESS)
 }
+
+/// `message add --text T --lang L`: spoken by a `tts` worker of our own, printed as JSON.
+pub(super) fn message_add(
+    text: String,
+    lang: String,
+    category: String,
+    publish: bool,
+    data_dir: Option<PathBuf>,
+) -> anyhow::Result<std::process::ExitCode> {
+    runtime()?.block_on(async move {
+        let (store, cfg) = open(data_dir).await?;
+        let tmp_dir = cfg.data_dir.join("tmp");
+        tokio::fs::create_dir_all(&tmp_dir).await?;
+        let who = characters::Who {
+            actor: "cli".into(),
+            address: String::new(),
+        };
+        let jobs = Jobs::new(
+            store.clone(),
+            JobsConfig {
+                lease: Duration::from_secs(10),
+                max_attempts: 2,
+                tmp: tmp_dir,
+                kinds: vec![crate::domain::JobKind::Tts],
+            },
+        );
+        let ask = crate::app::editorial::SpeechAsk {
+            category,
+            text,
+            voice: lang,
+            rate: None,
+            pitch: None,
+        };
+        let req = match crate::app::editorial::message_from_text(&store, &jobs, &who, &ask).await {
+            Ok(r) => r,
+            Err(e @ (crate::app::Error::Invalid(_) | crate::app::Error::Conflict(_))) => {
+                println!(
+                    "{}",
+                    serde_json::json!({"refused": true, "reasons": [e.to_string()]})
+                );
+                return Ok(std::process::ExitCode::from(2));
+            }
+            Err(e) => return Err(app_err(e)),
+        };
+        let workers = jobs.start(1);
+        let t = std::time::Instant::now();
+        let message = loop {
+            tokio::time::sleep(Duration::from_millis(100)).await;
+            let r = store
+                .tts_request(req)
+                .await?
+                .context("the request vanished")?;
+            if let Some(m) = r.message_id {
+                break Ok(m);
+            }
+            let j = store.job(r.job_id).await?.context("the job vanished")?;
+            if j.state == crate::domain::JobState::Failed {
+                break Err(j.error.unwrap_or_default());
+            }
+            if t.elapsed() > Duration::from_secs(120) {
+                break Err("not spoken within 2 minutes".into());
+            }
+        };
+        jobs.stop();
+        for w in workers {
+            let _ = w.await;
+        }
+        let id = message.map_err(|e| anyhow::anyhow!("speaking failed: {e}"))?;
+        if publish {
+            crate::app::editorial::set_state(
+                &store,
+                &who,
+                id,
+                crate::domain::MessageState::Published,
+            )
+            .await
+            .map_err(app_err)?;
+        }
+        let m = store
+            .message_admin(id)
+            .await?
+            .context("the message vanished")?;
+        println!(
+            "{}",
+            serde_json::json!({"id": m.id, "state": m.state, "version": m.version, "lang": m.lang,
+                "category": m.category, "duration": m.duration})
+        );
+        Ok(std::process::ExitCode::SUCCESS)
+    })
+}

@@ -201,6 +201,11 @@ enum Cmd {
         #[command(subcommand)]
         what: CharacterCmd,
     },
+    /// Catalogue messages: add one spoken from text (`message add --text … --lang …`).
+    Message {
+        #[command(subcommand)]
+        what: MessageCmd,
+    },
     /// Benchmarks.
     Bench {
         #[command(subcommand)]
@@ -284,6 +289,29 @@ enum CharacterCmd {
 }
 
 #[derive(Subcommand)]
+enum MessageCmd {
+    /// Speak a text with eSpeak NG into a draft message (or published with --publish); prints
+    /// its id and state as JSON; exits 2 with the reasons when refused.
+    Add {
+        /// The words.
+        #[arg(long)]
+        text: String,
+        /// Language code (`en`, `yue`, `fr`…) or an eSpeak voice identifier (`gmw/en-US`).
+        #[arg(long)]
+        lang: String,
+        /// Category slug.
+        #[arg(long, default_value = "birthday")]
+        category: String,
+        /// Publish it at once.
+        #[arg(long)]
+        publish: bool,
+        /// Data directory (default ./data).
+        #[arg(long)]
+        data_dir: Option<PathBuf>,
+    },
+}
+
+#[derive(Subcommand)]
 enum BenchCmd {
     /// Render a message end to end (tracks → frames → H.264 + AAC → MP4) and print one JSON
     /// line with wall time and per-stage times.
@@ -344,6 +372,16 @@ pub fn main() -> ExitCode {
         Cmd::Character {
             what: CharacterCmd::Inspect { file, out },
         } => admin::character_inspect(&file, &out),
+        Cmd::Message {
+            what:
+                MessageCmd::Add {
+                    text,
+                    lang,
+                    category,
+                    publish,
+                    data_dir,
+                },
+        } => admin::message_add(text, lang, category, publish, data_dir),
         other => run(other).map(|()| ExitCode::SUCCESS),
     };
     match result {
@@ -391,7 +429,7 @@ fn run(cmd: Cmd) -> anyhow::Result<()> {
         Cmd::Character {
             what: CharacterCmd::Publish { id, data_dir },
         } => admin::character_publish(id, data_dir),
-        Cmd::Character { .. } => unreachable!("handled in main"),
+        Cmd::Character { .. } | Cmd::Message { .. } => unreachable!("handled in main"),
         Cmd::Analyze {
             video,
             out,

@@ -8,6 +8,7 @@ mod analyse;
 mod fit;
 mod heads;
 mod render;
+mod tts;
 
 pub use heads::HeadCache;
 
@@ -46,7 +47,12 @@ pub struct JobsConfig {
 }
 
 /// Every kind the service runs.
-pub const SERVICE_KINDS: [JobKind; 3] = [JobKind::Render, JobKind::Analyse, JobKind::Fit];
+pub const SERVICE_KINDS: [JobKind; 4] = [
+    JobKind::Render,
+    JobKind::Analyse,
+    JobKind::Fit,
+    JobKind::Tts,
+];
 
 /// Heartbeat and progress interval.
 pub const HEARTBEAT: Duration = Duration::from_millis(250);
@@ -166,9 +172,7 @@ impl Jobs {
             JobKind::Render => render::run(self, &job).await,
             JobKind::Analyse => analyse::run(self, &job).await,
             JobKind::Fit => fit::run(self, &job).await,
-            other => Err(anyhow::anyhow!(
-                "this server has no worker for `{other}` jobs"
-            )),
+            JobKind::Tts => tts::run(self, &job).await,
         }
         .unwrap_or_else(|e| Outcome::Failed(format!("{e:#}")));
         match outcome {

@@ -216,7 +216,7 @@ impl Store {
                     (SELECT r.gif_key FROM renders r JOIN jobs j ON j.id = r.job_id JOIN messages m ON m.id = r.message_id
                       WHERE m.category_id = c.id AND r.format = 'thumb' AND j.state = 'done'
                       ORDER BY r.id LIMIT 1) AS thumb_key
-             FROM categories c WHERE (?1 IS NULL OR c.slug = ?1) ORDER BY c.position, c.id",
+             FROM categories c WHERE c.hidden = 0 AND (?1 IS NULL OR c.slug = ?1) ORDER BY c.position, c.id",
         )
         .bind(slug)
         .fetch_all(&self.pool)
@@ -242,7 +242,7 @@ impl Store {
         Ok(sqlx::query_as(&format!(
             "SELECT {MESSAGE_COLS}
              FROM messages m JOIN categories c ON c.id = m.category_id
-             WHERE m.state = 'published' AND (?1 IS NULL OR c.slug = ?1) AND (?2 IS NULL OR m.lang = ?2)
+             WHERE m.state = 'published' AND c.hidden = 0 AND (?1 IS NULL OR c.slug = ?1) AND (?2 IS NULL OR m.lang = ?2)
              ORDER BY c.position, m.id"
         ))
         .bind(category)

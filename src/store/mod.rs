@@ -8,6 +8,7 @@ pub mod admins;
 pub mod analyses;
 pub mod catalogue;
 pub mod deliveries;
+pub mod editorial;
 pub mod greetings;
 pub mod jobs;
 pub mod media;

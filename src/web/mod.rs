@@ -4,6 +4,7 @@
 //! HTML or JSON by the layer of the router part that answered).
 
 mod admin;
+mod admin_catalogue;
 mod admin_characters;
 pub use admin::when;
 mod analyses;
@@ -159,6 +160,38 @@ pub fn router(state: AppState) -> Router {
             post(admin_characters::action_form),
         )
         .route("/admin/audit", get(admin::audit_page))
+        .route("/admin/categories", get(admin_catalogue::categories_page))
+        .route(
+            "/admin/categories/new",
+            post(admin_catalogue::category_create),
+        )
+        .route(
+            "/admin/categories/{id}/edit",
+            post(admin_catalogue::category_update),
+        )
+        .route(
+            "/admin/categories/{id}/{action}",
+            post(admin_catalogue::category_action),
+        )
+        .route("/admin/messages", get(admin_catalogue::messages_page))
+        .route(
+            "/admin/messages/text",
+            post(admin_catalogue::message_from_text),
+        )
+        .route("/admin/messages/{id}", get(admin_catalogue::message_page))
+        .route(
+            "/admin/messages/{id}/keys",
+            post(admin_catalogue::keys_form),
+        )
+        .route(
+            "/admin/messages/{id}/preview",
+            post(admin_catalogue::preview_form),
+        )
+        .route(
+            "/admin/messages/{id}/{action}",
+            post(admin_catalogue::message_action),
+        )
+        .route("/admin/speech/{id}", get(admin_catalogue::speech_page))
         .route("/admin/logout", post(admin::logout))
         .route("/admin/logout-everywhere", post(admin::logout_everywhere))
         .route("/admin/{*rest}", axum::routing::any(not_found))
@@ -172,6 +205,27 @@ pub fn router(state: AppState) -> Router {
     let admin_api = Router::new()
         .route("/api/v1/admin/audit", get(admin::audit_json))
         .route("/api/v1/analyses/{id}", get(analyses::get))
+        .route(
+            "/api/v1/admin/categories",
+            post(admin_catalogue::category_api),
+        )
+        .route("/api/v1/admin/messages", post(admin_catalogue::speak_api))
+        .route(
+            "/api/v1/admin/speech/{id}",
+            get(admin_catalogue::speech_api),
+        )
+        .route(
+            "/api/v1/admin/messages/{id}",
+            get(admin_catalogue::message_api),
+        )
+        .route(
+            "/api/v1/admin/messages/{id}/keys",
+            post(admin_catalogue::keys_api),
+        )
+        .route(
+            "/api/v1/admin/messages/{id}/{action}",
+            post(admin_catalogue::message_action_api),
+        )
         .route("/api/v1/admin/characters", get(admin_characters::list_api))
         .route(
             "/api/v1/admin/characters/{id}",

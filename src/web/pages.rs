@@ -53,6 +53,21 @@ pub(super) async fn category(
     Path(slug): Path<String>,
     Query(q): Query<LangQuery>,
 ) -> Result<Response, AppError> {
+    // A renamed category's old slug redirects (permanently) to its new one.
+    if s.ctx.store.category(&slug).await?.is_none() {
+        if let Some(to) = s.ctx.store.category_redirect(&slug).await? {
+            // Only a plain language code is carried over (the Location header takes no more).
+            let q = q
+                .lang
+                .as_deref()
+                .filter(|l| {
+                    l.len() <= 20 && l.bytes().all(|b| b.is_ascii_alphanumeric() || b == b'-')
+                })
+                .map(|l| format!("?lang={l}"))
+                .unwrap_or_default();
+            return Ok(Redirect::permanent(&format!("/categories/{to}{q}")).into_response());
+        }
+    }
     let key = super::cache::key("/categories", &[Some(&slug), q.lang.as_deref()]);
     let body = s
         .pages

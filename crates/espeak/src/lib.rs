@@ -352,7 +352,10 @@ mod tests {
             assert!(v.iter().any(|x| x.code == code), "{code} in {v:?}");
         }
         // Each listed identifier is a voice `speak` takes.
-        for v in v.iter().filter(|v| ["en-gb", "fr-fr", "yue", "en-us"].contains(&v.code.as_str())) {
+        for v in v
+            .iter()
+            .filter(|v| ["en-gb", "fr-fr", "yue", "en-us"].contains(&v.code.as_str()))
+        {
             assert!(speak("a", &v.identifier, 160).is_ok(), "{v:?}");
         }
     }

@@ -39,8 +39,37 @@ pub fn tts(
     category: &str,
     dir: &Path,
 ) -> anyhow::Result<Message> {
+    let voice = Speaker {
+        name: espeak_voice(lang),
+        wpm: WPM,
+        pitch: 50,
+    };
+    tts_with(text, speak, lang, voice, id, category, dir)
+}
+
+/// The eSpeak voice, rate and pitch of a message.
+#[derive(Debug, Clone, Copy)]
+pub struct Speaker<'a> {
+    /// An eSpeak voice name or identifier (`en`, `gmw/en-US`, `yue`).
+    pub name: &'a str,
+    /// Words per minute (80–450).
+    pub wpm: u32,
+    /// 0–100 (eSpeak's default 50).
+    pub pitch: u32,
+}
+
+/// [`tts`] with a chosen voice, rate and pitch.
+pub fn tts_with(
+    text: &str,
+    speak: Option<&str>,
+    lang: &str,
+    voice: Speaker<'_>,
+    id: &str,
+    category: &str,
+    dir: &Path,
+) -> anyhow::Result<Message> {
     let said = speak.unwrap_or(text);
-    let s = espeak::speak(said, espeak_voice(lang), WPM)?;
+    let s = espeak::speak_with(said, voice.name, voice.wpm, voice.pitch)?;
     if s.samples.is_empty() {
         bail!("eSpeak produced no audio for `{said}`");
     }
