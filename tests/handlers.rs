@@ -568,3 +568,57 @@ async fn unreferenced_media_is_collected_and_referenced_media_never() {
     assert!(app.store.media_path(&voice).exists());
     assert!(app.get(&format!("/media/{voice}")).await.status == 200);
 }
+
+/// Files that only JSON columns or prefixed sources point at (an uploaded character's file
+/// and its fit, an analysis's clip and results) are never collected.
+#[tokio::test]
+async fn referenced_media_of_every_kind_survives_collection() {
+    let app = spawn_app(|_, _| {}).await;
+    let put = |b: &'static [u8], mime: &'static str| {
+        let st = app.store.clone();
+        async move { st.put_media(b.to_vec(), mime).await.unwrap() }
+    };
+    let file = put(b"an uploaded head", "model/gltf-binary").await;
+    let sheet = put(b"a contact sheet", "image/png").await;
+    let clip = put(b"a performer clip", "video/mp4").await;
+    let overlay = put(b"an overlay", "video/mp4").await;
+    let orphan = put(b"nobody's", "image/png").await;
+    let id = app
+        .store
+        .add_upload(&facegreet::store::uploads::NewUpload {
+            name: "Up",
+            licence: "CC0",
+            attribution: "x",
+            head: facegreet::domain::HeadSource::Upload(file.clone()),
+            landmarks: "{}",
+            report: "{}",
+            triangles: 1,
+        })
+        .await
+        .unwrap();
+    let job = app.store.queue_fit(id, "fit:test").await.unwrap();
+    let _ = job;
+    app.store
+        .test_set_fit(id, &serde_json::json!({"sheet": sheet}).to_string())
+        .await
+        .unwrap();
+    let a = app
+        .store
+        .create_analysis(&clip, "", "", false)
+        .await
+        .unwrap();
+    app.store
+        .test_set_analysis_result(
+            &a,
+            &serde_json::json!({"overlay": overlay, "frames": 3}).to_string(),
+        )
+        .await
+        .unwrap();
+    tokio::time::sleep(Duration::from_millis(1100)).await;
+    let n = app.store.collect_garbage(Duration::ZERO).await.unwrap();
+    assert_eq!(n, 1, "only the orphan goes");
+    assert!(!app.store.media_path(&orphan).exists());
+    for k in [&file, &sheet, &clip, &overlay] {
+        assert!(app.store.media_path(k).exists(), "{k} was collected");
+    }
+}

@@ -96,6 +96,17 @@ impl Store {
         }
     }
 
+    /// Set an analysis's result directly (tests of what refers to media).
+    #[doc(hidden)]
+    pub async fn test_set_analysis_result(&self, id: &str, result: &str) -> anyhow::Result<()> {
+        sqlx::query("UPDATE analyses SET result = ? WHERE id = ?")
+            .bind(result)
+            .bind(id)
+            .execute(&self.pool)
+            .await?;
+        Ok(())
+    }
+
     /// Record the result and finish the job, only while `owner` holds its lease.
     pub async fn finish_analysis(
         &self,

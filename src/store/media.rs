@@ -152,13 +152,23 @@ impl MediaStore for LocalMedia {
     }
 }
 
-/// Every key some row points at.
+/// Every key some row points at: columns, and the media keys inside JSON columns (an
+/// uploaded character's file and its fit, an analysis's clip and outputs). A table that keeps
+/// media keys must be named here, or its files are collected an hour after they are made
+/// (`referenced_media_of_every_kind_survives_collection`).
 const REFERENCED: &str = "SELECT voice_key FROM messages
     UNION SELECT mp4_key FROM renders WHERE mp4_key IS NOT NULL
     UNION SELECT gif_key FROM renders WHERE gif_key IS NOT NULL
     UNION SELECT poster_key FROM renders WHERE poster_key IS NOT NULL
     UNION SELECT poster_key FROM characters WHERE poster_key IS NOT NULL
-    UNION SELECT substr(head_source, 5) FROM characters WHERE head_source LIKE 'glb:%'";
+    UNION SELECT substr(head_source, 5) FROM characters WHERE head_source LIKE 'glb:%'
+    UNION SELECT substr(head_source, 8) FROM characters WHERE head_source LIKE 'upload:%'
+    UNION SELECT j.value FROM characters c, json_each(c.fit) j
+          WHERE c.fit IS NOT NULL AND json_valid(c.fit) AND j.key IN ('sheet', 'poster', 'front', 'side', 'movie')
+    UNION SELECT source_key FROM analyses
+    UNION SELECT j.value FROM analyses a, json_each(a.result) j
+          WHERE a.result IS NOT NULL AND json_valid(a.result)
+            AND j.key IN ('message', 'voice', 'overlay', 'tracks_png', 'tracks_csv')";
 
 impl Store {
     /// Remove media nothing refers to and that is older than `grace` (rows and files, and

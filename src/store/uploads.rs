@@ -243,6 +243,17 @@ impl Store {
         Ok(true)
     }
 
+    /// Set a fit's outputs directly (tests of what refers to media).
+    #[doc(hidden)]
+    pub async fn test_set_fit(&self, id: i64, fit: &str) -> anyhow::Result<()> {
+        sqlx::query("UPDATE characters SET fit = ? WHERE id = ?")
+            .bind(fit)
+            .bind(id)
+            .execute(&self.pool)
+            .await?;
+        Ok(())
+    }
+
     /// The character a fit job is for.
     pub async fn upload_of_fit_job(&self, job: i64) -> anyhow::Result<Option<UploadRow>> {
         Ok(sqlx::query_as(&format!(
