@@ -190,11 +190,20 @@ async fn messages_with(
     Ok((status, Html(page.render()?)).into_response())
 }
 
+/// The form's fields as text (a flattened struct loses the numbers' types in form decoding).
 #[derive(Deserialize)]
 pub(super) struct SpeechForm {
     csrf: String,
-    #[serde(flatten)]
-    ask: SpeechAsk,
+    #[serde(default)]
+    category: String,
+    #[serde(default)]
+    text: String,
+    #[serde(default)]
+    voice: String,
+    #[serde(default)]
+    rate: String,
+    #[serde(default)]
+    pitch: String,
 }
 
 pub(super) async fn message_from_text(
@@ -206,7 +215,26 @@ pub(super) async fn message_from_text(
 ) -> Result<Response, AppError> {
     let f = form(f)?;
     signed.check(&s, &f.csrf, &headers)?;
-    match editorial::message_from_text(&s.ctx.store, &s.ctx.jobs, &who(&signed, ip), &f.ask).await {
+    let number = |v: &str, what: &str| -> Result<Option<u32>, AppError> {
+        let v = v.trim();
+        if v.is_empty() {
+            return Ok(None);
+        }
+        v.parse().map(Some).map_err(|_| {
+            AppError::new(
+                StatusCode::UNPROCESSABLE_ENTITY,
+                format!("The {what} is a whole number."),
+            )
+        })
+    };
+    let ask = SpeechAsk {
+        category: f.category,
+        text: f.text,
+        voice: f.voice,
+        rate: number(&f.rate, "rate")?,
+        pitch: number(&f.pitch, "pitch")?,
+    };
+    match editorial::message_from_text(&s.ctx.store, &s.ctx.jobs, &who(&signed, ip), &ask).await {
         Ok(id) => Ok(Redirect::to(&format!("/admin/speech/{id}")).into_response()),
         Err(e @ (crate::app::Error::Invalid(_) | crate::app::Error::Conflict(_))) => {
             messages_with(&s, &signed, e.to_string(), StatusCode::UNPROCESSABLE_ENTITY).await
