@@ -211,6 +211,64 @@ async fn categories_are_made_renamed_with_redirects_and_hidden() {
         .collect();
     let at = slugs.iter().position(|s| *s == "grads").unwrap();
     assert_eq!(at, slugs.len() - 2, "{slugs:?}");
+    // The pages' own forms: a message from text (numbers typed as text), then its key frames
+    // as repeated rows (one blank row skipped).
+    if espeak::available() {
+        let r = post_form(
+            &c,
+            &cookie,
+            &format!("{base}/admin/messages/text"),
+            &[
+                ("csrf", &csrf),
+                ("category", "grads"),
+                ("text", "Well done!"),
+                ("voice", "gmw/en"),
+                ("rate", "150"),
+                ("pitch", "50"),
+            ],
+        )
+        .await;
+        assert_eq!(r.status(), 303);
+        let speech = r.headers()["location"].to_str().unwrap().to_string();
+        assert!(speech.starts_with("/admin/speech/"), "{speech}");
+        let t = Instant::now();
+        let msg = loop {
+            let r = c
+                .get(format!("{base}{speech}"))
+                .header("cookie", &cookie)
+                .send()
+                .await
+                .unwrap();
+            if r.status() == 303 {
+                break r.headers()["location"].to_str().unwrap().to_string();
+            }
+            assert!(t.elapsed() < Duration::from_secs(60));
+            tokio::time::sleep(Duration::from_millis(200)).await;
+        };
+        let review = page(&c, &cookie, &format!("{base}{msg}")).await;
+        assert!(
+            review.contains("Well done!") && review.contains("<svg"),
+            "{review}"
+        );
+        let body = format!(
+            "csrf={csrf}&t=0&expression=surprise&intensity=0.6&ease=smooth&t=&expression=neutral&intensity=0.8&ease=smooth&t=1.0&expression=happiness&intensity=0.9&ease=hold"
+        );
+        let r = c
+            .post(format!("{base}{msg}/keys"))
+            .header("cookie", &cookie)
+            .header("content-type", "application/x-www-form-urlencoded")
+            .body(body)
+            .send()
+            .await
+            .unwrap();
+        assert_eq!(r.status(), 303);
+        let review = page(&c, &cookie, &format!("{base}{msg}")).await;
+        assert!(review.contains("version 2"), "{review}");
+        assert!(
+            review.contains("value=\"1.00\""),
+            "the second key is listed"
+        );
+    }
     let (_, audit) = json(
         &authed(&common::admin_token(&cfg, "ed@example.com").await),
         &format!("{base}/api/v1/admin/audit"),
