@@ -469,6 +469,49 @@ async fn a_cantonese_text_becomes_a_message_with_key_frames_and_versions_keep_ol
             .status(),
         200
     );
+    // The same greeting in English, grouped from the review page's form: visitors of either
+    // are offered the other language; grouping two of one language is refused.
+    let (_, v) = post(
+        format!("{base}/api/v1/admin/messages"),
+        serde_json::json!({"category": "graduation", "text": "Congratulations on graduating!", "voice": "en"}),
+    )
+    .await;
+    let status = v["status_url"].as_str().unwrap().to_string();
+    let en = loop {
+        let (_, v) = json(&c, &status).await;
+        if let Some(m) = v["message"].as_i64() {
+            break m;
+        }
+        tokio::time::sleep(Duration::from_millis(100)).await;
+    };
+    post(
+        format!("{base}/api/v1/admin/messages/{en}/publish"),
+        serde_json::json!({}),
+    )
+    .await;
+    let store = facegreet::store::Store::open(&cfg.database_url(), &cfg.data_dir)
+        .await
+        .unwrap();
+    let who = facegreet::app::characters::Who {
+        actor: "t".into(),
+        address: String::new(),
+    };
+    facegreet::app::editorial::group(&store, &who, en, id)
+        .await
+        .unwrap();
+    assert!(facegreet::app::editorial::group(&store, &who, en, en)
+        .await
+        .is_err());
+    let page = common::text(&client(), &format!("{base}/greetings/new?message={id}")).await;
+    assert!(
+        page.contains(&format!("/greetings/new?message={en}")) && page.contains("Also in"),
+        "{page}"
+    );
+    let page = common::text(&client(), &format!("{base}/greetings/new?message={en}")).await;
+    assert!(
+        page.contains(&format!("/greetings/new?message={id}")),
+        "{page}"
+    );
     srv.shutdown().await.unwrap();
 
     // The CLI adds one too (published), straight on the data directory.

@@ -404,3 +404,26 @@ pub async fn preview(store: &Store, jobs: &Jobs, id: i64, character: i64) -> Res
     jobs.kick();
     Ok(r.id)
 }
+
+/// Group a message with another as the same greeting in another language.
+pub async fn group(store: &Store, who: &Who, id: i64, with: i64) -> Result<()> {
+    let a = message(store, id).await?;
+    let b = message(store, with).await?;
+    if a.lang == b.lang {
+        return Err(Error::Invalid(format!(
+            "Both are in `{}`: a translation is in another language.",
+            a.lang
+        )));
+    }
+    store.group_messages(id, with).await?;
+    store
+        .audit(
+            &who.actor,
+            "message.group",
+            &id.to_string(),
+            &format!("with {with}"),
+            &who.address,
+        )
+        .await?;
+    Ok(())
+}

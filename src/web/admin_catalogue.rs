@@ -303,6 +303,10 @@ struct MessagePage {
     plot: String,
     characters: Vec<(i64, String)>,
     preview: Option<PreviewView>,
+    /// Messages in other languages it could be grouped with: (id, lang, text).
+    others: Vec<(i64, String, String)>,
+    /// Its group now: (id, lang).
+    group: Vec<(i64, String)>,
     error: String,
 }
 
@@ -349,7 +353,20 @@ pub(super) async fn message_page(
         })
         .map(|c| (c.id, c.name))
         .collect();
+    let all = s.ctx.store.all_messages().await?;
+    let others = all
+        .iter()
+        .filter(|o| o.lang != m.lang && o.id != m.id)
+        .map(|o| (o.id, o.lang.clone(), o.text.chars().take(60).collect()))
+        .collect();
+    let group = all
+        .iter()
+        .filter(|o| o.id != m.id && o.group_id.is_some() && o.group_id == m.group_id)
+        .map(|o| (o.id, o.lang.clone()))
+        .collect();
     let page = MessagePage {
+        others,
+        group,
         who: signed.admin.email.clone(),
         csrf: signed.csrf(&s),
         state: m.state.as_str(),
@@ -536,6 +553,34 @@ fn urlencode(s: &str) -> String {
             _ => format!("%{b:02X}"),
         })
         .collect()
+}
+
+#[derive(Deserialize)]
+pub(super) struct GroupForm {
+    csrf: String,
+    with: i64,
+}
+
+/// "The same greeting as …": the translation group.
+pub(super) async fn group_form(
+    State(s): State<AppState>,
+    ClientIp(ip): ClientIp,
+    Extension(signed): Extension<Signed>,
+    Path(id): Path<i64>,
+    headers: HeaderMap,
+    f: Result<Form<GroupForm>, FormRejection>,
+) -> Result<Response, AppError> {
+    let f = form(f)?;
+    signed.check(&s, &f.csrf, &headers)?;
+    match editorial::group(&s.ctx.store, &who(&signed, ip), id, f.with).await {
+        Ok(()) => Ok(Redirect::to(&format!("/admin/messages/{id}#translations")).into_response()),
+        Err(crate::app::Error::Invalid(e)) => Ok(Redirect::to(&format!(
+            "/admin/messages/{id}?error={}",
+            urlencode(&e)
+        ))
+        .into_response()),
+        Err(e) => Err(e.into()),
+    }
 }
 
 #[derive(Deserialize)]

@@ -188,6 +188,10 @@ pub fn router(state: AppState) -> Router {
             post(admin_catalogue::preview_form),
         )
         .route(
+            "/admin/messages/{id}/group",
+            post(admin_catalogue::group_form),
+        )
+        .route(
             "/admin/messages/{id}/{action}",
             post(admin_catalogue::message_action),
         )

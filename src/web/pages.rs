@@ -95,6 +95,8 @@ pub(super) struct NewQuery {
 struct NewPage {
     message: MessageRow,
     characters: Vec<CharacterRow>,
+    /// The same greeting in other languages: (message id, language code).
+    translations: Vec<(i64, String)>,
 }
 
 pub(super) async fn new_greeting(
@@ -102,10 +104,12 @@ pub(super) async fn new_greeting(
     Query(q): Query<NewQuery>,
 ) -> Result<Html<String>, AppError> {
     let (message, characters) = catalogue::new_greeting(&s.ctx, q.message.as_deref()).await?;
+    let translations = s.ctx.store.translations(message.id).await?;
     Ok(Html(
         NewPage {
             message,
             characters,
+            translations,
         }
         .render()?,
     ))
