@@ -2,6 +2,8 @@
 -- redirect), messages made from text by a `tts` job (the request kept beside the job until the
 -- message exists), translations grouped.
 ALTER TABLE categories ADD COLUMN hidden INTEGER NOT NULL DEFAULT 0 CHECK (hidden IN (0, 1));
+-- The thumbnail an admin chose: a render (thumb format) of one of its messages with a character.
+ALTER TABLE categories ADD COLUMN thumb_render_id INTEGER REFERENCES renders(id);
 CREATE TABLE category_redirects (
     old_slug TEXT PRIMARY KEY,
     category_id INTEGER NOT NULL REFERENCES categories(id)

@@ -201,16 +201,26 @@ async fn categories_are_made_renamed_with_redirects_and_hidden() {
         &[("csrf", &csrf)],
     )
     .await;
-    tokio::time::sleep(Duration::from_millis(1100)).await;
-    let (_, cats) = json(&client(), &format!("{base}/api/v1/categories")).await;
-    let slugs: Vec<&str> = cats["categories"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|c| c["slug"].as_str().unwrap())
-        .collect();
-    let at = slugs.iter().position(|s| *s == "grads").unwrap();
-    assert_eq!(at, slugs.len() - 2, "{slugs:?}");
+    // The public list follows within the page cache's second.
+    let t = Instant::now();
+    loop {
+        let (_, cats) = json(&client(), &format!("{base}/api/v1/categories")).await;
+        let slugs: Vec<String> = cats["categories"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|c| c["slug"].as_str().unwrap().to_string())
+            .collect();
+        let at = slugs.iter().position(|s| s == "grads").unwrap();
+        if at == slugs.len() - 2 {
+            break;
+        }
+        assert!(
+            t.elapsed() < Duration::from_secs(5),
+            "not moved up: {slugs:?}"
+        );
+        tokio::time::sleep(Duration::from_millis(200)).await;
+    }
     // The pages' own forms: a message from text (numbers typed as text), then its key frames
     // as repeated rows (one blank row skipped).
     if espeak::available() {
@@ -268,6 +278,32 @@ async fn categories_are_made_renamed_with_redirects_and_hidden() {
             review.contains("value=\"1.00\""),
             "the second key is listed"
         );
+        // A thumbnail for the category from this message and the first character.
+        let mid = msg.trim_start_matches("/admin/messages/").to_string();
+        let r = post_form(
+            &c,
+            &cookie,
+            &format!("{base}/admin/categories/{id}/thumb"),
+            &[("csrf", &csrf), ("message", &mid), ("character", "1")],
+        )
+        .await;
+        assert_eq!(r.status(), 303);
+        let t = Instant::now();
+        loop {
+            let (_, cats) = json(&client(), &format!("{base}/api/v1/categories")).await;
+            let g = cats["categories"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .find(|c| c["slug"] == "grads")
+                .cloned()
+                .unwrap();
+            if g["thumbnail"].is_string() {
+                break;
+            }
+            assert!(t.elapsed() < Duration::from_secs(120), "no thumbnail: {g}");
+            tokio::time::sleep(Duration::from_millis(300)).await;
+        }
     }
     let (_, audit) = json(
         &authed(&common::admin_token(&cfg, "ed@example.com").await),

@@ -427,3 +427,46 @@ pub async fn group(store: &Store, who: &Who, id: i64, with: i64) -> Result<()> {
         .await?;
     Ok(())
 }
+
+/// A category's thumbnail rendered from one of its messages with a chosen character (through
+/// the render queue; the public list shows it once it is done).
+pub async fn category_thumb(
+    store: &Store,
+    jobs: &Jobs,
+    who: &Who,
+    category: i64,
+    message_id: i64,
+    character: i64,
+) -> Result<i64> {
+    let m = store
+        .message(message_id)
+        .await?
+        .ok_or_else(|| Error::Invalid(format!("There is no message {message_id}.")))?;
+    let in_it = store
+        .all_categories()
+        .await?
+        .into_iter()
+        .any(|c| c.id == category && c.slug == m.category);
+    if !in_it {
+        return Err(Error::Invalid(
+            "That message is not in this category.".into(),
+        ));
+    }
+    let c = store
+        .character(character)
+        .await?
+        .ok_or_else(|| Error::Invalid(format!("There is no character {character}.")))?;
+    let r = store.ensure_render(&c, &m, RenderFormat::Thumb, 6).await?;
+    store.set_category_thumb(category, r.id).await?;
+    jobs.kick();
+    store
+        .audit(
+            &who.actor,
+            "category.thumb",
+            &category.to_string(),
+            &format!("message {message_id}, character {character}"),
+            &who.address,
+        )
+        .await?;
+    Ok(r.id)
+}

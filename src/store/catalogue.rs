@@ -213,9 +213,12 @@ impl Store {
         Ok(sqlx::query_as(
             "SELECT c.id, c.slug, c.title, c.blurb,
                     (SELECT COUNT(*) FROM messages m WHERE m.category_id = c.id AND m.state = 'published') AS messages,
-                    (SELECT r.gif_key FROM renders r JOIN jobs j ON j.id = r.job_id JOIN messages m ON m.id = r.message_id
-                      WHERE m.category_id = c.id AND r.format = 'thumb' AND j.state = 'done'
-                      ORDER BY r.id LIMIT 1) AS thumb_key
+                    COALESCE(
+                      (SELECT r.gif_key FROM renders r JOIN jobs j ON j.id = r.job_id
+                        WHERE r.id = c.thumb_render_id AND j.state = 'done'),
+                      (SELECT r.gif_key FROM renders r JOIN jobs j ON j.id = r.job_id JOIN messages m ON m.id = r.message_id
+                        WHERE m.category_id = c.id AND r.format = 'thumb' AND j.state = 'done'
+                        ORDER BY r.id LIMIT 1)) AS thumb_key
              FROM categories c WHERE c.hidden = 0 AND (?1 IS NULL OR c.slug = ?1) ORDER BY c.position, c.id",
         )
         .bind(slug)

@@ -217,6 +217,19 @@ impl Store {
         Ok(true)
     }
 
+    /// Use a render (thumb format) as a category's thumbnail.
+    pub async fn set_category_thumb(&self, id: i64, render: i64) -> anyhow::Result<bool> {
+        Ok(
+            sqlx::query("UPDATE categories SET thumb_render_id = ? WHERE id = ?")
+                .bind(render)
+                .bind(id)
+                .execute(&self.pool)
+                .await?
+                .rows_affected()
+                == 1,
+        )
+    }
+
     /// Where an old slug points now.
     pub async fn category_redirect(&self, old: &str) -> anyhow::Result<Option<String>> {
         Ok(sqlx::query_scalar(

@@ -38,6 +38,9 @@ struct CategoriesPage {
     who: String,
     csrf: String,
     categories: Vec<CategoryAdminRow>,
+    /// (id, category slug, text) of every message, for the thumbnail choice.
+    messages: Vec<(i64, String, String)>,
+    characters: Vec<(i64, String)>,
     error: String,
 }
 
@@ -58,6 +61,22 @@ async fn categories_with(
         who: signed.admin.email.clone(),
         csrf: signed.csrf(s),
         categories: s.ctx.store.all_categories().await?,
+        messages: s
+            .ctx
+            .store
+            .all_messages()
+            .await?
+            .into_iter()
+            .map(|m| (m.id, m.category, m.text.chars().take(50).collect()))
+            .collect(),
+        characters: s
+            .ctx
+            .store
+            .characters()
+            .await?
+            .into_iter()
+            .map(|c| (c.id, c.name))
+            .collect(),
         error,
     };
     Ok((status, Html(page.render()?)).into_response())
@@ -120,6 +139,44 @@ pub(super) async fn category_update(
             Ok(Redirect::to("/admin/categories").into_response())
         }
         Err(e @ (crate::app::Error::Invalid(_) | crate::app::Error::Conflict(_))) => {
+            categories_with(&s, &signed, e.to_string(), StatusCode::UNPROCESSABLE_ENTITY).await
+        }
+        Err(e) => Err(e.into()),
+    }
+}
+
+#[derive(Deserialize)]
+pub(super) struct ThumbForm {
+    csrf: String,
+    message: i64,
+    character: i64,
+}
+
+pub(super) async fn category_thumb(
+    State(s): State<AppState>,
+    ClientIp(ip): ClientIp,
+    Extension(signed): Extension<Signed>,
+    Path(id): Path<i64>,
+    headers: HeaderMap,
+    f: Result<Form<ThumbForm>, FormRejection>,
+) -> Result<Response, AppError> {
+    let f = form(f)?;
+    signed.check(&s, &f.csrf, &headers)?;
+    match editorial::category_thumb(
+        &s.ctx.store,
+        &s.ctx.jobs,
+        &who(&signed, ip),
+        id,
+        f.message,
+        f.character,
+    )
+    .await
+    {
+        Ok(_) => {
+            s.pages.clear();
+            Ok(Redirect::to("/admin/categories").into_response())
+        }
+        Err(e @ crate::app::Error::Invalid(_)) => {
             categories_with(&s, &signed, e.to_string(), StatusCode::UNPROCESSABLE_ENTITY).await
         }
         Err(e) => Err(e.into()),

@@ -192,6 +192,10 @@ pub fn router(state: AppState) -> Router {
             post(admin_catalogue::group_form),
         )
         .route(
+            "/admin/categories/{id}/thumb",
+            post(admin_catalogue::category_thumb),
+        )
+        .route(
             "/admin/messages/{id}/{action}",
             post(admin_catalogue::message_action),
         )
