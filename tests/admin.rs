@@ -568,8 +568,7 @@ async fn a_third_party_head_goes_from_file_to_greeting_through_the_api() {
     assert_eq!(r.status(), 200);
 
     // The public gallery has it; a visitor's greeting with it renders.
-    let (_, list) = json(&client(), &format!("{base}/api/v1/characters")).await;
-    assert!(list.to_string().contains("\"Lee\""), "{list}");
+    gallery_has(&base, true).await;
     let m = common::message_id(&client(), &base, "birthday", "en").await;
     let (s, g) = common::create(
         &client(),
@@ -589,8 +588,7 @@ async fn a_third_party_head_goes_from_file_to_greeting_through_the_api() {
         .unwrap();
     let v: serde_json::Value = r.json().await.unwrap();
     assert_eq!(v["state"], "retired", "{v}");
-    let (_, list) = json(&client(), &format!("{base}/api/v1/characters")).await;
-    assert!(!list.to_string().contains("\"Lee\""), "{list}");
+    gallery_has(&base, false).await;
     let (_, audit) = json(&c, &format!("{base}/api/v1/admin/audit")).await;
     for a in [
         "character.upload",
@@ -603,4 +601,21 @@ async fn a_third_party_head_goes_from_file_to_greeting_through_the_api() {
         assert!(audit.to_string().contains(a), "{a} in {audit}");
     }
     srv.shutdown().await.unwrap();
+}
+
+/// The public gallery lists Lee (or not) within a few seconds (its answers are cached for one).
+async fn gallery_has(base: &str, lee: bool) {
+    let t = Instant::now();
+    loop {
+        let (_, list) = json(&client(), &format!("{base}/api/v1/characters")).await;
+        if list.to_string().contains("\"Lee\"") == lee {
+            return;
+        }
+        assert!(
+            t.elapsed() < Duration::from_secs(5),
+            "Lee listed: {}: {list}",
+            !lee
+        );
+        tokio::time::sleep(Duration::from_millis(200)).await;
+    }
 }

@@ -174,9 +174,16 @@ async fn categories_are_made_renamed_with_redirects_and_hidden() {
     )
     .await;
     assert_eq!(r.status(), 303);
-    tokio::time::sleep(Duration::from_millis(1100)).await;
-    let (_, cats) = json(&client(), &format!("{base}/api/v1/categories")).await;
-    assert!(!cats.to_string().contains("grads"), "{cats}");
+    // Gone from the public list within the page cache's second.
+    let t = Instant::now();
+    loop {
+        let (_, cats) = json(&client(), &format!("{base}/api/v1/categories")).await;
+        if !cats.to_string().contains("grads") {
+            break;
+        }
+        assert!(t.elapsed() < Duration::from_secs(5), "still listed: {cats}");
+        tokio::time::sleep(Duration::from_millis(200)).await;
+    }
     assert_eq!(
         client()
             .get(format!("{base}/categories/grads"))
@@ -450,13 +457,22 @@ async fn a_cantonese_text_becomes_a_message_with_key_frames_and_versions_keep_ol
     )
     .await;
     assert_eq!(s, 200);
-    tokio::time::sleep(Duration::from_millis(1100)).await;
-    let (_, pub_msgs) = json(
-        &client(),
-        &format!("{base}/api/v1/messages?category=graduation&lang=yue"),
-    )
-    .await;
-    assert_eq!(pub_msgs["messages"][0]["id"], id, "{pub_msgs}");
+    let t = Instant::now();
+    loop {
+        let (_, pub_msgs) = json(
+            &client(),
+            &format!("{base}/api/v1/messages?category=graduation&lang=yue"),
+        )
+        .await;
+        if pub_msgs["messages"][0]["id"] == id {
+            break;
+        }
+        assert!(
+            t.elapsed() < Duration::from_secs(5),
+            "not listed: {pub_msgs}"
+        );
+        tokio::time::sleep(Duration::from_millis(200)).await;
+    }
     let (s, g1) = common::create(
         &client(),
         &base,
