@@ -3,7 +3,7 @@
 
 mod common;
 
-use common::{authed, client, json};
+use common::{authed, client, csrf_of, json};
 use facegreet::config::Config;
 use facegreet::serve::start;
 use std::io::Write;
@@ -36,13 +36,6 @@ fn cli_add(dir: &std::path::Path, email: &str, password: &str) -> std::process::
         .unwrap();
     writeln!(child.stdin.take().unwrap(), "{password}").unwrap();
     child.wait_with_output().unwrap()
-}
-
-/// The hidden CSRF token of the first form on a page.
-fn csrf_of(html: &str) -> String {
-    let at = html.find("name=\"csrf\" value=\"").expect("a csrf field");
-    let rest = &html[at + 19..];
-    rest[..rest.find('"').unwrap()].to_string()
 }
 
 fn session_cookie(r: &reqwest::Response) -> Option<String> {

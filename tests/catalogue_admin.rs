@@ -4,7 +4,7 @@
 
 mod common;
 
-use common::{authed, client, json};
+use common::{authed, client, csrf_of, json};
 use facegreet::config::Config;
 use facegreet::serve::start;
 use std::time::{Duration, Instant};
@@ -16,12 +16,6 @@ fn config(dir: &std::path::Path) -> Config {
         workers: 1,
         ..Config::default()
     }
-}
-
-fn csrf_of(html: &str) -> String {
-    let at = html.find("name=\"csrf\" value=\"").expect("a csrf field");
-    let rest = &html[at + 19..];
-    rest[..rest.find('"').unwrap()].to_string()
 }
 
 /// A browser-like session: sign in through the form, keep the cookie.

@@ -68,6 +68,38 @@ pub fn refusal_message(e: &Refusal) -> String {
     s
 }
 
+/// Take in a new file (on the blocking pool); a refusal removes it, is audited against
+/// `subject` and answers 422 with the reason.
+async fn take_in(
+    store: &Store,
+    who: &Who,
+    tmp: &std::path::Path,
+    max_bytes: u64,
+    subject: &str,
+) -> Result<intake::Intake> {
+    let path = tmp.to_path_buf();
+    let limits = Limits {
+        max_bytes,
+        ..Limits::default()
+    };
+    let taken = tokio::task::spawn_blocking(move || {
+        intake::inspect_file(&path, &limits, &Corrections::default())
+    })
+    .await
+    .map_err(|e| Error::Internal(e.into()))?;
+    match taken {
+        Ok(i) => Ok(i),
+        Err(e) => {
+            let _ = tokio::fs::remove_file(tmp).await;
+            let msg = refusal_message(&e);
+            store
+                .audit(&who.actor, "character.refused", subject, &msg, &who.address)
+                .await?;
+            Err(Error::Invalid(msg))
+        }
+    }
+}
+
 /// Take in an uploaded file already streamed to `tmp` (removed in every case) and record a
 /// draft character with its guessed landmarks.
 pub async fn upload(
@@ -91,27 +123,7 @@ pub async fn upload(
             return Err(e);
         }
     };
-    let path = tmp.clone();
-    let limits = Limits {
-        max_bytes,
-        ..Limits::default()
-    };
-    let taken = tokio::task::spawn_blocking(move || {
-        intake::inspect_file(&path, &limits, &Corrections::default())
-    })
-    .await
-    .map_err(|e| Error::Internal(e.into()))?;
-    let intake = match taken {
-        Ok(i) => i,
-        Err(e) => {
-            let _ = tokio::fs::remove_file(&tmp).await;
-            let msg = refusal_message(&e);
-            store
-                .audit(&who.actor, "character.refused", &name, &msg, &who.address)
-                .await?;
-            return Err(Error::Invalid(msg));
-        }
-    };
+    let intake = take_in(store, who, &tmp, max_bytes, &name).await?;
     let key = store.put_media_file(tmp, "model/gltf-binary").await?;
     let report = serde_json::to_value(&intake.report).map_err(anyhow::Error::from)?;
     let id = store
@@ -157,33 +169,7 @@ pub async fn replace_file(
         let _ = tokio::fs::remove_file(&tmp).await;
         return Err(e);
     }
-    let path = tmp.clone();
-    let limits = Limits {
-        max_bytes,
-        ..Limits::default()
-    };
-    let taken = tokio::task::spawn_blocking(move || {
-        intake::inspect_file(&path, &limits, &Corrections::default())
-    })
-    .await
-    .map_err(|e| Error::Internal(e.into()))?;
-    let intake = match taken {
-        Ok(i) => i,
-        Err(e) => {
-            let _ = tokio::fs::remove_file(&tmp).await;
-            let msg = refusal_message(&e);
-            store
-                .audit(
-                    &who.actor,
-                    "character.refused",
-                    &id.to_string(),
-                    &msg,
-                    &who.address,
-                )
-                .await?;
-            return Err(Error::Invalid(msg));
-        }
-    };
+    let intake = take_in(store, who, &tmp, max_bytes, &id.to_string()).await?;
     let mut points = intake.landmarks.points().clone();
     if let Some(old) = row
         .landmarks
@@ -244,6 +230,19 @@ pub fn placed(row: &UploadRow) -> Vec<String> {
     row.placed_names()
 }
 
+/// A click on a landmark view.
+#[derive(Debug, Clone, Copy)]
+pub struct Click<'a> {
+    /// `front` or `side`.
+    pub view: &'a str,
+    /// Picture pixels.
+    pub px: f32,
+    /// Picture pixels.
+    pub py: f32,
+    /// The width the picture was shown at, when not its own.
+    pub shown: Option<f32>,
+}
+
 /// Move one landmark to the surface point under a click on a view; a new version. The fresh
 /// preview is made by [`preview`].
 pub async fn move_landmark(
@@ -251,10 +250,14 @@ pub async fn move_landmark(
     who: &Who,
     id: i64,
     name: &str,
-    view: &str,
-    px: f32,
-    py: f32,
+    click: Click<'_>,
 ) -> Result<i64> {
+    let Click {
+        view,
+        px,
+        py,
+        shown,
+    } = click;
     let row = get(store, id).await?;
     let file = uploaded_file(store, &row)?;
     if !facerig::landmarks::REQUIRED.contains(&name) {
@@ -271,15 +274,17 @@ pub async fn move_landmark(
     let current = row.landmarks.clone().unwrap_or_default();
     let lm_name = name.to_string();
     let moved = tokio::task::spawn_blocking(move || -> Result<String> {
-        let limits = Limits {
-            max_bytes: u64::MAX,
-            ..Limits::default()
-        };
-        let i = intake::inspect_file(&file, &limits, &fix)
+        let i = intake::inspect_file(&file, &Limits::stored(), &fix)
             .map_err(|e| Error::Invalid(refusal_message(&e)))?;
         let views = intake::views::Views::new(&i.mesh)
             .ok_or_else(|| Error::Invalid("The head has no surface to click on.".into()))?;
-        let p = views.pick(v, px, py).ok_or_else(|| {
+        // A click on a picture shown at another width (the page's script says which) is
+        // scaled to the view's own pixels.
+        let k = match shown {
+            Some(w) if w > 0.0 => views.size(v).0 as f32 / w,
+            _ => 1.0,
+        };
+        let p = views.pick(v, px * k, py * k).ok_or_else(|| {
             Error::Invalid("That click is off the head: click on the surface.".into())
         })?;
         let lm = Landmarks::from_json(&current).map_err(|e| anyhow::anyhow!("{e}"))?;
@@ -332,11 +337,7 @@ pub async fn set_part(store: &Store, who: &Who, id: i64, part: usize, kind: &str
     let current = row.landmarks.clone().unwrap_or_default();
     let f2 = fix.clone();
     let (landmarks, report) = tokio::task::spawn_blocking(move || -> Result<(String, String)> {
-        let limits = Limits {
-            max_bytes: u64::MAX,
-            ..Limits::default()
-        };
-        let i = intake::inspect_file(&file, &limits, &f2)
+        let i = intake::inspect_file(&file, &Limits::stored(), &f2)
             .map_err(|e| Error::Invalid(refusal_message(&e)))?;
         let old = Landmarks::from_json(&current).ok();
         let mut points = i.landmarks.points().clone();

@@ -126,6 +126,28 @@ async fn ensure_tmp(p: &std::path::Path) -> Result<(), AppError> {
     Ok(())
 }
 
+/// A request body (the file itself) streamed to a temp file under the cap; an empty body is
+/// `empty` (400). Nothing is left behind on any error.
+async fn body_to_temp(
+    s: &AppState,
+    body: Body,
+    empty: &str,
+) -> Result<std::path::PathBuf, AppError> {
+    let tmp = temp_upload(s);
+    ensure_tmp(&tmp).await?;
+    match stream_to(&tmp, body.into_data_stream(), s.max_character_bytes).await {
+        Ok(n) if n > 0 => Ok(tmp),
+        Ok(_) => {
+            let _ = tokio::fs::remove_file(&tmp).await;
+            Err(Error::BadRequest(empty.to_string()).into())
+        }
+        Err(e) => {
+            let _ = tokio::fs::remove_file(&tmp).await;
+            Err(e)
+        }
+    }
+}
+
 #[derive(Deserialize)]
 pub(super) struct CsrfQuery {
     #[serde(default)]
@@ -263,21 +285,7 @@ pub(super) async fn replace_api(
     Path(id): Path<i64>,
     body: Body,
 ) -> Result<Json<serde_json::Value>, AppError> {
-    let tmp = temp_upload(&s);
-    ensure_tmp(&tmp).await?;
-    let n = match stream_to(&tmp, body.into_data_stream(), s.max_character_bytes).await {
-        Ok(n) => n,
-        Err(e) => {
-            let _ = tokio::fs::remove_file(&tmp).await;
-            return Err(e);
-        }
-    };
-    if n == 0 {
-        let _ = tokio::fs::remove_file(&tmp).await;
-        return Err(
-            Error::BadRequest("The request has no body: send the file itself.".into()).into(),
-        );
-    }
+    let tmp = body_to_temp(&s, body, "The request has no body: send the file itself.").await?;
     characters::replace_file(
         &s.ctx.store,
         &who(&signed, ip),
@@ -298,22 +306,12 @@ pub(super) async fn upload_api(
     Query(meta): Query<UploadMeta>,
     body: Body,
 ) -> Result<(StatusCode, Json<serde_json::Value>), AppError> {
-    let tmp = temp_upload(&s);
-    ensure_tmp(&tmp).await?;
-    let n = match stream_to(&tmp, body.into_data_stream(), s.max_character_bytes).await {
-        Ok(n) => n,
-        Err(e) => {
-            let _ = tokio::fs::remove_file(&tmp).await;
-            return Err(e);
-        }
-    };
-    if n == 0 {
-        let _ = tokio::fs::remove_file(&tmp).await;
-        return Err(Error::BadRequest(
-            "The request has no body: send the .glb, .gltf or .vrm file itself.".into(),
-        )
-        .into());
-    }
+    let tmp = body_to_temp(
+        &s,
+        body,
+        "The request has no body: send the .glb, .gltf or .vrm file itself.",
+    )
+    .await?;
     let u = characters::upload(
         &s.ctx.store,
         &who(&signed, ip),
@@ -413,11 +411,7 @@ async fn head_views(
     let fix = Corrections::from_json(&row.corrections);
     let lm = row.landmarks.clone().unwrap_or_default();
     tokio::task::spawn_blocking(move || -> anyhow::Result<(Views, facerig::Landmarks)> {
-        let limits = Limits {
-            max_bytes: u64::MAX,
-            ..Limits::default()
-        };
-        let i = studio::intake::inspect_file(&path, &limits, &fix)?;
+        let i = studio::intake::inspect_file(&path, &Limits::stored(), &fix)?;
         let v = Views::new(&i.mesh).ok_or_else(|| anyhow::anyhow!("no surface"))?;
         let lm = facerig::Landmarks::from_json(&lm).unwrap_or(i.landmarks);
         Ok((v, lm))
@@ -782,17 +776,19 @@ pub(super) async fn landmark_form(
             ))
         }
     };
-    let (px, py) = match f.shown {
-        Some(shown) if shown > 0.0 => {
-            let c = characters::get(&s.ctx.store, id).await?;
-            let (views, _) = head_views(&s, &c).await?;
-            let v = views::view_named(&view).unwrap_or(View::Front);
-            let k = views.size(v).0 as f32 / shown;
-            (px * k, py * k)
-        }
-        _ => (px, py),
-    };
-    characters::move_landmark(&s.ctx.store, &who(&signed, ip), id, &f.name, &view, px, py).await?;
+    characters::move_landmark(
+        &s.ctx.store,
+        &who(&signed, ip),
+        id,
+        &f.name,
+        characters::Click {
+            view: &view,
+            px,
+            py,
+            shown: f.shown,
+        },
+    )
+    .await?;
     Ok(Redirect::to(&format!("/admin/characters/{id}#landmarks")).into_response())
 }
 
@@ -968,9 +964,12 @@ pub(super) async fn landmark_api(
         &who(&signed, ip),
         id,
         &b.name,
-        &b.view,
-        b.x,
-        b.y,
+        characters::Click {
+            view: &b.view,
+            px: b.x,
+            py: b.y,
+            shown: None,
+        },
     )
     .await?;
     let c = characters::get(&s.ctx.store, id).await?;

@@ -115,3 +115,10 @@ pub(crate) fn authed(token: &str) -> reqwest::Client {
         .build()
         .unwrap()
 }
+
+/// The hidden CSRF token of the first form on a page.
+pub(crate) fn csrf_of(html: &str) -> String {
+    let at = html.find("name=\"csrf\" value=\"").expect("a csrf field");
+    let rest = &html[at + 19..];
+    rest[..rest.find('"').unwrap()].to_string()
+}

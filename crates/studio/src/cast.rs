@@ -262,12 +262,8 @@ pub fn load_source(
             (id.to_string(), mesh, None)
         }
         HeadFile::Upload(path, fix) => {
-            let limits = crate::intake::Limits {
-                max_bytes: u64::MAX,
-                ..Default::default()
-            };
             let fix = crate::intake::Corrections::from_json(fix);
-            let i = crate::intake::inspect_file(path, &limits, &fix)
+            let i = crate::intake::inspect_file(path, &crate::intake::Limits::stored(), &fix)
                 .with_context(|| format!("the uploaded head of `{id}`"))?;
             (id.to_string(), i.mesh, Some(i.landmarks))
         }

@@ -8,10 +8,12 @@
 
 mod container;
 mod guess;
+mod height;
 mod scene;
 pub mod views;
 
-pub use guess::{Guess, HeightField, View};
+pub use guess::Guess;
+pub use height::{HeightField, View};
 
 /// The scanned head's hand-placed landmarks (one of the sets the mean face is made from, and
 /// the scan's own in the cast).
@@ -40,6 +42,17 @@ pub struct Limits {
     pub max_image_side: u32,
     /// Largest image area.
     pub max_image_pixels: u64,
+}
+
+impl Limits {
+    /// For a file already accepted and stored (taken in again at load): its size was checked
+    /// at upload against the limit of the day, which may since have been lowered.
+    pub fn stored() -> Self {
+        Self {
+            max_bytes: u64::MAX,
+            ..Self::default()
+        }
+    }
 }
 
 impl Default for Limits {

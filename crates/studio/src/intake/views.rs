@@ -2,7 +2,7 @@
 //! face (so a click maps to exactly one surface point), shaded, with the landmarks as dots
 //! coloured by confidence (green sure, amber unsure, red a guess to check; blue placed by hand).
 
-use super::guess::{HeightField, View};
+use super::height::{HeightField, View};
 use facerig::{Mesh, Part};
 use glam::Vec3;
 use raster::Frame;
