@@ -17,6 +17,7 @@ pub mod greeting;
 pub mod intake;
 pub mod markers;
 pub mod png_io;
+pub mod recorded;
 pub mod stage;
 
 pub use stage::{contact_sheet, default_background, default_threads, HeadMotion, Studio};
