@@ -37,14 +37,25 @@ pub struct RecordingReport {
     pub lips: LipSource,
     /// Mean MFCC distance along the alignment (about 2–3 for the same words).
     pub cost: Option<f64>,
+    /// Share of half-second stretches the alignment warped past 3× (0 for no text).
+    pub crooked: f64,
+    /// The alignment's cost over the cost of matching sounds in any order (0 for no text).
+    pub order: f64,
     /// Seconds spent aligning (synthesis included).
     pub align_seconds: f64,
     /// Said to the admin on the review page.
     pub note: String,
 }
 
-/// Above this mean MFCC distance the words probably differ from the text.
-const SUSPECT_COST: f64 = 3.6;
+/// The words probably differ from the text when the warp lurches in more than this share of
+/// half-second stretches, or when its cost is more than [`SUSPECT_ORDER`] times that of
+/// matching the sounds in any order. Measured (BENCHMARKS.md, "Recorded voices"): the same
+/// words gave (0.00, 1.30) for eSpeak's own take and (0.02, 1.48) for a LibriVox reader; other
+/// words gave (0.00, 2.49) and (0.33, 1.40). Each case trips one of the two, and neither
+/// reading of the right words comes near.
+const SUSPECT_CROOKED: f64 = 0.15;
+/// See [`SUSPECT_CROOKED`].
+const SUSPECT_ORDER: f64 = 1.9;
 /// Highest rate stored (the movies carry 48 kHz at most).
 const MAX_RATE: u32 = 48_000;
 
@@ -77,7 +88,7 @@ pub fn align_text(
     lang: &str,
     samples: &[f32],
     rate: u32,
-) -> anyhow::Result<(PhonemeTrack, f64)> {
+) -> anyhow::Result<(PhonemeTrack, voice::Alignment)> {
     let s = espeak::speak_with(text, speaker.name, speaker.wpm, speaker.pitch)?;
     let synth: Vec<f32> = s.samples.iter().map(|&x| x as f32 / 32768.0).collect();
     // The synthesis is trimmed like the recording, so both warps start and end on speech.
@@ -103,7 +114,12 @@ pub fn align_text(
         .enumerate()
         .map(|(i, p)| Phoneme {
             start: al.onsets[i],
-            end: al.onsets.get(i + 1).copied().unwrap_or(duration).max(al.onsets[i]),
+            end: al
+                .onsets
+                .get(i + 1)
+                .copied()
+                .unwrap_or(duration)
+                .max(al.onsets[i]),
             symbol: p.name.clone(),
         })
         .collect();
@@ -112,7 +128,7 @@ pub fn align_text(
             symbols: format!("espeak:{lang}"),
             phonemes,
         },
-        al.cost,
+        al,
     ))
 }
 
@@ -140,17 +156,24 @@ pub fn message_from_recording(
     tracks::check_duration(duration)?;
     let started = std::time::Instant::now();
     let text = rec.text.map(str::trim).filter(|t| !t.is_empty());
+    let (mut crooked, mut order) = (0.0, 0.0);
     let (phonemes, lips, cost, note) = match text {
         Some(t) => {
-            let (track, cost) = align_text(t, rec.speaker, rec.lang, &p.samples, p.rate)?;
-            let note = if cost > SUSPECT_COST {
+            let (track, al) = align_text(t, rec.speaker, rec.lang, &p.samples, p.rate)?;
+            let cost = al.cost;
+            crooked = al.crooked;
+            order = al.order;
+            let note = if al.crooked > SUSPECT_CROOKED || al.order > SUSPECT_ORDER {
                 format!(
-                    "The recording matches the text poorly (distance {cost:.2}; the same words give 2–3). Check that it says the text, in {}.",
+                    "The recording may not say this text: the alignment lurched in {:.0} % of it and cost {:.1}× an unordered match (readings of the same words stay under {:.0} % and {SUSPECT_ORDER:.1}×). Check the text and its language ({}).",
+                    al.crooked * 100.0,
+                    al.order,
+                    SUSPECT_CROOKED * 100.0,
                     rec.lang
                 )
             } else {
                 format!(
-                    "The text's {} phonemes were aligned to the recording (distance {cost:.2}).",
+                    "The text's {} phonemes were aligned to the recording.",
                     track.phonemes.len()
                 )
             };
@@ -201,7 +224,10 @@ pub fn message_from_recording(
         .map(|&s| (s.clamp(-1.0, 1.0) * 32767.0).round() as i16)
         .collect();
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-    crate::atomic::write(&dir.join("voice.wav"), &movie::audio::wav_bytes(&pcm, p.rate)?)?;
+    crate::atomic::write(
+        &dir.join("voice.wav"),
+        &movie::audio::wav_bytes(&pcm, p.rate)?,
+    )?;
     crate::atomic::write(
         &dir.join("message.json"),
         serde_json::to_string_pretty(&msg)?.as_bytes(),
@@ -215,6 +241,8 @@ pub fn message_from_recording(
         peak_limited: p.loudness.peak_limited,
         lips,
         cost,
+        crooked,
+        order,
         align_seconds,
         note,
     };

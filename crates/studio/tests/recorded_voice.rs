@@ -68,12 +68,18 @@ fn errors(file: &Path, ext: &str, truth: &[(f64, String)]) -> (f64, f64, usize) 
     };
     let (msg, report) = message_from_recording(&rec, "t", "birthday", dir.path()).unwrap();
     assert_eq!(report.lips, LipSource::Aligned);
-    assert!((report.loudness.1 - voice::TARGET_LUFS).abs() < 1.0, "{report:?}");
+    assert!(
+        (report.loudness.1 - voice::TARGET_LUFS).abs() < 1.0,
+        "{report:?}"
+    );
     assert!(dir.path().join("voice.wav").exists());
     let got = msg.phonemes.unwrap().phonemes;
     let names: Vec<&str> = got.iter().map(|p| p.symbol.as_str()).collect();
     let want: Vec<&str> = truth.iter().map(|(_, n)| n.as_str()).collect();
-    assert_eq!(names, want, "the same text at another rate gives the same phonemes");
+    assert_eq!(
+        names, want,
+        "the same text at another rate gives the same phonemes"
+    );
     let lead = report.trimmed.0;
     let mut err: Vec<f64> = got
         .iter()
@@ -82,6 +88,21 @@ fn errors(file: &Path, ext: &str, truth: &[(f64, String)]) -> (f64, f64, usize) 
         .collect();
     err.sort_by(f64::total_cmp);
     let n = err.len();
+    // What no alignment at all would score: our reading's onsets stretched to the take's length.
+    let ours = espeak::speak_with(TEXT, "en", 150, 50).unwrap();
+    let scale = msg.duration / (ours.samples.len() as f64 / ours.sample_rate as f64);
+    let mut naive: Vec<f64> = ours
+        .phonemes
+        .iter()
+        .zip(truth)
+        .map(|(p, (t, _))| (p.start * scale - (t - lead)).abs())
+        .collect();
+    naive.sort_by(f64::total_cmp);
+    assert!(
+        err[n / 2] * 3.0 < naive[n / 2],
+        "the warp should beat a straight stretch ({:.1} ms) by far",
+        naive[n / 2] * 1e3
+    );
     (err[n / 2], err[n * 9 / 10], n)
 }
 
@@ -98,9 +119,17 @@ fn aligned_phonemes_fall_within_40_ms_of_the_recordings_own_onsets() {
     encode(&wav, &ogg, &["-c:a", "libvorbis", "-q:a", "3"]);
     for (file, ext) in [(&mp3, "mp3"), (&ogg, "ogg")] {
         let (median, p90, n) = errors(file, ext, &truth);
-        eprintln!("{ext}: {n} onsets, median {:.1} ms, p90 {:.1} ms", median * 1e3, p90 * 1e3);
+        eprintln!(
+            "{ext}: {n} onsets, median {:.1} ms, p90 {:.1} ms",
+            median * 1e3,
+            p90 * 1e3
+        );
         // The issue's bound; DTW over 10 ms frames typically lands at 10–20 ms here.
-        assert!(median <= 0.040, "{ext}: median error {:.1} ms", median * 1e3);
+        assert!(
+            median <= 0.040,
+            "{ext}: median error {:.1} ms",
+            median * 1e3
+        );
     }
 }
 
@@ -135,7 +164,48 @@ fn without_text_the_lips_follow_the_sound_and_say_so() {
         .count();
     // About 30 syllables: the mouth opens for many of them, and closes between.
     assert!(open >= 8, "{open} open segments: {:?}", track.phonemes);
-    assert!(track.phonemes.iter().any(|p| p.symbol == "PP" || p.symbol == "sil"));
+    assert!(track
+        .phonemes
+        .iter()
+        .any(|p| p.symbol == "PP" || p.symbol == "sil"));
     // Trimmed: the 0.3 s lead is gone, save 80 ms.
     assert!((report.trimmed.0 - 0.22).abs() < 0.03, "{report:?}");
+}
+
+#[test]
+fn a_recording_of_other_words_than_the_text_is_flagged_on_the_review_note() {
+    if !tools_here() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let (wav, _) = record(dir.path(), 0.3);
+    let speaker = Speaker {
+        name: "en",
+        wpm: 150,
+        pitch: 50,
+    };
+    let said = |text: &'static str, out: &str| {
+        let rec = Recording {
+            path: &wav,
+            ext: Some("wav"),
+            text: Some(text),
+            lang: "en",
+            speaker,
+        };
+        message_from_recording(&rec, "t", "birthday", &dir.path().join(out))
+            .unwrap()
+            .1
+    };
+    let right = said(TEXT, "right");
+    assert!(right.note.contains("were aligned"), "{right:?}");
+    let wrong = said(
+        "The quick brown fox jumps over the lazy dog, then naps under the old oak tree \
+         until the farmer calls everyone in for supper at seven.",
+        "wrong",
+    );
+    eprintln!(
+        "crooked: right {:.2}, wrong {:.2}; order: right {:.2}, wrong {:.2}",
+        right.crooked, wrong.crooked, right.order, wrong.order
+    );
+    assert!(wrong.note.contains("may not say this text"), "{wrong:?}");
 }

@@ -26,6 +26,11 @@ pub struct Alignment {
     /// Mean MFCC distance along the path (about 2–3 for the same words; higher when the words
     /// differ).
     pub cost: f64,
+    /// The path's cost over [`crate::dtw::unordered_cost`]: near 1 when the recording says the
+    /// reference's sounds in its order.
+    pub order: f64,
+    /// Share of half-second stretches warped past 3× either way ([`crate::dtw::Path::crooked`]).
+    pub crooked: f64,
 }
 
 /// Highest frequency the features look at: speech's useful band, and below both Nyquists.
@@ -34,9 +39,14 @@ fn fmax(a: u32, b: u32) -> f64 {
 }
 
 /// Align the reference's onsets to `recording`.
-pub fn align(reference: &Reference<'_>, recording: &[f32], rate: u32) -> Result<Alignment, VoiceError> {
+pub fn align(
+    reference: &Reference<'_>,
+    recording: &[f32],
+    rate: u32,
+) -> Result<Alignment, VoiceError> {
     let top = fmax(reference.rate, rate);
-    let a = mfcc(reference.samples, reference.rate, top);
+    let matched = with_floor_of(reference, recording, rate);
+    let a = mfcc(&matched, reference.rate, top);
     let b = mfcc(recording, rate, top);
     let path = dtw(&a, &b)?;
     let duration = recording.len() as f64 / rate as f64;
@@ -44,7 +54,42 @@ pub fn align(reference: &Reference<'_>, recording: &[f32], rate: u32) -> Result<
     Ok(Alignment {
         onsets,
         cost: path.cost,
+        order: path.cost / crate::dtw::unordered_cost(&a, &b).max(1e-6),
+        crooked: path.crooked,
     })
+}
+
+/// The reading brought to the recording's loudness, with the recording's noise floor added
+/// (white noise at the RMS of its quietest 5 % of frames): a synthesis is digitally silent
+/// between words and a microphone never is, and pauses should look alike to the warp.
+fn with_floor_of(reference: &Reference<'_>, recording: &[f32], rate: u32) -> Vec<f32> {
+    let mut out = reference.samples.to_vec();
+    let (la, lb) = (
+        crate::level::integrated(&out, reference.rate),
+        crate::level::integrated(recording, rate),
+    );
+    if let (Some(la), Some(lb)) = (la, lb) {
+        let g = 10f64.powf((lb - la) / 20.0) as f32;
+        for s in &mut out {
+            *s *= g;
+        }
+    }
+    let (levels, _) = crate::level::frame_levels(recording, rate);
+    let mut sorted = levels;
+    sorted.sort_by(f64::total_cmp);
+    let floor_db = sorted
+        .get(sorted.len() / 20)
+        .copied()
+        .unwrap_or(-90.0)
+        .max(-90.0);
+    let amp = 10f64.powf(floor_db / 20.0) as f32 * 3f32.sqrt();
+    // A fixed-seed LCG: the same inputs give the same alignment.
+    let mut x: u32 = 0x2545_f491;
+    for s in &mut out {
+        x = x.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+        *s += amp * ((x >> 8) as f32 / (1u32 << 23) as f32 - 1.0);
+    }
+    out
 }
 
 /// Time of frame `i`'s centre.

@@ -95,7 +95,11 @@ pub fn decode_file(path: &Path, ext: Option<&str>, caps: &Caps) -> Result<Audio,
         return Err(VoiceError::NotAudio(format!("the file is {what}")));
     }
     let f = std::fs::File::open(path).map_err(|e| VoiceError::Io(e.to_string()))?;
-    decode(MediaSourceStream::new(Box::new(f), Default::default()), ext, caps)
+    decode(
+        MediaSourceStream::new(Box::new(f), Default::default()),
+        ext,
+        caps,
+    )
 }
 
 /// Decode a recording held in memory.
@@ -107,7 +111,11 @@ pub fn decode_bytes(bytes: Vec<u8>, ext: Option<&str>, caps: &Caps) -> Result<Au
         return Err(VoiceError::NotAudio(format!("the file is {what}")));
     }
     let src = std::io::Cursor::new(bytes);
-    decode(MediaSourceStream::new(Box::new(src), Default::default()), ext, caps)
+    decode(
+        MediaSourceStream::new(Box::new(src), Default::default()),
+        ext,
+        caps,
+    )
 }
 
 fn decode(
@@ -251,7 +259,10 @@ fn decode(
         }
     }
     if cut_short && container != "wav" {
-        return Err(VoiceError::Truncated(got, declared.map(|n| n as f64 / rate as f64)));
+        return Err(VoiceError::Truncated(
+            got,
+            declared.map(|n| n as f64 / rate as f64),
+        ));
     }
     if mono.iter().any(|s| !s.is_finite()) {
         return Err(VoiceError::NotAudio("it decodes to invalid samples".into()));

@@ -16,6 +16,49 @@ pub struct Path {
     pub rows: Vec<(usize, usize)>,
     /// Mean frame distance along the path.
     pub cost: f64,
+    /// Share of 0.5 s stretches of `a` that the path squeezes or stretches past 3× (speech
+    /// read at another pace stays near 1×; words that differ make the warp lurch).
+    pub crooked: f64,
+}
+
+/// Mean distance from every 4th frame of `b` to its nearest frame of `a`, in any order: the
+/// cost a warp could reach if order did not matter. A path near it follows the same sounds in
+/// the same order; words that differ force the path well above it.
+pub fn unordered_cost(a: &Features, b: &Features) -> f64 {
+    let (mut sum, mut n) = (0.0f64, 0usize);
+    for j in (0..b.frames).step_by(4) {
+        let rb = b.row(j);
+        let best = (0..a.frames)
+            .map(|i| dist(a.row(i), rb))
+            .fold(f32::INFINITY, f32::min);
+        if best.is_finite() {
+            sum += best as f64;
+            n += 1;
+        }
+    }
+    if n == 0 {
+        0.0
+    } else {
+        sum / n as f64
+    }
+}
+
+/// See [`Path::crooked`].
+fn crooked(rows: &[(usize, usize)]) -> f64 {
+    const SPAN: usize = 50;
+    if rows.len() <= SPAN {
+        return 0.0;
+    }
+    let mid = |r: &(usize, usize)| (r.0 + r.1) as f64 / 2.0;
+    let (mut bad, mut all) = (0usize, 0usize);
+    for i in (0..rows.len() - SPAN).step_by(SPAN / 2) {
+        let slope = (mid(&rows[i + SPAN]) - mid(&rows[i])) / SPAN as f64;
+        all += 1;
+        if !(1.0 / 3.0..=3.0).contains(&slope) {
+            bad += 1;
+        }
+    }
+    bad as f64 / all as f64
 }
 
 fn dist(a: &[f32], b: &[f32]) -> f32 {
@@ -66,7 +109,11 @@ pub fn dtw(a: &Features, b: &Features) -> Result<Path, VoiceError> {
             let (best, dir) = if i == 0 && j == 0 {
                 (0.0, 0u8)
             } else {
-                let diag = if i > 0 && j > 0 { prev[j - 1] } else { f32::INFINITY };
+                let diag = if i > 0 && j > 0 {
+                    prev[j - 1]
+                } else {
+                    f32::INFINITY
+                };
                 let up = if i > 0 { prev[j] } else { f32::INFINITY };
                 let left = if j > lo { cur[j - 1] } else { f32::INFINITY };
                 if diag <= up && diag <= left {
@@ -114,9 +161,11 @@ pub fn dtw(a: &Features, b: &Features) -> Result<Path, VoiceError> {
             _ => j -= 1,
         }
     }
+    let warp = crooked(&rows);
     Ok(Path {
         rows,
         cost: total as f64 / steps as f64,
+        crooked: warp,
     })
 }
 

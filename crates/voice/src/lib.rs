@@ -74,7 +74,10 @@ pub fn prepare(audio: Audio) -> Result<Prepared, VoiceError> {
         mut samples, rate, ..
     } = audio;
     let (a, b) = speech_range(&samples, rate)?;
-    let trimmed = (a as f64 / rate as f64, (samples.len() - b) as f64 / rate as f64);
+    let trimmed = (
+        a as f64 / rate as f64,
+        (samples.len() - b) as f64 / rate as f64,
+    );
     samples.truncate(b);
     samples.drain(..a);
     let loudness = normalise(&mut samples, rate)?;

@@ -113,8 +113,7 @@ pub fn from_audio(samples: &[f32], rate: u32) -> Vec<Segment> {
             let lo = i.saturating_sub(3);
             let hi = (i + 4).min(classes.len());
             let win = &classes[lo..hi];
-            *win
-                .iter()
+            *win.iter()
                 .max_by_key(|c| win.iter().filter(|d| d == c).count())
                 .unwrap_or(&classes[i])
         })
@@ -163,7 +162,8 @@ mod tests {
                 (1..40)
                     .map(|h| {
                         let f = 110.0 * h as f64;
-                        (-((f - formant) / 200.0).powi(2)).exp() * (std::f64::consts::TAU * f * t).sin()
+                        (-((f - formant) / 200.0).powi(2)).exp()
+                            * (std::f64::consts::TAU * f * t).sin()
                     })
                     .sum::<f64>() as f32
                     * 0.2

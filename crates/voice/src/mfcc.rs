@@ -13,7 +13,7 @@ pub const HOP: f64 = 0.010;
 /// Seconds a frame spans.
 pub const WINDOW: f64 = 0.025;
 /// Coefficients per frame.
-pub const COEFFS: usize = 12;
+pub const COEFFS: usize = 13;
 const FILTERS: usize = 40;
 
 fn mel(f: f64) -> f64 {
@@ -73,11 +73,9 @@ pub fn mfcc(samples: &[f32], rate: u32, fmax: f64) -> Features {
         }
     }
     let hamming: Vec<f32> = (0..win)
-        .map(|i| {
-            (0.54 - 0.46 * (std::f64::consts::TAU * i as f64 / (win - 1) as f64).cos()) as f32
-        })
+        .map(|i| (0.54 - 0.46 * (std::f64::consts::TAU * i as f64 / (win - 1) as f64).cos()) as f32)
         .collect();
-    let dct: Vec<f32> = (1..=COEFFS)
+    let dct: Vec<f32> = (0..COEFFS)
         .flat_map(|c| {
             (0..FILTERS).map(move |f| {
                 (std::f64::consts::PI * c as f64 * (f as f64 + 0.5) / FILTERS as f64).cos() as f32
@@ -131,7 +129,10 @@ fn cmvn(data: &mut [f32], frames: usize) {
         return;
     }
     for c in 0..COEFFS {
-        let mean = (0..frames).map(|i| data[i * COEFFS + c] as f64).sum::<f64>() / frames as f64;
+        let mean = (0..frames)
+            .map(|i| data[i * COEFFS + c] as f64)
+            .sum::<f64>()
+            / frames as f64;
         let var = (0..frames)
             .map(|i| (data[i * COEFFS + c] as f64 - mean).powi(2))
             .sum::<f64>()
@@ -152,7 +153,9 @@ mod tests {
     fn one_second_gives_98_frames_at_any_rate() {
         // (1 s − 25 ms) / 10 ms + 1 = 98.5 → 98 frames.
         for rate in [8_000, 16_000, 22_050, 44_100, 48_000] {
-            let s: Vec<f32> = (0..rate).map(|i| ((i * 7) % 13) as f32 / 13.0 - 0.5).collect();
+            let s: Vec<f32> = (0..rate)
+                .map(|i| ((i * 7) % 13) as f32 / 13.0 - 0.5)
+                .collect();
             assert_eq!(mfcc(&s, rate, 3_800.0).frames, 98, "{rate}");
         }
     }
@@ -189,6 +192,10 @@ mod tests {
                 .sum::<f32>()
                 / COEFFS as f32;
         }
-        assert!(err / (n as f32) < 0.05, "mean square difference {}", err / n as f32);
+        assert!(
+            err / (n as f32) < 0.05,
+            "mean square difference {}",
+            err / n as f32
+        );
     }
 }
