@@ -213,6 +213,8 @@ pub async fn message_from_text(
             rate: i64::from(rate),
             pitch: i64::from(pitch),
             actor: &who.actor,
+            source: "text",
+            upload: None,
         })
         .await?;
     jobs.kick();

@@ -8,6 +8,7 @@ pub mod characters;
 pub mod editorial;
 pub mod greetings;
 pub mod sending;
+pub mod sources;
 
 use crate::jobs::Jobs;
 use crate::mail::Outbox;

@@ -268,9 +268,16 @@ pub(super) fn character_inspect(file: &Path, out: &Path) -> anyhow::Result<std::
 }
 
 /// `message add --text T --lang L`: spoken by a `tts` worker of our own, printed as JSON.
+/// Where `message add` takes its message from.
+pub(super) struct MessageSource {
+    pub(super) text: Option<String>,
+    pub(super) lang: Option<String>,
+    pub(super) voice: Option<PathBuf>,
+    pub(super) video: Option<PathBuf>,
+}
+
 pub(super) fn message_add(
-    text: String,
-    lang: String,
+    src: MessageSource,
     category: String,
     publish: bool,
     data_dir: Option<PathBuf>,
@@ -288,18 +295,53 @@ pub(super) fn message_add(
             JobsConfig {
                 lease: Duration::from_secs(10),
                 max_attempts: 2,
-                tmp: tmp_dir,
+                tmp: tmp_dir.clone(),
                 kinds: vec![crate::domain::JobKind::Tts],
             },
         );
-        let ask = crate::app::editorial::SpeechAsk {
-            category,
-            text,
-            voice: lang,
-            rate: None,
-            pitch: None,
+        let upload = match (&src.voice, &src.video) {
+            (Some(f), _) => Some((
+                f.clone(),
+                crate::app::sources::Upload::Voice {
+                    ext: crate::app::sources::extension_of(&f.to_string_lossy()),
+                },
+            )),
+            (None, Some(f)) => Some((f.clone(), crate::app::sources::Upload::Video)),
+            (None, None) => None,
         };
-        let req = match crate::app::editorial::message_from_text(&store, &jobs, &who, &ask).await {
+        let asked = match upload {
+            Some((file, kind)) => {
+                // The use case moves or removes its file: it gets a copy.
+                let tmp = tmp_dir.join(crate::tempfiles::temp_name("message-upload"));
+                tokio::fs::copy(&file, &tmp)
+                    .await
+                    .with_context(|| format!("reading {}", file.display()))?;
+                let ask = crate::app::sources::SourceAsk {
+                    category,
+                    text: src.text.unwrap_or_default(),
+                    voice: src.lang.unwrap_or_else(|| "en".into()),
+                };
+                crate::app::sources::message_from_upload(&store, &jobs, &who, &ask, kind, tmp).await
+            }
+            None => {
+                let (Some(text), Some(lang)) = (src.text, src.lang) else {
+                    println!(
+                        "{}",
+                        serde_json::json!({"refused": true, "reasons": ["give --text and --lang, or --voice FILE, or --video FILE"]})
+                    );
+                    return Ok(std::process::ExitCode::from(2));
+                };
+                let ask = crate::app::editorial::SpeechAsk {
+                    category,
+                    text,
+                    voice: lang,
+                    rate: None,
+                    pitch: None,
+                };
+                crate::app::editorial::message_from_text(&store, &jobs, &who, &ask).await
+            }
+        };
+        let req = match asked {
             Ok(r) => r,
             Err(e @ (crate::app::Error::Invalid(_) | crate::app::Error::Conflict(_))) => {
                 println!(
@@ -325,15 +367,15 @@ pub(super) fn message_add(
             if j.state == crate::domain::JobState::Failed {
                 break Err(j.error.unwrap_or_default());
             }
-            if t.elapsed() > Duration::from_secs(120) {
-                break Err("not spoken within 2 minutes".into());
+            if t.elapsed() > Duration::from_secs(600) {
+                break Err("not made within 10 minutes".into());
             }
         };
         jobs.stop();
         for w in workers {
             let _ = w.await;
         }
-        let id = message.map_err(|e| anyhow::anyhow!("speaking failed: {e}"))?;
+        let id = message.map_err(|e| anyhow::anyhow!("making the message failed: {e}"))?;
         if publish {
             crate::app::editorial::set_state(
                 &store,

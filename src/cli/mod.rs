@@ -290,15 +290,23 @@ enum CharacterCmd {
 
 #[derive(Subcommand)]
 enum MessageCmd {
-    /// Speak a text with eSpeak NG into a draft message (or published with --publish); prints
-    /// its id and state as JSON; exits 2 with the reasons when refused.
+    /// Make a draft message (or published with --publish) from a text (spoken by eSpeak NG), a
+    /// recorded voice (aligned to its text if given) or a performer's video; prints its id and
+    /// state as JSON; exits 2 with the reasons when refused.
     Add {
-        /// The words.
+        /// The words (required without --voice and --video).
         #[arg(long)]
-        text: String,
-        /// Language code (`en`, `yue`, `fr`…) or an eSpeak voice identifier (`gmw/en-US`).
+        text: Option<String>,
+        /// Language code (`en`, `yue`, `fr`…) or an eSpeak voice identifier (`gmw/en-US`);
+        /// `en` when not given with --voice or --video.
         #[arg(long)]
-        lang: String,
+        lang: Option<String>,
+        /// A recording (WAV, MP3, OGG/Vorbis, FLAC, M4A/AAC; at most 60 s).
+        #[arg(long, conflicts_with = "video")]
+        voice: Option<PathBuf>,
+        /// A performer's MP4 clip.
+        #[arg(long)]
+        video: Option<PathBuf>,
         /// Category slug.
         #[arg(long, default_value = "birthday")]
         category: String,
@@ -377,11 +385,23 @@ pub fn main() -> ExitCode {
                 MessageCmd::Add {
                     text,
                     lang,
+                    voice,
+                    video,
                     category,
                     publish,
                     data_dir,
                 },
-        } => admin::message_add(text, lang, category, publish, data_dir),
+        } => admin::message_add(
+            admin::MessageSource {
+                text,
+                lang,
+                voice,
+                video,
+            },
+            category,
+            publish,
+            data_dir,
+        ),
         other => run(other).map(|()| ExitCode::SUCCESS),
     };
     match result {

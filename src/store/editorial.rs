@@ -56,6 +56,14 @@ pub struct MessageAdminRow {
     pub origin: String,
     /// Translation group.
     pub group_id: Option<i64>,
+    /// How it was made, for the review page (alignment, audio-only lips, analysis).
+    pub note: String,
+    /// The uploaded recording or clip it was made from.
+    pub source_key: Option<String>,
+    /// The analysis overlay video (from a clip).
+    pub overlay_key: Option<String>,
+    /// The analysis track plot (from a clip).
+    pub plot_key: Option<String>,
 }
 
 /// A speech request and, once its job is done, its message.
@@ -81,6 +89,12 @@ pub struct TtsRow {
     pub actor: String,
     /// The message made.
     pub message_id: Option<i64>,
+    /// text, voice, video.
+    pub source: String,
+    /// The uploaded recording or clip.
+    pub upload_key: Option<String>,
+    /// Its extension as sent.
+    pub upload_ext: String,
 }
 
 /// A text to speak.
@@ -100,6 +114,10 @@ pub struct NewTts<'a> {
     pub pitch: i64,
     /// Who asked.
     pub actor: &'a str,
+    /// text, voice, video.
+    pub source: &'a str,
+    /// The uploaded file's media key and extension (voice, video).
+    pub upload: Option<(&'a str, &'a str)>,
 }
 
 /// What a tts job made, to record with its end.
@@ -118,10 +136,18 @@ pub struct TtsDone<'a> {
     pub voice_key: &'a str,
     /// Message file JSON.
     pub tracks: &'a str,
+    /// text, voice, video.
+    pub origin: &'a str,
+    /// How it was made.
+    pub note: &'a str,
+    /// The analysis overlay and plot (video).
+    pub overlay_key: Option<&'a str>,
+    /// See `overlay_key`.
+    pub plot_key: Option<&'a str>,
 }
 
 const MSG_COLS: &str = "m.id, m.slug, c.slug AS category, m.lang, m.text, m.duration, m.voice_key,
-    m.tracks, m.state, m.version, m.origin, m.group_id";
+    m.tracks, m.state, m.version, m.origin, m.group_id, m.note, m.source_key, m.overlay_key, m.plot_key";
 
 impl Store {
     /// Every category in order, hidden ones too.
@@ -377,13 +403,15 @@ impl Store {
             rate,
             pitch,
             actor,
+            source,
+            upload,
         } = *r;
         let mut tx = self.pool.begin().await?;
         let key = format!("tts:{}", super::random_hex(8));
         let (job, _) = super::jobs::enqueue_in(&mut tx, JobKind::Tts, &key, 5).await?;
         let id = sqlx::query_scalar(
-            "INSERT INTO tts_requests (job_id, category_id, text, lang, voice, rate, pitch, actor, created_at)
-             VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?) RETURNING id",
+            "INSERT INTO tts_requests (job_id, category_id, text, lang, voice, rate, pitch, actor, created_at, source, upload_key, upload_ext)
+             VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?) RETURNING id",
         )
         .bind(job)
         .bind(category_id)
@@ -394,6 +422,9 @@ impl Store {
         .bind(pitch)
         .bind(actor)
         .bind(now())
+        .bind(source)
+        .bind(upload.map(|u| u.0))
+        .bind(upload.map_or("", |u| u.1))
         .fetch_one(&mut *tx)
         .await?;
         tx.commit().await?;
@@ -403,7 +434,7 @@ impl Store {
     /// A speech request.
     pub async fn tts_request(&self, id: i64) -> anyhow::Result<Option<TtsRow>> {
         Ok(sqlx::query_as(
-            "SELECT id, job_id, category_id, text, lang, voice, rate, pitch, actor, message_id FROM tts_requests WHERE id = ?",
+            "SELECT id, job_id, category_id, text, lang, voice, rate, pitch, actor, message_id, source, upload_key, upload_ext FROM tts_requests WHERE id = ?",
         )
         .bind(id)
         .fetch_optional(&self.pool)
@@ -413,7 +444,7 @@ impl Store {
     /// The speech request of a job.
     pub async fn tts_of_job(&self, job: i64) -> anyhow::Result<Option<TtsRow>> {
         Ok(sqlx::query_as(
-            "SELECT id, job_id, category_id, text, lang, voice, rate, pitch, actor, message_id FROM tts_requests WHERE job_id = ?",
+            "SELECT id, job_id, category_id, text, lang, voice, rate, pitch, actor, message_id, source, upload_key, upload_ext FROM tts_requests WHERE job_id = ?",
         )
         .bind(job)
         .fetch_optional(&self.pool)
@@ -439,8 +470,10 @@ impl Store {
             .await?;
         let slug = format!("{}-{}-{}", d.slug, d.lang.0, super::random_hex(3));
         let id: i64 = sqlx::query_scalar(
-            "INSERT INTO messages (slug, category_id, lang, text, duration, voice_key, tracks, state, version, origin, created_at)
-             VALUES (?, (SELECT category_id FROM tts_requests WHERE id = ?), ?, ?, ?, ?, ?, 'draft', 1, 'text', ?) RETURNING id",
+            "INSERT INTO messages (slug, category_id, lang, text, duration, voice_key, tracks, state, version, origin, created_at,
+                                   note, source_key, overlay_key, plot_key)
+             VALUES (?, (SELECT category_id FROM tts_requests WHERE id = ?), ?, ?, ?, ?, ?, 'draft', 1, ?, ?,
+                     ?, (SELECT upload_key FROM tts_requests WHERE id = ?), ?, ?) RETURNING id",
         )
         .bind(&slug)
         .bind(d.request)
@@ -449,7 +482,12 @@ impl Store {
         .bind(d.duration)
         .bind(d.voice_key)
         .bind(d.tracks)
+        .bind(d.origin)
         .bind(now())
+        .bind(d.note)
+        .bind(d.request)
+        .bind(d.overlay_key)
+        .bind(d.plot_key)
         .fetch_one(&mut *tx)
         .await?;
         sqlx::query("UPDATE tts_requests SET message_id = ? WHERE id = ?")

@@ -165,6 +165,10 @@ const REFERENCED: &str = "SELECT voice_key FROM messages
     UNION SELECT substr(head_source, 8) FROM characters WHERE head_source LIKE 'upload:%'
     UNION SELECT j.value FROM characters c, json_each(c.fit) j
           WHERE c.fit IS NOT NULL AND json_valid(c.fit) AND j.key IN ('sheet', 'poster', 'front', 'side', 'movie')
+    UNION SELECT source_key FROM messages WHERE source_key IS NOT NULL
+    UNION SELECT overlay_key FROM messages WHERE overlay_key IS NOT NULL
+    UNION SELECT plot_key FROM messages WHERE plot_key IS NOT NULL
+    UNION SELECT upload_key FROM tts_requests WHERE upload_key IS NOT NULL
     UNION SELECT source_key FROM analyses
     UNION SELECT j.value FROM analyses a, json_each(a.result) j
           WHERE a.result IS NOT NULL AND json_valid(a.result)

@@ -20,7 +20,7 @@ use axum::response::{Html, IntoResponse, Redirect, Response};
 use axum::{Extension, Form, Json};
 use serde::Deserialize;
 
-fn who(s: &Signed, ip: std::net::IpAddr) -> Who {
+pub(super) fn who(s: &Signed, ip: std::net::IpAddr) -> Who {
     Who {
         actor: s.admin.email.clone(),
         address: ip.to_string(),
@@ -227,7 +227,7 @@ pub(super) async fn messages_page(
     messages_with(&s, &signed, String::new(), StatusCode::OK).await
 }
 
-async fn messages_with(
+pub(super) async fn messages_with(
     s: &AppState,
     signed: &Signed,
     error: String,
@@ -308,6 +308,8 @@ struct SpeechPage {
     text: String,
     state: String,
     error: String,
+    source: String,
+    progress: u32,
 }
 
 /// A speech request: its progress until the job makes the message, then its review page.
@@ -334,7 +336,11 @@ pub(super) async fn speech_page(
             .as_ref()
             .map(|j| j.state.to_string())
             .unwrap_or_default(),
+        progress: job
+            .as_ref()
+            .map_or(0, |j| (j.progress * 100.0).round() as u32),
         error: job.and_then(|j| j.error).unwrap_or_default(),
+        source: r.source,
     };
     Ok(Html(page.render()?).into_response())
 }
@@ -741,7 +747,9 @@ pub(super) async fn message_api(
         "id": m.id, "slug": m.slug, "category": m.category, "lang": m.lang, "text": m.text,
         "duration": m.duration, "state": m.state, "version": m.version, "origin": m.origin,
         "voice": format!("{}/media/{}", s.ctx.public_url, m.voice_key),
-        "keys": editorial::keys_of(&m), "tracks": tracks,
+        "keys": editorial::keys_of(&m), "tracks": tracks, "note": m.note,
+        "overlay": m.overlay_key.as_ref().map(|k| format!("{}/media/{k}", s.ctx.public_url)),
+        "plot": m.plot_key.as_ref().map(|k| format!("{}/media/{k}", s.ctx.public_url)),
     })))
 }
 

@@ -4,7 +4,7 @@
 
 use super::admin::Signed;
 use super::limits::ClientIp;
-use super::AppState;
+use super::{upload, AppState};
 use crate::app::characters::{self, UploadMeta, Who};
 use crate::app::Error;
 use crate::domain::CharacterState;
@@ -17,11 +17,9 @@ use axum::extract::{Multipart, Path, Query, State};
 use axum::http::{header, HeaderMap, StatusCode};
 use axum::response::{Html, IntoResponse, Redirect, Response};
 use axum::{Extension, Form, Json};
-use futures_util::StreamExt;
 use serde::Deserialize;
 use studio::intake::views::{self, Views};
 use studio::intake::{Corrections, Kind, Limits, View};
-use tokio::io::AsyncWriteExt;
 
 fn who(s: &Signed, ip: std::net::IpAddr) -> Who {
     Who {
@@ -80,72 +78,16 @@ async fn home_with(
     Ok((status, Html(page.render()?)).into_response())
 }
 
-/// Write a stream to `path`, at most `cap` bytes; how many were written.
-async fn stream_to<S, E>(path: &std::path::Path, mut stream: S, cap: u64) -> Result<u64, AppError>
-where
-    S: futures_util::Stream<Item = Result<axum::body::Bytes, E>> + Unpin,
-    E: std::fmt::Display,
-{
-    let mut f = tokio::fs::File::create(path)
-        .await
-        .map_err(|e| anyhow::anyhow!("temp file: {e}"))?;
-    let mut n = 0u64;
-    while let Some(chunk) = stream.next().await {
-        let chunk = chunk.map_err(|e| Error::BadRequest(format!("The upload broke off: {e}.")))?;
-        n += chunk.len() as u64;
-        if n > cap {
-            return Err(Error::TooLarge(format!(
-                "The file is over the limit of {} MB.",
-                cap >> 20
-            ))
-            .into());
-        }
-        f.write_all(&chunk)
-            .await
-            .map_err(|e| anyhow::anyhow!("writing the upload: {e}"))?;
-    }
-    f.sync_all()
-        .await
-        .map_err(|e| anyhow::anyhow!("writing the upload: {e}"))?;
-    Ok(n)
-}
-
 fn temp_upload(s: &AppState) -> std::path::PathBuf {
-    s.ctx
-        .jobs
-        .tmp_dir()
-        .join(crate::tempfiles::temp_name("character.glb"))
+    upload::temp_path(s, "character.glb")
 }
 
-async fn ensure_tmp(p: &std::path::Path) -> Result<(), AppError> {
-    if let Some(d) = p.parent() {
-        tokio::fs::create_dir_all(d)
-            .await
-            .map_err(|e| anyhow::anyhow!("temp dir: {e}"))?;
-    }
-    Ok(())
-}
-
-/// A request body (the file itself) streamed to a temp file under the cap; an empty body is
-/// `empty` (400). Nothing is left behind on any error.
 async fn body_to_temp(
     s: &AppState,
     body: Body,
     empty: &str,
 ) -> Result<std::path::PathBuf, AppError> {
-    let tmp = temp_upload(s);
-    ensure_tmp(&tmp).await?;
-    match stream_to(&tmp, body.into_data_stream(), s.max_character_bytes).await {
-        Ok(n) if n > 0 => Ok(tmp),
-        Ok(_) => {
-            let _ = tokio::fs::remove_file(&tmp).await;
-            Err(Error::BadRequest(empty.to_string()).into())
-        }
-        Err(e) => {
-            let _ = tokio::fs::remove_file(&tmp).await;
-            Err(e)
-        }
-    }
+    upload::body_to_temp(s, body, empty, s.max_character_bytes, "character.glb").await
 }
 
 #[derive(Deserialize)]
@@ -166,7 +108,7 @@ pub(super) async fn upload_form(
     signed.check(&s, &q.csrf, &headers)?;
     let mut meta = UploadMeta::default();
     let tmp = temp_upload(&s);
-    ensure_tmp(&tmp).await?;
+    upload::ensure_tmp(&tmp).await?;
     let mut got_file = 0u64;
     let result: Result<(), AppError> = async {
         while let Some(field) = form
@@ -176,7 +118,7 @@ pub(super) async fn upload_form(
         {
             match field.name().unwrap_or("") {
                 "file" => {
-                    got_file = stream_to(&tmp, field, s.max_character_bytes).await?;
+                    got_file = upload::stream_to(&tmp, field, s.max_character_bytes).await?;
                 }
                 name @ ("name" | "licence" | "attribution") => {
                     let name = name.to_string();
@@ -240,7 +182,7 @@ pub(super) async fn replace_form(
 ) -> Result<Response, AppError> {
     signed.check(&s, &q.csrf, &headers)?;
     let tmp = temp_upload(&s);
-    ensure_tmp(&tmp).await?;
+    upload::ensure_tmp(&tmp).await?;
     let mut n = 0;
     let got: Result<(), AppError> = async {
         while let Some(field) = form
@@ -249,7 +191,7 @@ pub(super) async fn replace_form(
             .map_err(|e| Error::BadRequest(format!("The form did not arrive whole: {e}.")))?
         {
             if field.name() == Some("file") {
-                n = stream_to(&tmp, field, s.max_character_bytes).await?;
+                n = upload::stream_to(&tmp, field, s.max_character_bytes).await?;
             }
         }
         Ok(())

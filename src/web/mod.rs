@@ -6,6 +6,7 @@
 mod admin;
 mod admin_catalogue;
 mod admin_characters;
+mod admin_sources;
 pub use admin::when;
 mod analyses;
 mod api;
@@ -16,6 +17,7 @@ mod events;
 pub mod limits;
 mod media;
 mod pages;
+mod upload;
 
 use crate::app::{Ctx, Limiter};
 use crate::config::Config;
@@ -282,6 +284,20 @@ pub fn router(state: AppState) -> Router {
                 admin::require_token,
             )),
         )
+        .route(
+            "/api/v1/admin/messages/voice",
+            post(admin_sources::voice_api).layer(axum::middleware::from_fn_with_state(
+                state.clone(),
+                admin::require_token,
+            )),
+        )
+        .route(
+            "/api/v1/admin/messages/video",
+            post(admin_sources::video_api).layer(axum::middleware::from_fn_with_state(
+                state.clone(),
+                admin::require_token,
+            )),
+        )
         .layer(DefaultBodyLimit::disable())
         .layer(MapResponseLayer::new(error::render_json));
     let upload_page = Router::new()
@@ -295,6 +311,20 @@ pub fn router(state: AppState) -> Router {
         .route(
             "/admin/characters",
             post(admin_characters::upload_form).layer(axum::middleware::from_fn_with_state(
+                state.clone(),
+                admin::require_session,
+            )),
+        )
+        .route(
+            "/admin/messages/voice",
+            post(admin_sources::voice_form).layer(axum::middleware::from_fn_with_state(
+                state.clone(),
+                admin::require_session,
+            )),
+        )
+        .route(
+            "/admin/messages/video",
+            post(admin_sources::video_form).layer(axum::middleware::from_fn_with_state(
                 state.clone(),
                 admin::require_session,
             )),
