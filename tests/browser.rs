@@ -155,6 +155,94 @@ async fn pages_render_in_a_browser_and_the_preview_shows_the_movie() {
             std::fs::copy(&shot, keep).unwrap();
         }
 
+        // An editor's walk (issue 14): a category, a Cantonese message with two key frames,
+        // preview, publish, and a visitor's greeting of it played and sent.
+        if espeak::available() {
+            let store = facegreet::store::Store::open(&cfg2.database_url(), &cfg2.data_dir)
+                .await
+                .unwrap();
+            facegreet::app::admin::add(&store, "ed@example.com", "a long enough password")
+                .await
+                .unwrap();
+            let shots = dir.path().join("catalogue");
+            std::fs::create_dir_all(&shots).unwrap();
+            // A "recorded" voice: eSpeak at another rate and pitch, through ffmpeg's MP3 encoder.
+            let take = dir.path().join("take.mp3");
+            let spoken = espeak::speak_with(
+                "Happy birthday to you, my dear friend. I hope this year brings you joy.",
+                "en",
+                130,
+                75,
+            )
+            .unwrap();
+            let wav = dir.path().join("take.wav");
+            std::fs::write(
+                &wav,
+                movie::audio::wav_bytes(&spoken.samples, spoken.sample_rate).unwrap(),
+            )
+            .unwrap();
+            let encoded = Command::new("ffmpeg")
+                .args(["-v", "error", "-y", "-i"])
+                .arg(&wav)
+                .args(["-c:a", "libmp3lame"])
+                .arg(&take)
+                .status()
+                .is_ok_and(|s| s.success());
+            let voice_arg = if encoded {
+                take.display().to_string()
+            } else {
+                "-".to_string()
+            };
+            let clip_arg = studio::cast::test_clip("d11.mp4")
+                .map_or("-".to_string(), |p| p.display().to_string());
+            let out = {
+                let (e2e, shots, base) = (e2e.clone(), shots.clone(), base.clone());
+                let (voice_arg, clip_arg) = (voice_arg.clone(), clip_arg.clone());
+                tokio::task::spawn_blocking(move || {
+                    Command::new("node")
+                        .arg(e2e.join("catalogue.mjs"))
+                        .args([&base, "ed@example.com", "a long enough password"])
+                        .arg(&shots)
+                        .args([&voice_arg, &clip_arg])
+                        .env("CHROMIUM", which(bin))
+                        .output()
+                        .expect("node")
+                })
+                .await
+                .unwrap()
+            };
+            let log = String::from_utf8_lossy(&out.stdout);
+            assert!(
+                out.status.success(),
+                "{log}\n{}",
+                String::from_utf8_lossy(&out.stderr)
+            );
+            eprintln!("{log}");
+            // The mail went to the outbox folder (no mail server here).
+            let outbox = cfg2.data_dir.join("outbox");
+            let mails = std::fs::read_dir(&outbox).map_or(0, |d| d.count());
+            assert!(mails >= 1, "no mail in {}", outbox.display());
+            let mut shots_made = vec!["catalogue-review.png", "catalogue-greeting.png"];
+            if encoded {
+                shots_made.push("catalogue-voice.png");
+            }
+            if clip_arg != "-" {
+                shots_made.push("catalogue-video.png");
+            }
+            for f in shots_made {
+                let shot = studio::png_io::read(&shots.join(f)).unwrap();
+                assert!(colours(&shot) > 500, "{f} looks blank");
+                if let Ok(keep) = std::env::var("FACEGREET_KEEP_SCREENSHOTS") {
+                    std::fs::copy(shots.join(f), std::path::Path::new(&keep).join(f)).unwrap();
+                }
+            }
+        } else {
+            assert!(
+                std::env::var_os("FACEGREET_REQUIRE_ESPEAK").is_none(),
+                "eSpeak NG is required for the editor's walk"
+            );
+        }
+
         // An admin's walk (issue 11): sign in, upload the scan, drag a landmark, fit, approve,
         // publish, then a visitor's greeting with it plays.
         if let Some(lee) = studio::cast::testdata_dir().map(|d| d.join("heads/LeePerrySmith.glb")) {

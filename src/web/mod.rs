@@ -17,6 +17,7 @@ mod events;
 pub mod limits;
 mod media;
 mod pages;
+mod plots;
 mod upload;
 
 use crate::app::{Ctx, Limiter};
