@@ -11,3 +11,6 @@ ALTER TABLE messages ADD COLUMN note TEXT NOT NULL DEFAULT '';
 ALTER TABLE messages ADD COLUMN source_key TEXT;
 ALTER TABLE messages ADD COLUMN overlay_key TEXT;
 ALTER TABLE messages ADD COLUMN plot_key TEXT;
+
+-- A category thumbnail an admin uploaded (it wins over a rendered one until a render is chosen).
+ALTER TABLE categories ADD COLUMN thumb_upload_key TEXT;

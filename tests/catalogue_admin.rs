@@ -558,6 +558,19 @@ async fn a_cantonese_text_becomes_a_message_with_key_frames_and_versions_keep_ol
         page.contains(&format!("/greetings/new?message={id}")),
         "{page}"
     );
+    // The category page filtered to English offers the Cantonese one beside it (the page
+    // cache holds for a second).
+    let t = Instant::now();
+    loop {
+        let page = common::text(&client(), &format!("{base}/categories/graduation?lang=en")).await;
+        if page.contains("Also in")
+            && page.contains(&format!("/greetings/new?message={id}\" lang=\"yue\""))
+        {
+            break;
+        }
+        assert!(t.elapsed() < Duration::from_secs(5), "{page}");
+        tokio::time::sleep(Duration::from_millis(200)).await;
+    }
     srv.shutdown().await.unwrap();
 
     // The CLI adds one too (published), straight on the data directory.

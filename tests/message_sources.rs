@@ -327,3 +327,68 @@ async fn a_performer_video_becomes_a_message_with_its_overlay_and_plot() {
     }
     srv.shutdown().await.unwrap();
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn an_uploaded_picture_becomes_a_categorys_thumbnail_and_bad_ones_are_explained() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = config(dir.path());
+    let srv = start(cfg.clone()).await.unwrap();
+    let base = format!("http://{}", srv.addr);
+    let c = authed(&common::admin_token(&cfg, "ed@example.com").await);
+    let store = facegreet::store::Store::open(&cfg.database_url(), &cfg.data_dir)
+        .await
+        .unwrap();
+    let id = store
+        .all_categories()
+        .await
+        .unwrap()
+        .into_iter()
+        .find(|c| c.slug == "thanks")
+        .unwrap()
+        .id;
+    let url = format!("{base}/api/v1/admin/categories/{id}/thumb");
+    let mut f = raster::Frame {
+        width: 240,
+        height: 180,
+        rgba: vec![0; 240 * 180 * 4],
+    };
+    for (i, p) in f.rgba.chunks_mut(4).enumerate() {
+        p.copy_from_slice(&[(i % 240) as u8, (i / 240) as u8, 120, 255]);
+    }
+    let png_path = dir.path().join("thumb.png");
+    studio::png_io::write(&f, &png_path).unwrap();
+    let png = std::fs::read(&png_path).unwrap();
+    let png_len = png.len();
+    let before = files(dir.path());
+    for (body, why) in [
+        (b"hello, not a picture".to_vec(), "not a PNG"),
+        (png[..60].to_vec(), "PNG"),
+        (vec![], "no body"),
+    ] {
+        let (s, v) = send(&c, &url, body).await;
+        assert!(s == 422 || s == 400, "{s} {v}");
+        assert!(
+            v["error"].as_str().unwrap_or("").contains(why),
+            "{why}: {v}"
+        );
+    }
+    assert_eq!(files(dir.path()), before, "a refused picture was kept");
+    let (s, v) = send(&c, &url, png).await;
+    assert_eq!(s, 200, "{v}");
+    let key = v["thumbnail"].as_str().unwrap().to_string();
+    let got = c.get(format!("{base}/media/{key}")).send().await.unwrap();
+    assert_eq!(got.status(), 200);
+    assert_eq!(got.headers()["content-type"], "image/png");
+    assert_eq!(got.bytes().await.unwrap().len(), png_len);
+    // The public list shows it (its cache holds for a second).
+    let t = Instant::now();
+    loop {
+        let home = common::text(&client(), &format!("{base}/")).await;
+        if home.contains(&format!("<img src=\"/media/{key}\"")) {
+            break;
+        }
+        assert!(t.elapsed() < Duration::from_secs(5), "{home}");
+        tokio::time::sleep(Duration::from_millis(200)).await;
+    }
+    srv.shutdown().await.unwrap();
+}

@@ -13,6 +13,8 @@ pub struct CategoryView {
     pub lang: String,
     /// Its messages in that language.
     pub messages: Vec<MessageRow>,
+    /// For each message, the same greeting in other languages: (message id, language code).
+    pub also: Vec<Vec<(i64, String)>>,
 }
 
 /// Every category.
@@ -30,11 +32,16 @@ pub async fn category(ctx: &Ctx, slug: &str, lang: Option<&str>) -> Result<Categ
     let lang = lang.filter(|l| !l.is_empty());
     let messages = ctx.store.messages(Some(slug), lang).await?;
     let languages = ctx.store.languages().await?;
+    let mut also = Vec::with_capacity(messages.len());
+    for m in &messages {
+        also.push(ctx.store.translations(m.id).await?);
+    }
     Ok(CategoryView {
         category,
         languages,
         lang: lang.unwrap_or_default().to_string(),
         messages,
+        also,
     })
 }
 

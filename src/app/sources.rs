@@ -172,9 +172,111 @@ async fn check_ask(
     Ok((category.id, text, voice))
 }
 
+/// Largest uploaded category thumbnail.
+pub const MAX_THUMB_BYTES: u64 = 4 << 20;
+
+/// The type and size of a thumbnail picture, from its header: PNG (decoded whole), JPEG, WebP
+/// or GIF, 64×48 to 2048×2048.
+pub fn thumbnail_kind(bytes: &[u8]) -> std::result::Result<(&'static str, u32, u32), String> {
+    let gif = |b: &[u8]| -> Option<(u32, u32)> {
+        (b.starts_with(b"GIF87a") || b.starts_with(b"GIF89a")).then_some(())?;
+        let w = u16::from_le_bytes(b.get(6..8)?.try_into().ok()?);
+        let h = u16::from_le_bytes(b.get(8..10)?.try_into().ok()?);
+        Some((u32::from(w), u32::from(h)))
+    };
+    let (mime, size) = if let Some(s) = gif(bytes) {
+        ("image/gif", Some(s))
+    } else if bytes.starts_with(b"\x89PNG") {
+        ("image/png", studio::intake::image_size(bytes))
+    } else if bytes.starts_with(b"\xff\xd8") {
+        ("image/jpeg", studio::intake::image_size(bytes))
+    } else if bytes.starts_with(b"RIFF") && bytes.get(8..12) == Some(b"WEBP") {
+        ("image/webp", studio::intake::image_size(bytes))
+    } else if bytes.is_empty() {
+        return Err("The file is empty.".into());
+    } else {
+        return Err("This is not a PNG, JPEG, WebP or GIF picture.".into());
+    };
+    let (w, h) = size.ok_or_else(|| format!("This {mime} picture's header is damaged."))?;
+    if !(64..=2048).contains(&w) || !(48..=2048).contains(&h) {
+        return Err(format!(
+            "The picture is {w}×{h}; a thumbnail is 64×48 to 2048×2048 (shown at 240×180)."
+        ));
+    }
+    if mime == "image/png" {
+        let mut r = png::Decoder::new(std::io::Cursor::new(bytes))
+            .read_info()
+            .map_err(|e| format!("This PNG cannot be read: {e}."))?;
+        let mut buf = vec![0; r.output_buffer_size()];
+        r.next_frame(&mut buf)
+            .map_err(|e| format!("This PNG is damaged: {e}."))?;
+    }
+    Ok((mime, w, h))
+}
+
+/// An uploaded picture (at `tmp`, moved into the store or removed) as a category's thumbnail;
+/// returns its media key.
+pub async fn category_thumb_upload(
+    store: &Store,
+    who: &Who,
+    category: i64,
+    tmp: PathBuf,
+) -> Result<String> {
+    let exists = store
+        .all_categories()
+        .await?
+        .into_iter()
+        .any(|c| c.id == category);
+    let bytes = tokio::fs::read(&tmp)
+        .await
+        .map_err(|e| Error::Internal(anyhow::anyhow!("reading the upload: {e}")));
+    let verdict = match (exists, bytes) {
+        (false, _) => Err(Error::NotFound(format!("There is no category {category}."))),
+        (true, Err(e)) => Err(e),
+        (true, Ok(b)) => thumbnail_kind(&b).map_err(Error::Invalid),
+    };
+    let (mime, w, h) = match verdict {
+        Ok(v) => v,
+        Err(e) => {
+            let _ = tokio::fs::remove_file(&tmp).await;
+            return Err(e);
+        }
+    };
+    let key = store.put_media_file(tmp, mime).await?;
+    store.set_category_thumb_upload(category, &key).await?;
+    store
+        .audit(
+            &who.actor,
+            "category.thumb_upload",
+            &category.to_string(),
+            &format!("{mime} {w}×{h}"),
+            &who.address,
+        )
+        .await?;
+    Ok(key)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn thumbnails_are_known_by_their_header_and_sized() {
+        let mut gif = b"GIF89a".to_vec();
+        gif.extend(240u16.to_le_bytes());
+        gif.extend(180u16.to_le_bytes());
+        assert_eq!(thumbnail_kind(&gif), Ok(("image/gif", 240, 180)));
+        let mut tiny = b"GIF89a".to_vec();
+        tiny.extend(8u16.to_le_bytes());
+        tiny.extend(8u16.to_le_bytes());
+        assert!(thumbnail_kind(&tiny).unwrap_err().contains("8×8"));
+        assert!(thumbnail_kind(b"RIFF....WAVEfmt ")
+            .unwrap_err()
+            .contains("not a PNG"));
+        // A PNG header with nothing behind it is damaged, not accepted.
+        let png = b"\x89PNG\r\n\x1a\n\0\0\0\rIHDR\0\0\x01\0\0\0\x01\0\x08\x02\0\0\0";
+        assert!(thumbnail_kind(png).unwrap_err().contains("PNG"));
+    }
 
     #[test]
     fn extensions_are_taken_from_the_name_lowercased() {

@@ -214,6 +214,7 @@ impl Store {
             "SELECT c.id, c.slug, c.title, c.blurb,
                     (SELECT COUNT(*) FROM messages m WHERE m.category_id = c.id AND m.state = 'published') AS messages,
                     COALESCE(
+                      c.thumb_upload_key,
                       (SELECT r.gif_key FROM renders r JOIN jobs j ON j.id = r.job_id
                         WHERE r.id = c.thumb_render_id AND j.state = 'done'),
                       (SELECT r.gif_key FROM renders r JOIN jobs j ON j.id = r.job_id JOIN messages m ON m.id = r.message_id

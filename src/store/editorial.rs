@@ -243,17 +243,30 @@ impl Store {
         Ok(true)
     }
 
+    /// Use an uploaded picture (a media key) as a category's thumbnail.
+    pub async fn set_category_thumb_upload(&self, id: i64, key: &str) -> anyhow::Result<bool> {
+        Ok(sqlx::query(
+            "UPDATE categories SET thumb_upload_key = ?, thumb_render_id = NULL WHERE id = ?",
+        )
+        .bind(key)
+        .bind(id)
+        .execute(&self.pool)
+        .await?
+        .rows_affected()
+            == 1)
+    }
+
     /// Use a render (thumb format) as a category's thumbnail.
     pub async fn set_category_thumb(&self, id: i64, render: i64) -> anyhow::Result<bool> {
-        Ok(
-            sqlx::query("UPDATE categories SET thumb_render_id = ? WHERE id = ?")
-                .bind(render)
-                .bind(id)
-                .execute(&self.pool)
-                .await?
-                .rows_affected()
-                == 1,
+        Ok(sqlx::query(
+            "UPDATE categories SET thumb_render_id = ?, thumb_upload_key = NULL WHERE id = ?",
         )
+        .bind(render)
+        .bind(id)
+        .execute(&self.pool)
+        .await?
+        .rows_affected()
+            == 1)
     }
 
     /// Where an old slug points now.

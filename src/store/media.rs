@@ -169,6 +169,7 @@ const REFERENCED: &str = "SELECT voice_key FROM messages
     UNION SELECT overlay_key FROM messages WHERE overlay_key IS NOT NULL
     UNION SELECT plot_key FROM messages WHERE plot_key IS NOT NULL
     UNION SELECT upload_key FROM tts_requests WHERE upload_key IS NOT NULL
+    UNION SELECT thumb_upload_key FROM categories WHERE thumb_upload_key IS NOT NULL
     UNION SELECT source_key FROM analyses
     UNION SELECT j.value FROM analyses a, json_each(a.result) j
           WHERE a.result IS NOT NULL AND json_valid(a.result)

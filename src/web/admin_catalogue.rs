@@ -51,7 +51,7 @@ pub(super) async fn categories_page(
     categories_with(&s, &signed, String::new(), StatusCode::OK).await
 }
 
-async fn categories_with(
+pub(super) async fn categories_with(
     s: &AppState,
     signed: &Signed,
     error: String,
@@ -546,7 +546,11 @@ pub(super) async fn group_form(
     let f = form(f)?;
     signed.check(&s, &f.csrf, &headers)?;
     match editorial::group(&s.ctx.store, &who(&signed, ip), id, f.with).await {
-        Ok(()) => Ok(Redirect::to(&format!("/admin/messages/{id}#translations")).into_response()),
+        Ok(()) => {
+            // The category pages list "Also in".
+            s.pages.clear();
+            Ok(Redirect::to(&format!("/admin/messages/{id}#translations")).into_response())
+        }
         Err(crate::app::Error::Invalid(e)) => Ok(Redirect::to(&format!(
             "/admin/messages/{id}?error={}",
             urlencode(&e)

@@ -3,7 +3,7 @@
 //! handed to `app::sources`, which decodes it whole before keeping anything.
 
 use super::admin::Signed;
-use super::admin_catalogue::{messages_with, who};
+use super::admin_catalogue::{categories_with, messages_with, who};
 use super::limits::ClientIp;
 use super::{upload, AppState};
 use crate::app::sources::{self, SourceAsk, Upload};
@@ -213,5 +213,86 @@ async fn upload_api(
             "speech": id,
             "status_url": format!("{}/api/v1/admin/speech/{id}", s.ctx.public_url),
         })),
+    ))
+}
+
+#[derive(Deserialize)]
+pub(super) struct CategoryPath {
+    id: i64,
+}
+
+/// `POST /admin/categories/{id}/thumb-upload` (multipart `file`; CSRF in the query).
+pub(super) async fn thumb_form(
+    State(s): State<AppState>,
+    ClientIp(ip): ClientIp,
+    Extension(signed): Extension<Signed>,
+    headers: HeaderMap,
+    Query(q): Query<CsrfQuery>,
+    axum::extract::Path(p): axum::extract::Path<CategoryPath>,
+    mut form: Multipart,
+) -> Result<Response, AppError> {
+    signed.check(&s, &q.csrf, &headers)?;
+    let tmp = upload::temp_path(&s, "thumb-upload");
+    upload::ensure_tmp(&tmp).await?;
+    let mut got = 0u64;
+    let read: Result<(), AppError> = async {
+        while let Some(field) = form
+            .next_field()
+            .await
+            .map_err(|e| Error::BadRequest(format!("The form did not arrive whole: {e}.")))?
+        {
+            if field.name() == Some("file") {
+                got = upload::stream_to(&tmp, field, sources::MAX_THUMB_BYTES).await?;
+            }
+        }
+        Ok(())
+    }
+    .await;
+    if let Err(e) = read {
+        let _ = tokio::fs::remove_file(&tmp).await;
+        return categories_with(&s, &signed, e.message, e.status).await;
+    }
+    if got == 0 {
+        let _ = tokio::fs::remove_file(&tmp).await;
+        return categories_with(
+            &s,
+            &signed,
+            "Choose a picture (PNG, JPEG, WebP or GIF) to upload.".into(),
+            StatusCode::UNPROCESSABLE_ENTITY,
+        )
+        .await;
+    }
+    match sources::category_thumb_upload(&s.ctx.store, &who(&signed, ip), p.id, tmp).await {
+        Ok(_) => {
+            s.pages.clear();
+            Ok(Redirect::to("/admin/categories").into_response())
+        }
+        Err(Error::Invalid(e)) => {
+            categories_with(&s, &signed, e, StatusCode::UNPROCESSABLE_ENTITY).await
+        }
+        Err(e) => Err(e.into()),
+    }
+}
+
+/// `POST /api/v1/admin/categories/{id}/thumb`, the picture as the body.
+pub(super) async fn thumb_api(
+    State(s): State<AppState>,
+    ClientIp(ip): ClientIp,
+    Extension(signed): Extension<Signed>,
+    axum::extract::Path(p): axum::extract::Path<CategoryPath>,
+    body: Body,
+) -> Result<Json<serde_json::Value>, AppError> {
+    let tmp = upload::body_to_temp(
+        &s,
+        body,
+        "The request has no body: send the picture itself.",
+        sources::MAX_THUMB_BYTES,
+        "thumb-upload",
+    )
+    .await?;
+    let key = sources::category_thumb_upload(&s.ctx.store, &who(&signed, ip), p.id, tmp).await?;
+    s.pages.clear();
+    Ok(Json(
+        serde_json::json!({"category": p.id, "thumbnail": key}),
     ))
 }

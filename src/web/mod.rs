@@ -286,6 +286,13 @@ pub fn router(state: AppState) -> Router {
             )),
         )
         .route(
+            "/api/v1/admin/categories/{id}/thumb",
+            post(admin_sources::thumb_api).layer(axum::middleware::from_fn_with_state(
+                state.clone(),
+                admin::require_token,
+            )),
+        )
+        .route(
             "/api/v1/admin/messages/voice",
             post(admin_sources::voice_api).layer(axum::middleware::from_fn_with_state(
                 state.clone(),
@@ -312,6 +319,13 @@ pub fn router(state: AppState) -> Router {
         .route(
             "/admin/characters",
             post(admin_characters::upload_form).layer(axum::middleware::from_fn_with_state(
+                state.clone(),
+                admin::require_session,
+            )),
+        )
+        .route(
+            "/admin/categories/{id}/thumb-upload",
+            post(admin_sources::thumb_form).layer(axum::middleware::from_fn_with_state(
                 state.clone(),
                 admin::require_session,
             )),

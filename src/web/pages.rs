@@ -45,7 +45,8 @@ struct CategoryPage {
     category: Category,
     languages: Vec<Language>,
     lang: String,
-    messages: Vec<MessageRow>,
+    /// Each message with the same greeting's other languages: (message id, language code).
+    messages: Vec<(MessageRow, Vec<(i64, String)>)>,
 }
 
 pub(super) async fn category(
@@ -77,7 +78,7 @@ pub(super) async fn category(
                 category: v.category,
                 languages: v.languages,
                 lang: v.lang,
-                messages: v.messages,
+                messages: v.messages.into_iter().zip(v.also).collect(),
             };
             Ok::<_, AppError>(Bytes::from(page.render()?))
         })

@@ -424,7 +424,7 @@ pub(crate) fn view_bytes<'a>(
 }
 
 /// Width and height from an image's header (PNG, JPEG, WebP, KTX2); None when unknown.
-pub(crate) fn image_size(b: &[u8]) -> Option<(u32, u32)> {
+pub fn image_size(b: &[u8]) -> Option<(u32, u32)> {
     let be = |at: usize| -> Option<u32> {
         b.get(at..at + 4)
             .map(|s| u32::from_be_bytes([s[0], s[1], s[2], s[3]]))

@@ -12,6 +12,7 @@ mod height;
 mod scene;
 pub mod views;
 
+pub use container::image_size;
 pub use guess::Guess;
 pub use height::{HeightField, View};
 
