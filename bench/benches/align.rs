@@ -151,6 +151,17 @@ fn real(dir: &Path) {
     };
     let al = voice::align(&r, &p.samples, p.rate).unwrap();
     let took = t0.elapsed().as_secs_f64();
+    // Lips from the sound alone (no text), the peer here being Rhubarb Lip Sync's 1–3× the
+    // audio's length.
+    let t1 = Instant::now();
+    let segs = voice::lips::from_audio(&p.samples, p.rate);
+    let lips = t1.elapsed().as_secs_f64();
+    let speech = p.samples.len() as f64 / p.rate as f64;
+    println!(
+        "audio-only lips: {} segments for {speech:.1} s of speech in {lips:.3} s          ({:.4}× the audio's length)",
+        segs.len(),
+        lips / speech
+    );
     let got: Vec<f64> = line_at
         .iter()
         .map(|&i| al.onsets[i] + p.trimmed.0)

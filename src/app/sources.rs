@@ -14,8 +14,7 @@ use std::path::PathBuf;
 
 /// Largest recording upload (a minute of 48 kHz 24-bit stereo WAV is 17 MB).
 pub const MAX_VOICE_BYTES: u64 = 32 << 20;
-/// Text shown for a message that was uploaded without its words.
-pub const NO_TEXT: &str = "(a spoken greeting)";
+pub use crate::store::editorial::NO_TEXT;
 
 /// What was uploaded.
 #[derive(Debug, Clone, PartialEq, Eq)]

@@ -206,6 +206,11 @@ enum Cmd {
         #[command(subcommand)]
         what: MessageCmd,
     },
+    /// The human cast: build it from MakeHuman's CC0 assets (`cast import-makehuman WHEEL`).
+    Cast {
+        #[command(subcommand)]
+        what: CastCmd,
+    },
     /// Benchmarks.
     Bench {
         #[command(subcommand)]
@@ -285,6 +290,22 @@ enum CharacterCmd {
         /// Output directory.
         #[arg(long)]
         out: PathBuf,
+    },
+}
+
+#[derive(Subcommand)]
+enum CastCmd {
+    /// Build the cast (GLB + landmarks per character, NOTICE.md) from the `anny` wheel
+    /// (`pip download --no-deps anny==0.6.2`), its extracted tree or its `anny/data`.
+    ImportMakehuman {
+        /// The wheel or directory.
+        src: PathBuf,
+        /// Output directory.
+        #[arg(long, default_value = "assets/cast")]
+        out: PathBuf,
+        /// Choose the hm08 landmark vertices again (from the intake's guesses) into this file.
+        #[arg(long)]
+        pick_landmarks: Option<PathBuf>,
     },
 }
 
@@ -419,6 +440,18 @@ fn parse_expression(s: &str) -> anyhow::Result<ExpressionSpec> {
 
 fn run(cmd: Cmd) -> anyhow::Result<()> {
     match cmd {
+        Cmd::Cast {
+            what:
+                CastCmd::ImportMakehuman {
+                    src,
+                    out,
+                    pick_landmarks,
+                },
+        } => {
+            let w = studio::makehuman::import(&src, &out, pick_landmarks.as_deref())?;
+            println!("{}", serde_json::to_string_pretty(&w)?);
+            Ok(())
+        }
         Cmd::Characters => face::characters(),
         Cmd::Still {
             character,

@@ -84,7 +84,7 @@ pub(super) async fn run(q: &Arc<Jobs>, job: &JobRow) -> anyhow::Result<Outcome> 
         slug: category.slug,
         lang: (&r.lang, &lang_name),
         text: if r.text.trim().is_empty() {
-            crate::app::sources::NO_TEXT
+            crate::store::editorial::NO_TEXT
         } else {
             &r.text
         },

@@ -120,6 +120,9 @@ pub struct NewTts<'a> {
     pub upload: Option<(&'a str, &'a str)>,
 }
 
+/// Text shown for a message that was uploaded without its words.
+pub const NO_TEXT: &str = "(a spoken greeting)";
+
 /// What a tts job made, to record with its end.
 pub struct TtsDone<'a> {
     /// The request.

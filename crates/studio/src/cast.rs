@@ -1,4 +1,5 @@
-//! Where heads come from: the built-in cast, and the scanned head from the shared test data.
+//! Where heads come from: the human cast (MakeHuman, `assets/cast`), the generated heads, and
+//! the scanned head from the shared test data.
 
 use anyhow::{bail, Context};
 use facerig::characters;
@@ -153,6 +154,39 @@ impl Head {
 
 /// The scanned head's id.
 pub const SCAN_ID: &str = "lee";
+
+macro_rules! human {
+    ($id:literal, $name:literal) => {
+        (
+            $id,
+            $name,
+            include_bytes!(concat!("../../../assets/cast/", $id, ".glb")).as_slice(),
+            include_str!(concat!("../../../assets/cast/", $id, ".landmarks.json")),
+        )
+    };
+}
+
+/// The human cast (issue 12): (id, name, GLB, landmarks), built from MakeHuman's CC0 assets by
+/// `facegreet cast import-makehuman` (see `assets/cast/NOTICE.md`) and taken in like an upload.
+pub const HUMANS: [(&str, &str, &[u8], &str); 6] = [
+    human!("amara", "Amara"),
+    human!("kenji", "Kenji"),
+    human!("rosa", "Rosa"),
+    human!("kwame", "Kwame"),
+    human!("lin", "Lin"),
+    human!("walter", "Walter"),
+];
+
+/// One of the human cast: its name, mesh (through the intake, as an upload would be) and
+/// landmarks (the hm08 vertices').
+fn human(id: &str) -> Option<anyhow::Result<(String, Mesh, Landmarks)>> {
+    let (_, name, glb, lm) = HUMANS.iter().find(|h| h.0 == id)?;
+    Some((|| {
+        let i = crate::intake::inspect(glb, &crate::intake::Limits::stored(), &Default::default())
+            .map_err(|e| anyhow::anyhow!("the built-in head `{id}` was refused: {e}"))?;
+        Ok((name.to_string(), i.mesh, Landmarks::from_json(lm)?))
+    })())
+}
 use crate::intake::SCAN_LANDMARKS;
 
 /// Where `shared/testdata` is: `$FACEGREET_TESTDATA`, or `../shared/testdata` from the
@@ -187,9 +221,14 @@ pub fn test_clip(name: &str) -> Option<PathBuf> {
 
 /// (id, display name) of every head available here.
 pub fn list() -> Vec<(String, String)> {
-    let mut v: Vec<(String, String)> = characters::cast()
+    let mut v: Vec<(String, String)> = HUMANS
         .iter()
-        .map(|c| (c.id.to_string(), c.name.to_string()))
+        .map(|h| (h.0.to_string(), h.1.to_string()))
+        .chain(
+            characters::cast()
+                .iter()
+                .map(|c| (c.id.to_string(), c.name.to_string())),
+        )
         .collect();
     if testdata_dir().is_some() {
         v.push((
@@ -202,6 +241,9 @@ pub fn list() -> Vec<(String, String)> {
 
 /// Just the mesh and landmarks (no rig), for listing and export.
 pub fn load_mesh(id: &str) -> anyhow::Result<(String, Mesh, Landmarks)> {
+    if let Some(h) = human(id) {
+        return h;
+    }
     if let Some(spec) = characters::find(id) {
         let c = characters::generate(&spec);
         return Ok((spec.name.to_string(), c.mesh, c.landmarks));
@@ -249,6 +291,10 @@ pub fn load_source(
         .transpose()
         .with_context(|| format!("the landmarks of `{id}`"))?;
     let (name, mesh, own) = match source {
+        HeadFile::Builtin(gen) if HUMANS.iter().any(|h| h.0 == gen) => {
+            let (name, mesh, lm) = human(gen).context("a human of the cast")??;
+            (name, mesh, Some(lm))
+        }
         HeadFile::Builtin(gen) => {
             let spec = characters::find(gen)
                 .with_context(|| format!("`{id}` points at an unknown built-in head `{gen}`"))?;

@@ -15,6 +15,7 @@ pub mod font;
 pub mod gltf_io;
 pub mod greeting;
 pub mod intake;
+pub mod makehuman;
 pub mod markers;
 pub mod png_io;
 pub mod recorded;

@@ -447,7 +447,9 @@ pub(crate) fn place(
         .ok_or_else(|| Refusal::NotAFace("no midline surface".into()))?;
     let tip_z = prof[tip_r].unwrap_or(0.0);
     // Nasion: the first dip above the tip (smoothed over 5 rows), that the profile rises out of
-    // again by a little.
+    // again by a little: a woman's glabella stands out of the dip by under a millimetre
+    // (MakeHuman's adult women: 0.9 mm), so the rise asked is 0.4 % of the height above the tip
+    // plus a quarter cell (was 1 % plus half a cell, which refused them).
     let smooth = |r: usize| -> Option<f32> {
         let v: Vec<f32> = (r.saturating_sub(2)..=(r + 2).min(top))
             .filter_map(|k| prof[k])
@@ -460,7 +462,9 @@ pub(crate) fn place(
         let Some(d) = smooth(r) else { break };
         if d < lowest.0 {
             lowest = (d, r);
-        } else if d > lowest.0 + 0.01 * (row_y(r) - row_y(tip_r)).max(front.cell) + 0.5 * front.cell
+        } else if d > lowest.0
+            + 0.004 * (row_y(r) - row_y(tip_r)).max(front.cell)
+            + 0.25 * front.cell
         {
             nasion_r = Some(lowest.1);
             break;
