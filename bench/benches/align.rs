@@ -158,7 +158,7 @@ fn real(dir: &Path) {
     let lips = t1.elapsed().as_secs_f64();
     let speech = p.samples.len() as f64 / p.rate as f64;
     println!(
-        "audio-only lips: {} segments for {speech:.1} s of speech in {lips:.3} s          ({:.4}× the audio's length)",
+        "audio-only lips: {} segments for {speech:.1} s of speech in {lips:.3} s ({:.4}× the audio's length)",
         segs.len(),
         lips / speech
     );
