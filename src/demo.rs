@@ -65,12 +65,14 @@ pub async fn load(store: &Store) -> anyhow::Result<Option<usize>> {
                 .collect(),
             ..Seed::default()
         };
-        for c in facerig::characters::cast() {
-            let mesh = facerig::characters::generate(&c).mesh;
+        // The human cast (MakeHuman-made, issue 12). The generated heads (ada, kofi, mei) are
+        // retired from the demo: they stay for the CLI, the tests and databases that have them.
+        for (id, name, _, _) in studio::cast::HUMANS {
+            let (_, mesh, _) = studio::cast::load_mesh(id)?;
             seed.characters.push(NewCharacter {
-                slug: c.id.to_string(),
-                name: c.name.to_string(),
-                head_source: HeadSource::Builtin(c.id.to_string()),
+                slug: id.to_string(),
+                name: name.to_string(),
+                head_source: HeadSource::Builtin(id.to_string()),
                 landmarks: None,
                 triangles: mesh.triangle_count() as i64,
             });
@@ -120,10 +122,12 @@ pub async fn load(store: &Store) -> anyhow::Result<Option<usize>> {
 /// character. Low priority: visitors' greetings go first.
 pub async fn queue_thumbnails(store: &Store) -> anyhow::Result<()> {
     let chars = store.characters().await?;
-    let Some(first) = chars.first() else {
+    if chars.is_empty() {
         return Ok(());
-    };
-    for c in store.categories().await? {
+    }
+    // Each category its own face, in turn.
+    for (i, c) in store.categories().await?.into_iter().enumerate() {
+        let who = &chars[i % chars.len()];
         if let Some(m) = store
             .messages(Some(&c.slug), Some("en"))
             .await?
@@ -135,9 +139,7 @@ pub async fn queue_thumbnails(store: &Store) -> anyhow::Result<()> {
                 .into_iter()
                 .next())
         {
-            store
-                .ensure_render(first, &m, RenderFormat::Thumb, 0)
-                .await?;
+            store.ensure_render(who, &m, RenderFormat::Thumb, 0).await?;
         }
     }
     if let Some(m) = store

@@ -64,7 +64,9 @@ async fn the_catalogue_is_browsable_as_pages_and_json() {
     assert_eq!(s, 404);
     assert!(e["error"].as_str().unwrap().contains("nope"));
     let (_, ch) = json(&c, &format!("{base}/api/v1/characters")).await;
-    assert_eq!(ch["characters"].as_array().unwrap().len(), 3);
+    // The demo cast: the six people made from MakeHuman.
+    let cast = ch["characters"].as_array().unwrap();
+    assert_eq!(cast.len(), studio::cast::HUMANS.len(), "{ch}");
 
     let page = text(&c, &format!("{base}/")).await;
     assert!(page.contains("Get well") && page.contains("/categories/congratulations"));

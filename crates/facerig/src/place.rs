@@ -390,12 +390,137 @@ fn eye_setup(mesh: &Mesh) -> Vec<EyeRig> {
             lo_b = lo_b.min(mesh.positions[i as usize]);
             hi_b = hi_b.max(mesh.positions[i as usize]);
         }
-        out.push(EyeRig {
-            centre: (lo_b + hi_b) * 0.5,
+        let centre = (lo_b + hi_b) * 0.5;
+        let (upper, lower) = (idx(up), idx(lo));
+        let rig = if upper.is_empty() {
+            // Lids that are skin (a made or uploaded head with an opening round the eyeball).
+            skin_lids(
+                mesh,
+                centre,
+                ((hi_b - lo_b) * 0.5).element_sum() / 3.0,
+                e.clone(),
+            )
+        } else {
+            None
+        };
+        out.push(rig.unwrap_or_else(|| EyeRig {
+            centre,
             eye: e,
-            upper_lid: idx(up),
-            lower_lid: idx(lo),
-        });
+            upper_lid: upper.into_iter().map(|i| (i, 1.0)).collect(),
+            lower_lid: lower.into_iter().map(|i| (i, 1.0)).collect(),
+            close_upper: crate::rig::LID_CLOSE_DEG.to_radians(),
+            close_lower: crate::rig::LOWER_LID_CLOSE_DEG.to_radians(),
+        }));
     }
     out
+}
+
+/// Lids of skin: the skin's open boundary round the eyeball is the lid margin; its upper half
+/// swings down about the eye's centre to meet the lower half (which rises a quarter of the
+/// way), and the skin and lashes near each margin follow it, fading over a distance of about
+/// the eye's radius (the upper lid up to its crease) so nothing tears. `None` when the skin
+/// has no such opening (a sealed scan): those heads do not blink.
+fn skin_lids(mesh: &Mesh, c: Vec3, r: f32, eye: Vec<u32>) -> Option<EyeRig> {
+    use std::collections::HashMap;
+    let near = |p: Vec3| (p - c).length() < 1.8 * r && p.z > c.z;
+    let skin = |i: u32| mesh.parts[i as usize] == Part::Skin;
+    let mut edges: HashMap<(u32, u32), u32> = HashMap::new();
+    for t in mesh.indices.chunks_exact(3) {
+        if !t.iter().all(|&i| skin(i)) {
+            continue;
+        }
+        for k in 0..3 {
+            let (a, b) = (t[k], t[(k + 1) % 3]);
+            *edges.entry((a.min(b), a.max(b))).or_default() += 1;
+        }
+    }
+    let mut margin: Vec<u32> = edges
+        .iter()
+        .filter(|(_, &n)| n == 1)
+        .flat_map(|(&(a, b), _)| [a, b])
+        .filter(|&i| near(mesh.positions[i as usize]))
+        .collect();
+    margin.sort_unstable();
+    margin.dedup();
+    if margin.len() < 8 {
+        return None;
+    }
+    // Elevation about the x axis through the centre: 0 straight ahead, up positive.
+    let elev = |p: Vec3| (p.y - c.y).atan2(p.z - c.z);
+    // The middle third of the opening's width decides how far each lid travels.
+    let (x0, x1) = margin.iter().fold((f32::MAX, f32::MIN), |(a, b), &i| {
+        let x = mesh.positions[i as usize].x;
+        (a.min(x), b.max(x))
+    });
+    let mid = |i: &&u32| {
+        let x = mesh.positions[**i as usize].x;
+        x > x0 + (x1 - x0) / 3.0 && x < x1 - (x1 - x0) / 3.0
+    };
+    let top: Vec<f32> = margin
+        .iter()
+        .filter(mid)
+        .map(|&i| elev(mesh.positions[i as usize]))
+        .filter(|&a| a > 0.0)
+        .collect();
+    let bottom: Vec<f32> = margin
+        .iter()
+        .filter(mid)
+        .map(|&i| elev(mesh.positions[i as usize]))
+        .filter(|&a| a <= 0.0)
+        .collect();
+    if top.is_empty() || bottom.is_empty() {
+        return None;
+    }
+    let up_a = top.iter().sum::<f32>() / top.len() as f32;
+    let lo_a = bottom.iter().sum::<f32>() / bottom.len() as f32;
+    let meet = lo_a + 0.25 * (up_a - lo_a);
+    let (upper_m, lower_m): (Vec<Vec3>, Vec<Vec3>) = {
+        let (u, l): (Vec<u32>, Vec<u32>) = margin
+            .iter()
+            .partition(|&&i| mesh.positions[i as usize].y > c.y + 0.05 * r);
+        (
+            u.iter().map(|&i| mesh.positions[i as usize]).collect(),
+            l.iter().map(|&i| mesh.positions[i as usize]).collect(),
+        )
+    };
+    let dist = |p: Vec3, m: &[Vec3]| m.iter().map(|q| (*q - p).length()).fold(f32::MAX, f32::min);
+    let mut upper_lid = Vec::new();
+    let mut lower_lid = Vec::new();
+    for (i, &p) in mesh.positions.iter().enumerate() {
+        let part = mesh.parts[i];
+        if !(part == Part::Skin || part == Part::Accessory)
+            || (p - c).length() > 2.2 * r
+            || p.z < c.z - 0.2 * r
+        {
+            continue;
+        }
+        let lash = part == Part::Accessory;
+        if p.y > c.y - 0.1 * r {
+            let d = dist(p, &upper_m);
+            let reach = if lash { 0.6 * r } else { 1.1 * r };
+            let w = 1.0 - smoothstep_f32(0.15 * r, reach, d);
+            if w > 1e-3 {
+                upper_lid.push((i as u32, w));
+            }
+        } else {
+            let d = dist(p, &lower_m);
+            let w = 1.0 - smoothstep_f32(0.1 * r, 0.7 * r, d);
+            if w > 1e-3 && !lash {
+                lower_lid.push((i as u32, w));
+            }
+        }
+    }
+    Some(EyeRig {
+        centre: c,
+        eye,
+        upper_lid,
+        lower_lid,
+        close_upper: up_a - meet,
+        close_lower: meet - lo_a,
+    })
+}
+
+fn smoothstep_f32(e0: f32, e1: f32, x: f32) -> f32 {
+    let t = ((x - e0) / (e1 - e0)).clamp(0.0, 1.0);
+    t * t * (3.0 - 2.0 * t)
 }

@@ -85,8 +85,15 @@ pub enum RigError {
 pub(crate) struct EyeRig {
     pub(crate) centre: Vec3,
     pub(crate) eye: Vec<u32>,
-    pub(crate) upper_lid: Vec<u32>,
-    pub(crate) lower_lid: Vec<u32>,
+    /// Upper-lid vertices and how much of the closing rotation each takes (1 for a separate
+    /// lid part; fading away from the lid margin for lids that are skin).
+    pub(crate) upper_lid: Vec<(u32, f32)>,
+    /// Lower-lid vertices, likewise.
+    pub(crate) lower_lid: Vec<(u32, f32)>,
+    /// Rotation about +x through the centre that closes the upper lid at blink = 1 (radians).
+    pub(crate) close_upper: f32,
+    /// The lower lid's rotation at blink = 1 (radians, upward).
+    pub(crate) close_lower: f32,
 }
 
 /// A placed, calibrated rig.
@@ -183,13 +190,13 @@ impl Rig {
         }
         if pose.blink != 0.0 {
             let b = pose.blink.clamp(-0.4, 1.0) as f32;
-            let up = Mat3::from_rotation_x(b * LID_CLOSE_DEG.to_radians());
-            let lo = Mat3::from_rotation_x(-b * LOWER_LID_CLOSE_DEG.to_radians());
             for e in &self.eyes {
-                for &i in &e.upper_lid {
+                for &(i, w) in &e.upper_lid {
+                    let up = Mat3::from_rotation_x(b * w * e.close_upper);
                     out[i as usize] = e.centre + up * (out[i as usize] - e.centre);
                 }
-                for &i in &e.lower_lid {
+                for &(i, w) in &e.lower_lid {
+                    let lo = Mat3::from_rotation_x(-b * w * e.close_lower);
                     out[i as usize] = e.centre + lo * (out[i as usize] - e.centre);
                 }
             }

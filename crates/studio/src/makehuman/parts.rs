@@ -26,6 +26,21 @@ fn noise(p: Vec3, scale: f32) -> f32 {
     ((h as u32).wrapping_mul(2_654_435_761) >> 8) as f32 / (1u32 << 24) as f32
 }
 
+/// Smooth value noise in 0..1 (trilinear between lattice hashes): hair volume without facets.
+fn smooth_noise(p: Vec3, scale: f32) -> f32 {
+    let q = p * scale;
+    let (b, f) = (q.floor(), q - q.floor());
+    let f = f * f * (Vec3::splat(3.0) - 2.0 * f);
+    let at = |dx: f32, dy: f32, dz: f32| noise((b + Vec3::new(dx, dy, dz)) / scale, scale);
+    let x00 = at(0., 0., 0.) + (at(1., 0., 0.) - at(0., 0., 0.)) * f.x;
+    let x10 = at(0., 1., 0.) + (at(1., 1., 0.) - at(0., 1., 0.)) * f.x;
+    let x01 = at(0., 0., 1.) + (at(1., 0., 1.) - at(0., 0., 1.)) * f.x;
+    let x11 = at(0., 1., 1.) + (at(1., 1., 1.) - at(0., 1., 1.)) * f.x;
+    let y0 = x00 + (x10 - x00) * f.y;
+    let y1 = x01 + (x11 - x01) * f.y;
+    y0 + (y1 - y0) * f.z
+}
+
 struct Box3 {
     lo: Vec3,
     hi: Vec3,
@@ -187,28 +202,10 @@ pub(super) fn assemble(
     skin.attrs.clear();
     for &v in &orig {
         let uv = uvs[v as usize];
-        let p = pos[v as usize];
         let mut c = c_skin.lerp(c_lips, lips.at(uv).powf(0.8));
         c = c.lerp(c_mouth, mouth_in.at(uv));
         let ear = ears.at(uv);
-        let t = fr.theta(p);
-        let mut m = smoothstep(fr.hairline(t) - 0.5, fr.hairline(t) + 0.5, p.y) * (1.0 - ear);
-        // Nothing below the ears' bottom at the sides and front (no beards here).
-        m *= smoothstep(fr.neck_y, fr.neck_y + 1.0, p.y);
-        m = match r.hair {
-            Hair::Bald => 0.0,
-            Hair::Receding => {
-                m * smoothstep(60.0, 95.0, t)
-                    * (1.0
-                        - smoothstep(
-                            fr.eye_y + 0.45 * (top_y - eye_y),
-                            fr.eye_y + 0.6 * (top_y - eye_y),
-                            p.y,
-                        ))
-            }
-            _ => m,
-        };
-        skin.attrs.extend_from_slice(&[c.x, c.y, c.z, m, ear]);
+        skin.attrs.extend_from_slice(&[c.x, c.y, c.z, 0.0, ear]);
     }
     let n_base = orig.len();
     let skin = catmull_clark(&skin);
@@ -239,12 +236,17 @@ pub(super) fn assemble(
     };
     let mut colors = Vec::with_capacity(skin.positions.len());
     let mut hair_m = Vec::with_capacity(skin.positions.len());
+    let mut under_hair = Vec::with_capacity(skin.positions.len());
     for (i, p) in skin.positions.iter().enumerate() {
         let a = &skin.attrs[i * 5..i * 5 + 5];
         let mut c = Vec3::new(a[0], a[1], a[2]);
-        let m = a[3];
+        // The hair mask from the subdivided position itself, so the hairline is a smooth curve
+        // (interpolated from the base mesh's coarse quads it zigzags); the ears' mask is the
+        // wheel's, carried through the subdivision.
+        let m = hair_mask(&fr, r.hair, *p, a[4]);
         hair_m.push(m);
-        c = c.lerp(c_hair * 0.8, smoothstep(0.15, 0.6, m));
+        let under = c;
+        c = c.lerp(c_hair * 0.8, smoothstep(HAIR_EDGE.0, HAIR_EDGE.1, m));
         for b in &brows {
             let (d, s) = polyline_distance(*p, b);
             let w = ipd / 6.2 * (0.55 - 0.30 * s);
@@ -252,11 +254,14 @@ pub(super) fn assemble(
             let k = (1.0 - smoothstep(0.55 * w, w, d)) * hairy;
             c = c.lerp(c_brow, 0.92 * k);
         }
-        let collar = fr.neck_y - 0.16 * head_h
-            + 0.25 * p.x.abs()
-            + if p.z < fr.zc { 0.06 * head_h } else { 0.0 };
-        c = c.lerp(c_cloth, 1.0 - smoothstep(collar - 0.25, collar + 0.25, p.y));
+        // A round neckline, lower in front, rising over the shoulders.
+        let collar = fr.neck_y - 0.15 * head_h
+            + 0.28 * p.x.abs()
+            + 0.05 * head_h * smoothstep(fr.zc + 2.0, fr.zc - 2.0, p.z);
+        let shirt = 1.0 - smoothstep(collar - 0.6, collar + 0.6, p.y);
+        c = c.lerp(c_cloth, shirt);
         colors.push(c);
+        under_hair.push(under.lerp(c_cloth, shirt));
     }
     let skin_of: BTreeMap<u32, u32> = orig
         .iter()
@@ -272,7 +277,7 @@ pub(super) fn assemble(
     }];
 
     // Hair: the scalp's quads under the mask, lifted along the normal.
-    if let Some(h) = hair_cap(&skin, &skin_n, &hair_m, r, &fr, c_hair) {
+    if let Some(h) = hair_cap(&skin, &skin_n, &hair_m, &under_hair, r, &fr, c_hair) {
         prims.push(h);
     }
     // Eyes.
@@ -342,6 +347,24 @@ pub(super) fn assemble(
     })
 }
 
+/// How much hair covers the scalp at `p` (0..1), `ear` the ears' mask there.
+fn hair_mask(fr: &Frame, style: Hair, p: Vec3, ear: f32) -> f32 {
+    let t = fr.theta(p);
+    let h = fr.hairline(t);
+    let mut m = smoothstep(h - 0.7, h + 0.7, p.y) * (1.0 - smoothstep(0.2, 0.6, ear));
+    // Nothing below the ears' bottom at the sides and front (no beards here).
+    m *= smoothstep(fr.neck_y, fr.neck_y + 1.0, p.y);
+    let up = fr.top_y - fr.eye_y;
+    match style {
+        Hair::Bald => 0.0,
+        Hair::Receding => {
+            m * smoothstep(60.0, 95.0, t)
+                * (1.0 - smoothstep(fr.eye_y + 0.45 * up, fr.eye_y + 0.6 * up, p.y))
+        }
+        _ => m,
+    }
+}
+
 /// Distance from `p` to the polyline `b`, and where along it (0 first point … 1 last).
 fn polyline_distance(p: Vec3, b: &[Vec3; 3]) -> (f32, f32) {
     let mut best = (f32::MAX, 0.0);
@@ -357,10 +380,15 @@ fn polyline_distance(p: Vec3, b: &[Vec3; 3]) -> (f32, f32) {
     best
 }
 
+/// Where along the hair mask the hair's colour takes over from the skin's: the visible
+/// hairline is this contour, smooth across the triangles, not the cap's ragged edge.
+const HAIR_EDGE: (f32, f32) = (0.35, 0.65);
+
 fn hair_cap(
     skin: &Poly,
     normals: &[Vec3],
     m: &[f32],
+    under: &[Vec3],
     r: &Recipe,
     fr: &Frame,
     colour: Vec3,
@@ -379,7 +407,8 @@ fn hair_cap(
     let mut colors = Vec::new();
     let mut indices = Vec::new();
     for f in &skin.faces {
-        if f.iter().any(|&v| m[v as usize] < 0.02) {
+        // Faces touching the hair: the cap's edge lies on the skin in the skin's colour.
+        if f.iter().all(|&v| m[v as usize] < 0.02) {
             continue;
         }
         let ids: Vec<u32> = f
@@ -391,11 +420,12 @@ fn hair_cap(
                     let top = smoothstep(fr.eye_y + 0.3 * up, fr.top_y, p.y);
                     let mut t = (base_t + top_t * top) * smoothstep(0.0, 1.0, mv);
                     if r.hair == Hair::Curly {
-                        t *= 0.85 + 0.3 * noise(p, 0.9);
+                        t *= 0.8 + 0.4 * smooth_noise(p, 0.6);
                     }
-                    positions.push(p + normals[v as usize] * (t + 0.05));
-                    let shade = 0.8 + 0.35 * noise(p, 2.5);
-                    colors.push(colour * shade);
+                    positions.push(p + normals[v as usize] * (t + 0.04));
+                    let shade = 0.75 + 0.4 * smooth_noise(p, 3.0);
+                    let k = smoothstep(HAIR_EDGE.0, HAIR_EDGE.1, mv);
+                    colors.push(under[v as usize].lerp(colour * shade, k));
                     (positions.len() - 1) as u32
                 })
             })
