@@ -51,6 +51,9 @@ pub struct Mesh {
     pub parts: Vec<Part>,
     /// Optional lip side per vertex from the generator (empty: the rig infers it).
     pub lip_hint: Vec<LipTag>,
+    /// Optional eyelid weight per vertex from the file, for lids that are skin: > 0 the upper
+    /// lid (1 at its margin), < 0 the lower (empty: the rig looks for separate lid parts).
+    pub lid_hint: Vec<f32>,
 }
 
 impl Mesh {
@@ -73,6 +76,14 @@ impl Mesh {
                 self.lip_hint.resize(self.positions.len(), LipTag::None);
             } else {
                 self.lip_hint.extend_from_slice(&other.lip_hint);
+            }
+        }
+        if !other.lid_hint.is_empty() || !self.lid_hint.is_empty() {
+            self.lid_hint.resize(base as usize, 0.0);
+            if other.lid_hint.is_empty() {
+                self.lid_hint.resize(self.positions.len(), 0.0);
+            } else {
+                self.lid_hint.extend_from_slice(&other.lid_hint);
             }
         }
         self.indices.extend(other.indices.iter().map(|i| i + base));

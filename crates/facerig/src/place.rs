@@ -415,101 +415,56 @@ fn eye_setup(mesh: &Mesh) -> Vec<EyeRig> {
     out
 }
 
-/// Lids of skin: the skin's open boundary round the eyeball is the lid margin; its upper half
-/// swings down about the eye's centre to meet the lower half (which rises a quarter of the
-/// way), and the skin and lashes near each margin follow it, fading over a distance of about
-/// the eye's radius (the upper lid up to its crease) so nothing tears. `None` when the skin
-/// has no such opening (a sealed scan): those heads do not blink.
+/// Lids of skin, from the file's lid weights ([`Mesh::lid_hint`]): the upper lid swings down
+/// about the eye's centre to meet the lower (which rises a quarter of the way), each vertex by
+/// its weight (1 at the margin, fading to the crease and the cheek), so nothing tears. The
+/// closing angles come from where the two margins (weight > 0.9) sit. `None` without weights
+/// near this eye.
 fn skin_lids(mesh: &Mesh, c: Vec3, r: f32, eye: Vec<u32>) -> Option<EyeRig> {
-    use std::collections::HashMap;
-    let near = |p: Vec3| (p - c).length() < 1.8 * r && p.z > c.z;
-    let skin = |i: u32| mesh.parts[i as usize] == Part::Skin;
-    let mut edges: HashMap<(u32, u32), u32> = HashMap::new();
-    for t in mesh.indices.chunks_exact(3) {
-        if !t.iter().all(|&i| skin(i)) {
-            continue;
-        }
-        for k in 0..3 {
-            let (a, b) = (t[k], t[(k + 1) % 3]);
-            *edges.entry((a.min(b), a.max(b))).or_default() += 1;
-        }
-    }
-    let mut margin: Vec<u32> = edges
-        .iter()
-        .filter(|(_, &n)| n == 1)
-        .flat_map(|(&(a, b), _)| [a, b])
-        .filter(|&i| near(mesh.positions[i as usize]))
-        .collect();
-    margin.sort_unstable();
-    margin.dedup();
-    if margin.len() < 8 {
+    if mesh.lid_hint.len() != mesh.positions.len() {
         return None;
     }
-    // Elevation about the x axis through the centre: 0 straight ahead, up positive.
-    let elev = |p: Vec3| (p.y - c.y).atan2(p.z - c.z);
-    // The middle third of the opening's width decides how far each lid travels.
-    let (x0, x1) = margin.iter().fold((f32::MAX, f32::MIN), |(a, b), &i| {
-        let x = mesh.positions[i as usize].x;
-        (a.min(x), b.max(x))
-    });
-    let mid = |i: &&u32| {
-        let x = mesh.positions[**i as usize].x;
-        x > x0 + (x1 - x0) / 3.0 && x < x1 - (x1 - x0) / 3.0
-    };
-    let top: Vec<f32> = margin
-        .iter()
-        .filter(mid)
-        .map(|&i| elev(mesh.positions[i as usize]))
-        .filter(|&a| a > 0.0)
-        .collect();
-    let bottom: Vec<f32> = margin
-        .iter()
-        .filter(mid)
-        .map(|&i| elev(mesh.positions[i as usize]))
-        .filter(|&a| a <= 0.0)
-        .collect();
-    if top.is_empty() || bottom.is_empty() {
-        return None;
-    }
-    let up_a = top.iter().sum::<f32>() / top.len() as f32;
-    let lo_a = bottom.iter().sum::<f32>() / bottom.len() as f32;
-    let meet = lo_a + 0.25 * (up_a - lo_a);
-    let (upper_m, lower_m): (Vec<Vec3>, Vec<Vec3>) = {
-        let (u, l): (Vec<u32>, Vec<u32>) = margin
-            .iter()
-            .partition(|&&i| mesh.positions[i as usize].y > c.y + 0.05 * r);
-        (
-            u.iter().map(|&i| mesh.positions[i as usize]).collect(),
-            l.iter().map(|&i| mesh.positions[i as usize]).collect(),
-        )
-    };
-    let dist = |p: Vec3, m: &[Vec3]| m.iter().map(|q| (*q - p).length()).fold(f32::MAX, f32::min);
+    let near = |i: usize| (mesh.positions[i] - c).length() < 3.0 * r;
     let mut upper_lid = Vec::new();
     let mut lower_lid = Vec::new();
-    for (i, &p) in mesh.positions.iter().enumerate() {
-        let part = mesh.parts[i];
-        if !(part == Part::Skin || part == Part::Accessory)
-            || (p - c).length() > 2.2 * r
-            || p.z < c.z - 0.2 * r
-        {
+    for (i, &h) in mesh.lid_hint.iter().enumerate() {
+        if h == 0.0 || !near(i) {
             continue;
         }
-        let lash = part == Part::Accessory;
-        if p.y > c.y - 0.1 * r {
-            let d = dist(p, &upper_m);
-            let reach = if lash { 0.6 * r } else { 1.1 * r };
-            let w = 1.0 - smoothstep_f32(0.15 * r, reach, d);
-            if w > 1e-3 {
-                upper_lid.push((i as u32, w));
-            }
+        if h > 0.0 {
+            upper_lid.push((i as u32, h));
         } else {
-            let d = dist(p, &lower_m);
-            let w = 1.0 - smoothstep_f32(0.1 * r, 0.7 * r, d);
-            if w > 1e-3 && !lash {
-                lower_lid.push((i as u32, w));
-            }
+            lower_lid.push((i as u32, -h));
         }
     }
+    // Elevation about the x axis through the centre: 0 straight ahead, up positive.
+    let elev = |i: u32| {
+        let p = mesh.positions[i as usize];
+        (p.y - c.y).atan2(p.z - c.z)
+    };
+    let margin = |lid: &[(u32, f32)]| -> Option<f32> {
+        let m: Vec<u32> = lid
+            .iter()
+            .filter(|(i, w)| *w > 0.9 && mesh.parts[*i as usize] == Part::Skin)
+            .map(|(i, _)| *i)
+            .collect();
+        let (x0, x1) = m.iter().fold((f32::MAX, f32::MIN), |(a, b), &i| {
+            let x = mesh.positions[i as usize].x;
+            (a.min(x), b.max(x))
+        });
+        let mid: Vec<f32> = m
+            .iter()
+            .filter(|&&i| {
+                let x = mesh.positions[i as usize].x;
+                x >= x0 + (x1 - x0) / 3.0 && x <= x1 - (x1 - x0) / 3.0
+            })
+            .map(|&i| elev(i))
+            .collect();
+        (!mid.is_empty()).then(|| mid.iter().sum::<f32>() / mid.len() as f32)
+    };
+    let up_a = margin(&upper_lid)?;
+    let lo_a = margin(&lower_lid).unwrap_or(up_a - 0.6);
+    let meet = lo_a + 0.25 * (up_a - lo_a);
     Some(EyeRig {
         centre: c,
         eye,
@@ -518,9 +473,4 @@ fn skin_lids(mesh: &Mesh, c: Vec3, r: f32, eye: Vec<u32>) -> Option<EyeRig> {
         close_upper: up_a - meet,
         close_lower: meet - lo_a,
     })
-}
-
-fn smoothstep_f32(e0: f32, e1: f32, x: f32) -> f32 {
-    let t = ((x - e0) / (e1 - e0)).clamp(0.0, 1.0);
-    t * t * (3.0 - 2.0 * t)
 }

@@ -817,11 +817,13 @@ fn crop_to_head(s: &mut Scene, changes: &mut Vec<String>) -> Result<(), Refusal>
     let mut pos = vec![Vec3::ZERO; n];
     let mut col = vec![Vec3::ZERO; n];
     let mut kin = vec![Kind::Skin; n];
+    let mut lid = vec![0.0; n];
     for (old, &new) in map.iter().enumerate() {
         if new != u32::MAX {
             pos[new as usize] = s.positions[old];
             col[new as usize] = s.colors[old];
             kin[new as usize] = s.kinds[old];
+            lid[new as usize] = s.lid.get(old).copied().unwrap_or(0.0);
         }
     }
     for p in &mut s.parts {
@@ -836,6 +838,7 @@ fn crop_to_head(s: &mut Scene, changes: &mut Vec<String>) -> Result<(), Refusal>
     s.positions = pos;
     s.colors = col;
     s.kinds = kin;
+    s.lid = lid;
     if s.indices.is_empty() {
         return Err(Refusal::NotAFace("nothing is left above the neck".into()));
     }

@@ -503,6 +503,11 @@ fn to_mesh(s: &scene::Scene, placed: &guess::Placed) -> Mesh {
         indices: s.indices.clone(),
         parts,
         lip_hint: Vec::new(),
+        lid_hint: if s.lid.iter().any(|&w| w != 0.0) && s.lid.len() == s.positions.len() {
+            s.lid.clone()
+        } else {
+            Vec::new()
+        },
     };
     m.recompute_normals();
     m

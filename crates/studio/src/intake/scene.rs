@@ -22,6 +22,8 @@ pub(crate) struct Scene {
     pub(crate) greyed: bool,
     /// Some geometry was Draco-compressed (and decoded).
     pub(crate) draco: bool,
+    /// Eyelid weights from a `_LID` vertex attribute (see `Mesh::lid_hint`); 0 elsewhere.
+    pub(crate) lid: Vec<f32>,
 }
 
 fn arr<'a>(j: &'a Value, k: &str) -> &'a [Value] {
@@ -478,6 +480,7 @@ pub(crate) fn gather(c: &Container, limits: &Limits) -> Result<Scene, Refusal> {
         morph_targets: 0,
         greyed: false,
         draco: false,
+        lid: Vec::new(),
     };
     let skins = arr(json, "skins");
     for &n in &order {
@@ -656,6 +659,17 @@ pub(crate) fn gather(c: &Container, limits: &Limits) -> Result<Scene, Refusal> {
                 s.colors.push(vcol.as_ref().map_or(base, |vc| vc[v] * base));
             }
             s.kinds.extend(std::iter::repeat_n(kind, nv));
+            // Lids of skin, where the file says which vertices they are.
+            match p.pointer("/attributes/_LID").and_then(Value::as_u64) {
+                Some(a) => {
+                    let (v, comps) = read_accessor(c, a as usize, limits)?;
+                    if comps != 1 || v.len() != nv {
+                        return Err(Refusal::Json("_LID has the wrong length".into()));
+                    }
+                    s.lid.extend(v.iter().map(|x| x.clamp(-1.0, 1.0)));
+                }
+                None => s.lid.extend(std::iter::repeat_n(0.0, nv)),
+            }
             s.positions.extend(pts);
             let flip = joint_mats.is_none() && node_world.determinant() < 0.0;
             for t in idxs.chunks_exact(3) {

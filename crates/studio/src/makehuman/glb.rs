@@ -13,6 +13,8 @@ pub struct Prim {
     pub colors: Vec<Vec3>,
     /// Triangles.
     pub indices: Vec<u32>,
+    /// Eyelid weights (`_LID`: > 0 upper lid, < 0 lower), if any.
+    pub lid: Option<Vec<f32>>,
 }
 
 fn pad4(v: &mut Vec<u8>, byte: u8) {
@@ -80,8 +82,15 @@ pub fn write(prims: &[Prim], generator: &str, extras: serde_json::Value) -> Vec<
         };
         let view = push(&mut bin, &idx, 34963);
         accessors.push(serde_json::json!({"bufferView":view,"componentType":ct,"count":p.indices.len(),"type":"SCALAR"}));
+        let mut attributes = serde_json::json!({"POSITION": base, "COLOR_0": base + 1});
+        if let Some(lid) = &p.lid {
+            let b: Vec<u8> = lid.iter().flat_map(|x| x.to_le_bytes()).collect();
+            let view = push(&mut bin, &b, 34962);
+            accessors.push(serde_json::json!({"bufferView":view,"componentType":5126,"count":n,"type":"SCALAR"}));
+            attributes["_LID"] = serde_json::json!(accessors.len() - 1);
+        }
         meshes.push(serde_json::json!({"name": p.name, "primitives": [{
-            "attributes": {"POSITION": base, "COLOR_0": base + 1},
+            "attributes": attributes,
             "indices": base + 2, "mode": 4
         }]}));
         nodes.push(serde_json::json!({"mesh": meshes.len() - 1, "name": p.name}));

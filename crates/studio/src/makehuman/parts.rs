@@ -198,14 +198,18 @@ pub(super) fn assemble(
     let c_skin = linear(r.skin);
     let c_lips = linear(r.lips);
     let c_mouth = linear([0.35, 0.10, 0.10]);
-    skin.k = 5;
+    // The lids: how far each vertex moves in MakeHuman's CC0 eyeBlink faceunits (upper lid
+    // down, lower lid up), as weights for the rig's lid rotation (1 at each margin).
+    let lid_of = lid_weights(assets, base)?;
+    skin.k = 6;
     skin.attrs.clear();
     for &v in &orig {
         let uv = uvs[v as usize];
         let mut c = c_skin.lerp(c_lips, lips.at(uv).powf(0.8));
         c = c.lerp(c_mouth, mouth_in.at(uv));
         let ear = ears.at(uv);
-        skin.attrs.extend_from_slice(&[c.x, c.y, c.z, 0.0, ear]);
+        skin.attrs
+            .extend_from_slice(&[c.x, c.y, c.z, 0.0, ear, lid_of[v as usize]]);
     }
     let n_base = orig.len();
     let skin = catmull_clark(&skin);
@@ -236,9 +240,11 @@ pub(super) fn assemble(
     };
     let mut colors = Vec::with_capacity(skin.positions.len());
     let mut hair_m = Vec::with_capacity(skin.positions.len());
+    let mut skin_lid = Vec::with_capacity(skin.positions.len());
     let mut under_hair = Vec::with_capacity(skin.positions.len());
     for (i, p) in skin.positions.iter().enumerate() {
-        let a = &skin.attrs[i * 5..i * 5 + 5];
+        let a = &skin.attrs[i * 6..i * 6 + 6];
+        skin_lid.push(a[5]);
         let mut c = Vec3::new(a[0], a[1], a[2]);
         // The hair mask from the subdivided position itself, so the hairline is a smooth curve
         // (interpolated from the base mesh's coarse quads it zigzags); the ears' mask is the
@@ -274,6 +280,7 @@ pub(super) fn assemble(
         positions: skin.positions.clone(),
         colors,
         indices: skin_tris.clone(),
+        lid: Some(skin_lid),
     }];
 
     // Hair: the scalp's quads under the mask, lifted along the normal.
@@ -309,6 +316,7 @@ pub(super) fn assemble(
             colors: vec![colour; p.positions.len()],
             indices: p.triangles(),
             positions: p.positions,
+            lid: None,
         });
     }
     for side in ["l", "r"] {
@@ -325,11 +333,12 @@ pub(super) fn assemble(
             if mean_y < centre_y {
                 continue;
             }
-            let (p, _) = sub_poly(base, pos, |_| true, group(&g)?);
+            let (p, orig) = sub_poly(base, pos, |_| true, group(&g)?);
             prims.push(Prim {
                 name: format!("eyelashes_{side}"),
                 colors: vec![c_brow * 0.6; p.positions.len()],
                 indices: p.triangles(),
+                lid: Some(orig.iter().map(|&v| lid_of[v as usize]).collect()),
                 positions: p.positions,
             });
         }
@@ -345,6 +354,43 @@ pub(super) fn assemble(
         skin_positions: skin.positions,
         triangles,
     })
+}
+
+/// Per base vertex, its eyelid weight: + upper lid, − lower, from the eyeBlink faceunits.
+fn lid_weights(assets: &Assets, base: &BaseMesh) -> Result<Vec<f32>> {
+    let mut d = vec![Vec3::ZERO; base.positions.len()];
+    for side in ["Left", "Right"] {
+        assets
+            .target(&format!("faceunits/eyeBlink{side}"))?
+            .apply(&mut d, 1.0);
+    }
+    // The skin's margins set the scale (the lashes stick out and travel further).
+    let body = base.group_vertices("body");
+    let peak = |down: bool| {
+        body.iter()
+            .map(|&i| d[i as usize])
+            .filter(|v| (v.y < 0.0) == down)
+            .map(|v| v.length())
+            .fold(0.0f32, f32::max)
+    };
+    let (up, lo) = (peak(true), peak(false));
+    Ok(d.iter()
+        .map(|v| {
+            let m = v.length();
+            // Under 5 % of the margin's travel is left still (the brows barely move in a
+            // blink, and a rotation would carry them far).
+            let w = if v.y < 0.0 {
+                (m / up).min(1.0)
+            } else {
+                -(m / lo.max(1e-6)).min(1.0)
+            };
+            if w.abs() < 0.05 {
+                0.0
+            } else {
+                w
+            }
+        })
+        .collect())
 }
 
 /// How much hair covers the scalp at `p` (0..1), `ear` the ears' mask there.
@@ -450,6 +496,7 @@ fn hair_cap(
         positions,
         colors,
         indices,
+        lid: None,
     })
 }
 
@@ -534,5 +581,6 @@ fn eyeball(name: &str, (c, r): (Vec3, f32), iris: Vec3) -> Prim {
         positions,
         colors,
         indices,
+        lid: None,
     }
 }

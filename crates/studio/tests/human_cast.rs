@@ -1,0 +1,74 @@
+//! The human cast (issue 12): every character is taken in, rigged, and its lids of skin close
+//! over its eyes.
+
+use facerig::{FacePose, Part};
+use glam::Vec3;
+
+/// Whether a ray from far in front (+z) down to `target` meets a skin triangle before it.
+fn skin_in_front(pos: &[Vec3], idx: &[u32], parts: &[Part], target: Vec3) -> bool {
+    let origin = target + Vec3::Z * 50.0;
+    let dir = -Vec3::Z;
+    idx.chunks_exact(3).any(|t| {
+        if !t.iter().all(|&i| parts[i as usize] == Part::Skin) {
+            return false;
+        }
+        let (a, b, c) = (pos[t[0] as usize], pos[t[1] as usize], pos[t[2] as usize]);
+        // Möller–Trumbore.
+        let (e1, e2) = (b - a, c - a);
+        let p = dir.cross(e2);
+        let det = e1.dot(p);
+        if det.abs() < 1e-9 {
+            return false;
+        }
+        let s = origin - a;
+        let u = s.dot(p) / det;
+        let q = s.cross(e1);
+        let v = dir.dot(q) / det;
+        let d = e2.dot(q) / det;
+        (0.0..=1.0).contains(&u) && v >= 0.0 && u + v <= 1.0 && d > 0.0 && d < 50.0 - 0.02
+    })
+}
+
+#[test]
+fn every_human_is_rigged_and_blinks_its_lids_of_skin_over_the_iris() {
+    for (id, ..) in studio::cast::HUMANS {
+        let head = studio::cast::load(id).unwrap();
+        assert!(head.rig.can_blink(), "{id} cannot blink");
+        let m = &head.mesh;
+        for eye in [Part::EyeL, Part::EyeR] {
+            let ev: Vec<Vec3> = (0..m.positions.len())
+                .filter(|&i| m.parts[i] == eye)
+                .map(|i| m.positions[i])
+                .collect();
+            let (lo, hi) = ev
+                .iter()
+                .fold((Vec3::MAX, Vec3::MIN), |(a, b), p| (a.min(*p), b.max(*p)));
+            let c = (lo + hi) / 2.0;
+            let r = (hi.z - lo.z) / 2.0;
+            // The pupil (the front pole) and the iris's top and bottom edges.
+            let targets = [
+                Vec3::new(c.x, c.y, hi.z),
+                Vec3::new(c.x, c.y + 0.35 * r, c.z + 0.92 * r),
+                Vec3::new(c.x, c.y - 0.35 * r, c.z + 0.92 * r),
+            ];
+            let mut disp = Vec::new();
+            let mut out = Vec::new();
+            head.rig.deform(&FacePose::default(), &mut disp, &mut out);
+            assert!(
+                !skin_in_front(&out, &m.indices, &m.parts, targets[0]),
+                "{id}: the pupil of {eye:?} is hidden with the eyes open"
+            );
+            let shut = FacePose {
+                blink: 1.0,
+                ..Default::default()
+            };
+            head.rig.deform(&shut, &mut disp, &mut out);
+            for (k, t) in targets.iter().enumerate() {
+                assert!(
+                    skin_in_front(&out, &m.indices, &m.parts, *t),
+                    "{id}: point {k} of {eye:?}'s iris still shows with the lids shut"
+                );
+            }
+        }
+    }
+}
