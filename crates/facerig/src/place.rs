@@ -222,7 +222,12 @@ impl Rig {
             sphincter: sph,
             jaw_pivot,
             jaw_weights,
-            jaw_limit: if mesh.parts.contains(&Part::Mouth) {
+            // A head with an inside to its mouth (a cavity part, or teeth behind the lips, as
+            // the MakeHuman cast has) opens fully; a sealed scan only a little, or it tears.
+            jaw_limit: if mesh.parts.contains(&Part::Mouth)
+                || (mesh.parts.contains(&Part::TeethUpper)
+                    && mesh.parts.contains(&Part::TeethLower))
+            {
                 1.2
             } else {
                 0.25
@@ -410,6 +415,7 @@ fn eye_setup(mesh: &Mesh) -> Vec<EyeRig> {
             lower_lid: lower.into_iter().map(|i| (i, 1.0)).collect(),
             close_upper: crate::rig::LID_CLOSE_DEG.to_radians(),
             close_lower: crate::rig::LOWER_LID_CLOSE_DEG.to_radians(),
+            curve: 1.0,
         }));
     }
     out
@@ -472,5 +478,6 @@ fn skin_lids(mesh: &Mesh, c: Vec3, r: f32, eye: Vec<u32>) -> Option<EyeRig> {
         lower_lid,
         close_upper: up_a - meet,
         close_lower: meet - lo_a,
+        curve: 1.6,
     })
 }

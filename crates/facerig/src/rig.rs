@@ -94,6 +94,10 @@ pub(crate) struct EyeRig {
     pub(crate) close_upper: f32,
     /// The lower lid's rotation at blink = 1 (radians, upward).
     pub(crate) close_lower: f32,
+    /// Closing follows blink^this (1: linear). Lids of skin on real proportions have a
+    /// narrower opening than the generated heads the §5.3 `lids` channel was tuned on, so a
+    /// narrowing of 0.2–0.3 shut them; 1.6 keeps a full blink and narrows like the tuned heads.
+    pub(crate) curve: f32,
 }
 
 /// A placed, calibrated rig.
@@ -191,6 +195,7 @@ impl Rig {
         if pose.blink != 0.0 {
             let b = pose.blink.clamp(-0.4, 1.0) as f32;
             for e in &self.eyes {
+                let b = if b > 0.0 { b.powf(e.curve) } else { b };
                 for &(i, w) in &e.upper_lid {
                     let up = Mat3::from_rotation_x(b * w * e.close_upper);
                     out[i as usize] = e.centre + up * (out[i as usize] - e.centre);
