@@ -54,6 +54,9 @@ pub struct Mesh {
     /// Optional eyelid weight per vertex from the file, for lids that are skin: > 0 the upper
     /// lid (1 at its margin), < 0 the lower (empty: the rig looks for separate lid parts).
     pub lid_hint: Vec<f32>,
+    /// Optional jaw weight per vertex from the file (0..1; empty: the rig infers it from the
+    /// mouth frame).
+    pub jaw_hint: Vec<f32>,
 }
 
 impl Mesh {
@@ -84,6 +87,14 @@ impl Mesh {
                 self.lid_hint.resize(self.positions.len(), 0.0);
             } else {
                 self.lid_hint.extend_from_slice(&other.lid_hint);
+            }
+        }
+        if !other.jaw_hint.is_empty() || !self.jaw_hint.is_empty() {
+            self.jaw_hint.resize(base as usize, 0.0);
+            if other.jaw_hint.is_empty() {
+                self.jaw_hint.resize(self.positions.len(), 0.0);
+            } else {
+                self.jaw_hint.extend_from_slice(&other.jaw_hint);
             }
         }
         self.indices.extend(other.indices.iter().map(|i| i + base));

@@ -342,9 +342,13 @@ fn jaw_setup(
     let menton = lm.get("menton");
     let w0 = mouth.w0;
     let mut weights = Vec::new();
+    let hinted = mesh.jaw_hint.len() == mesh.positions.len();
     for (i, p) in mesh.positions.iter().enumerate() {
         let wgt = match mesh.parts[i] {
             Part::TeethLower | Part::Tongue => 1.0,
+            // The file says how much of the jaw's turn each vertex takes (the MakeHuman cast:
+            // from its jawOpen faceunit, which keeps the inside of the upper lip still).
+            Part::Skin if hinted => f64::from(mesh.jaw_hint[i].clamp(0.0, 1.0)),
             Part::Skin => {
                 let q = p.as_dvec3();
                 if tags[i] == LipTag::Upper {

@@ -818,12 +818,14 @@ fn crop_to_head(s: &mut Scene, changes: &mut Vec<String>) -> Result<(), Refusal>
     let mut col = vec![Vec3::ZERO; n];
     let mut kin = vec![Kind::Skin; n];
     let mut lid = vec![0.0; n];
+    let mut jaw = vec![0.0; n];
     for (old, &new) in map.iter().enumerate() {
         if new != u32::MAX {
             pos[new as usize] = s.positions[old];
             col[new as usize] = s.colors[old];
             kin[new as usize] = s.kinds[old];
             lid[new as usize] = s.lid.get(old).copied().unwrap_or(0.0);
+            jaw[new as usize] = s.jaw.get(old).copied().unwrap_or(0.0);
         }
     }
     for p in &mut s.parts {
@@ -839,6 +841,7 @@ fn crop_to_head(s: &mut Scene, changes: &mut Vec<String>) -> Result<(), Refusal>
     s.colors = col;
     s.kinds = kin;
     s.lid = lid;
+    s.jaw = jaw;
     if s.indices.is_empty() {
         return Err(Refusal::NotAFace("nothing is left above the neck".into()));
     }

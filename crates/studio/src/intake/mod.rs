@@ -508,6 +508,11 @@ fn to_mesh(s: &scene::Scene, placed: &guess::Placed) -> Mesh {
         } else {
             Vec::new()
         },
+        jaw_hint: if s.jaw.iter().any(|&w| w != 0.0) && s.jaw.len() == s.positions.len() {
+            s.jaw.clone()
+        } else {
+            Vec::new()
+        },
     };
     m.recompute_normals();
     m

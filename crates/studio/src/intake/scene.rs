@@ -24,6 +24,8 @@ pub(crate) struct Scene {
     pub(crate) draco: bool,
     /// Eyelid weights from a `_LID` vertex attribute (see `Mesh::lid_hint`); 0 elsewhere.
     pub(crate) lid: Vec<f32>,
+    /// Jaw weights from a `_JAW` vertex attribute (see `Mesh::jaw_hint`); 0 elsewhere.
+    pub(crate) jaw: Vec<f32>,
 }
 
 fn arr<'a>(j: &'a Value, k: &str) -> &'a [Value] {
@@ -481,6 +483,7 @@ pub(crate) fn gather(c: &Container, limits: &Limits) -> Result<Scene, Refusal> {
         greyed: false,
         draco: false,
         lid: Vec::new(),
+        jaw: Vec::new(),
     };
     let skins = arr(json, "skins");
     for &n in &order {
@@ -669,6 +672,16 @@ pub(crate) fn gather(c: &Container, limits: &Limits) -> Result<Scene, Refusal> {
                     s.lid.extend(v.iter().map(|x| x.clamp(-1.0, 1.0)));
                 }
                 None => s.lid.extend(std::iter::repeat_n(0.0, nv)),
+            }
+            match p.pointer("/attributes/_JAW").and_then(Value::as_u64) {
+                Some(a) => {
+                    let (v, comps) = read_accessor(c, a as usize, limits)?;
+                    if comps != 1 || v.len() != nv {
+                        return Err(Refusal::Json("_JAW has the wrong length".into()));
+                    }
+                    s.jaw.extend(v.iter().map(|x| x.clamp(0.0, 1.0)));
+                }
+                None => s.jaw.extend(std::iter::repeat_n(0.0, nv)),
             }
             s.positions.extend(pts);
             let flip = joint_mats.is_none() && node_world.determinant() < 0.0;

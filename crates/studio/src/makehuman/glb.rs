@@ -15,6 +15,8 @@ pub struct Prim {
     pub indices: Vec<u32>,
     /// Eyelid weights (`_LID`: > 0 upper lid, < 0 lower), if any.
     pub lid: Option<Vec<f32>>,
+    /// Jaw weights (`_JAW`, 0..1), if any.
+    pub jaw: Option<Vec<f32>>,
 }
 
 fn pad4(v: &mut Vec<u8>, byte: u8) {
@@ -88,6 +90,12 @@ pub fn write(prims: &[Prim], generator: &str, extras: serde_json::Value) -> Vec<
             let view = push(&mut bin, &b, 34962);
             accessors.push(serde_json::json!({"bufferView":view,"componentType":5126,"count":n,"type":"SCALAR"}));
             attributes["_LID"] = serde_json::json!(accessors.len() - 1);
+        }
+        if let Some(jaw) = &p.jaw {
+            let b: Vec<u8> = jaw.iter().flat_map(|x| x.to_le_bytes()).collect();
+            let view = push(&mut bin, &b, 34962);
+            accessors.push(serde_json::json!({"bufferView":view,"componentType":5126,"count":n,"type":"SCALAR"}));
+            attributes["_JAW"] = serde_json::json!(accessors.len() - 1);
         }
         meshes.push(serde_json::json!({"name": p.name, "primitives": [{
             "attributes": attributes,

@@ -201,15 +201,25 @@ pub(super) fn assemble(
     // The lids: how far each vertex moves in MakeHuman's CC0 eyeBlink faceunits (upper lid
     // down, lower lid up), as weights for the rig's lid rotation (1 at each margin).
     let lid_of = lid_weights(assets, base)?;
-    skin.k = 6;
+    // The jaw: how far MakeHuman's jawOpen faceunit moves each vertex, saturating at 70 % of
+    // the chin's travel (the lower lip and chin turn whole; the upper lip's inside stays).
+    let jaw_of = jaw_weights(assets, base)?;
+    skin.k = 7;
     skin.attrs.clear();
     for &v in &orig {
         let uv = uvs[v as usize];
         let mut c = c_skin.lerp(c_lips, lips.at(uv).powf(0.8));
         c = c.lerp(c_mouth, mouth_in.at(uv));
         let ear = ears.at(uv);
-        skin.attrs
-            .extend_from_slice(&[c.x, c.y, c.z, 0.0, ear, lid_of[v as usize]]);
+        skin.attrs.extend_from_slice(&[
+            c.x,
+            c.y,
+            c.z,
+            0.0,
+            ear,
+            lid_of[v as usize],
+            jaw_of[v as usize],
+        ]);
     }
     let n_base = orig.len();
     let skin = catmull_clark(&skin);
@@ -238,13 +248,28 @@ pub(super) fn assemble(
             .collect(),
         None => vec![],
     };
+    // The inside of the mouth: skin behind the mouth corners' depth, between the lips'
+    // outer edges, is the cavity (the wheel's inside-mouth mask misses part of it, which
+    // then showed skin-coloured through an open mouth).
+    let cavity = landmarks.map(|lm| {
+        let at = |n: &str| pos[lm[n] as usize];
+        let (cl, cr) = (at("mouth_corner_l"), at("mouth_corner_r"));
+        (
+            0.5 * (cl.x - cr.x).abs(),
+            at("lower_lip_bottom").y - 0.6,
+            at("upper_lip_top").y + 0.6,
+            cl.z.min(cr.z),
+        )
+    });
     let mut colors = Vec::with_capacity(skin.positions.len());
     let mut hair_m = Vec::with_capacity(skin.positions.len());
     let mut skin_lid = Vec::with_capacity(skin.positions.len());
+    let mut skin_jaw = Vec::with_capacity(skin.positions.len());
     let mut under_hair = Vec::with_capacity(skin.positions.len());
     for (i, p) in skin.positions.iter().enumerate() {
-        let a = &skin.attrs[i * 6..i * 6 + 6];
+        let a = &skin.attrs[i * 7..i * 7 + 7];
         skin_lid.push(a[5]);
+        skin_jaw.push(a[6]);
         let mut c = Vec3::new(a[0], a[1], a[2]);
         // The hair mask from the subdivided position itself, so the hairline is a smooth curve
         // (interpolated from the base mesh's coarse quads it zigzags); the ears' mask is the
@@ -253,6 +278,13 @@ pub(super) fn assemble(
         hair_m.push(m);
         let under = c;
         c = c.lerp(c_hair * 0.8, smoothstep(HAIR_EDGE.0, HAIR_EDGE.1, m));
+        if let Some((half_w, y0, y1, z_corner)) = cavity {
+            let inside = (1.0 - smoothstep(0.9 * half_w, 1.1 * half_w, p.x.abs()))
+                * smoothstep(y0 - 0.3, y0 + 0.3, p.y)
+                * (1.0 - smoothstep(y1 - 0.3, y1 + 0.3, p.y))
+                * smoothstep(0.1, 0.7, z_corner - p.z);
+            c = c.lerp(c_mouth, inside);
+        }
         for b in &brows {
             let (d, s) = polyline_distance(*p, b);
             let w = ipd / 6.2 * (0.55 - 0.30 * s);
@@ -281,6 +313,7 @@ pub(super) fn assemble(
         colors,
         indices: skin_tris.clone(),
         lid: Some(skin_lid),
+        jaw: Some(skin_jaw),
     }];
 
     // Hair: the scalp's quads under the mask, lifted along the normal.
@@ -317,6 +350,7 @@ pub(super) fn assemble(
             indices: p.triangles(),
             positions: p.positions,
             lid: None,
+            jaw: None,
         });
     }
     for side in ["l", "r"] {
@@ -339,6 +373,7 @@ pub(super) fn assemble(
                 colors: vec![c_brow * 0.6; p.positions.len()],
                 indices: p.triangles(),
                 lid: Some(orig.iter().map(|&v| lid_of[v as usize]).collect()),
+                jaw: None,
                 positions: p.positions,
             });
         }
@@ -354,6 +389,28 @@ pub(super) fn assemble(
         skin_positions: skin.positions,
         triangles,
     })
+}
+
+/// Per base vertex, its jaw weight 0..1 from the jawOpen faceunit.
+fn jaw_weights(assets: &Assets, base: &BaseMesh) -> Result<Vec<f32>> {
+    let mut d = vec![Vec3::ZERO; base.positions.len()];
+    assets.target("faceunits/jawOpen")?.apply(&mut d, 1.0);
+    let peak = base
+        .group_vertices("body")
+        .iter()
+        .map(|&i| d[i as usize].length())
+        .fold(0.0f32, f32::max)
+        .max(1e-6);
+    Ok(d.iter()
+        .map(|v| {
+            let w = (v.length() / (0.7 * peak)).min(1.0);
+            if w < 0.03 {
+                0.0
+            } else {
+                w
+            }
+        })
+        .collect())
 }
 
 /// Per base vertex, its eyelid weight: + upper lid, − lower, from the eyeBlink faceunits.
@@ -497,6 +554,7 @@ fn hair_cap(
         colors,
         indices,
         lid: None,
+        jaw: None,
     })
 }
 
@@ -582,5 +640,6 @@ fn eyeball(name: &str, (c, r): (Vec3, f32), iris: Vec3) -> Prim {
         colors,
         indices,
         lid: None,
+        jaw: None,
     }
 }
