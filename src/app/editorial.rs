@@ -162,6 +162,38 @@ pub struct SpeechAsk {
     pub pitch: Option<u32>,
 }
 
+/// The id of the category with this slug, or why there is none.
+pub(super) async fn category_named(store: &Store, slug: &str) -> Result<i64> {
+    store
+        .all_categories()
+        .await?
+        .into_iter()
+        .find(|c| c.slug == slug.trim())
+        .map(|c| c.id)
+        .ok_or_else(|| Error::Invalid(format!("There is no category `{}`.", slug.trim())))
+}
+
+/// The eSpeak NG voice named (its identifier or its language), or why not; `purpose` says
+/// what is lost without eSpeak (`so text cannot be spoken`).
+pub(super) fn voice_named(want: &str, purpose: &str) -> Result<VoiceChoice> {
+    let all = voices();
+    if all.is_empty() {
+        return Err(Error::Conflict(format!(
+            "eSpeak NG is not installed here (apt-get install libespeak-ng1), {purpose}."
+        )));
+    }
+    let want = want.trim();
+    all.iter()
+        .find(|v| v.identifier == want)
+        .or_else(|| all.iter().find(|v| v.lang == want.to_lowercase()))
+        .cloned()
+        .ok_or_else(|| {
+            Error::Invalid(format!(
+                "`{want}` is not an eSpeak NG voice or language here (see the list on the page)."
+            ))
+        })
+}
+
 /// Queue a message spoken from text; the request id (its job makes the draft).
 pub async fn message_from_text(
     store: &Store,
@@ -170,30 +202,8 @@ pub async fn message_from_text(
     ask: &SpeechAsk,
 ) -> Result<i64> {
     let text = MessageText::parse(&ask.text)?;
-    let category = store
-        .all_categories()
-        .await?
-        .into_iter()
-        .find(|c| c.slug == ask.category.trim())
-        .ok_or_else(|| {
-            Error::Invalid(format!("There is no category `{}`.", ask.category.trim()))
-        })?;
-    let all = voices();
-    if all.is_empty() {
-        return Err(Error::Conflict(
-            "eSpeak NG is not installed here (apt-get install libespeak-ng1), so text cannot be spoken.".into(),
-        ));
-    }
-    let want = ask.voice.trim();
-    let voice = all
-        .iter()
-        .find(|v| v.identifier == want)
-        .or_else(|| all.iter().find(|v| v.lang == want.to_lowercase()))
-        .ok_or_else(|| {
-            Error::Invalid(format!(
-                "`{want}` is not an eSpeak NG voice or language here (see the list on the page)."
-            ))
-        })?;
+    let category_id = category_named(store, &ask.category).await?;
+    let voice = voice_named(&ask.voice, "so text cannot be spoken")?;
     let rate = ask.rate.unwrap_or(studio::greeting::WPM);
     if !(80..=300).contains(&rate) {
         return Err(Error::Invalid(
@@ -206,7 +216,7 @@ pub async fn message_from_text(
     }
     let (id, _) = store
         .queue_tts(&crate::store::editorial::NewTts {
-            category_id: category.id,
+            category_id,
             text: text.as_str(),
             lang: &voice.lang,
             voice: &voice.identifier,

@@ -4,7 +4,6 @@
 //! the media store and a `tts` job makes the draft from it.
 
 use super::characters::Who;
-use super::editorial::voices;
 use super::{Error, Result};
 use crate::domain::MessageText;
 use crate::jobs::Jobs;
@@ -143,32 +142,9 @@ async fn check_ask(
     } else {
         Some(MessageText::parse(&ask.text)?.as_str().to_string())
     };
-    let category = store
-        .all_categories()
-        .await?
-        .into_iter()
-        .find(|c| c.slug == ask.category.trim())
-        .ok_or_else(|| {
-            Error::Invalid(format!("There is no category `{}`.", ask.category.trim()))
-        })?;
-    let all = voices();
-    if all.is_empty() {
-        return Err(Error::Conflict(
-            "eSpeak NG is not installed here (apt-get install libespeak-ng1): it reads the text to align it.".into(),
-        ));
-    }
-    let want = ask.voice.trim();
-    let voice = all
-        .iter()
-        .find(|v| v.identifier == want)
-        .or_else(|| all.iter().find(|v| v.lang == want.to_lowercase()))
-        .cloned()
-        .ok_or_else(|| {
-            Error::Invalid(format!(
-                "`{want}` is not an eSpeak NG voice or language here (see the list on the page)."
-            ))
-        })?;
-    Ok((category.id, text, voice))
+    let category = super::editorial::category_named(store, &ask.category).await?;
+    let voice = super::editorial::voice_named(&ask.voice, "and it reads the text to align it")?;
+    Ok((category, text, voice))
 }
 
 /// Largest uploaded category thumbnail.

@@ -91,7 +91,8 @@ pub fn import(path: &Path, skin: Vec3) -> anyhow::Result<Mesh> {
     Ok(mesh)
 }
 
-fn pad4(v: &mut Vec<u8>, byte: u8) {
+/// Pad to a multiple of 4 bytes (glTF chunk and view alignment).
+pub fn pad4(v: &mut Vec<u8>, byte: u8) {
     while !v.len().is_multiple_of(4) {
         v.push(byte);
     }
@@ -138,7 +139,13 @@ pub fn export_glb(mesh: &Mesh, name: &str) -> Vec<u8> {
         "bufferViews": views,
         "buffers": [{"byteLength": bin.len()}]
     });
-    let mut js = serde_json::to_vec(&json).unwrap_or_default();
+    glb_container(&json, &bin)
+}
+
+/// The GLB container: the header, the JSON chunk (space-padded) and the BIN chunk (whose
+/// views the caller padded to 4 bytes with [`pad4`]).
+pub fn glb_container(json: &serde_json::Value, bin: &[u8]) -> Vec<u8> {
+    let mut js = serde_json::to_vec(json).unwrap_or_default();
     pad4(&mut js, b' ');
     let total = 12 + 8 + js.len() + 8 + bin.len();
     let mut out = Vec::with_capacity(total);
@@ -150,6 +157,6 @@ pub fn export_glb(mesh: &Mesh, name: &str) -> Vec<u8> {
     out.extend_from_slice(&js);
     out.extend_from_slice(&(bin.len() as u32).to_le_bytes());
     out.extend_from_slice(b"BIN\0");
-    out.extend_from_slice(&bin);
+    out.extend_from_slice(bin);
     out
 }

@@ -1,6 +1,7 @@
 //! A GLB of several named primitives (POSITION, COLOR_0 linear RGBA u16, u16/u32 indices), so
 //! the intake's part names (`skin`, `eye_l`, `teeth_upper`, `hair`…) say what each is.
 
+use crate::gltf_io::pad4;
 use glam::Vec3;
 
 /// One primitive.
@@ -17,12 +18,6 @@ pub struct Prim {
     pub lid: Option<Vec<f32>>,
     /// Jaw weights (`_JAW`, 0..1), if any.
     pub jaw: Option<Vec<f32>>,
-}
-
-fn pad4(v: &mut Vec<u8>, byte: u8) {
-    while !v.len().is_multiple_of(4) {
-        v.push(byte);
-    }
 }
 
 /// Serialise, each primitive its own mesh and node under one scene.
@@ -113,18 +108,5 @@ pub fn write(prims: &[Prim], generator: &str, extras: serde_json::Value) -> Vec<
         "bufferViews": views,
         "buffers": [{"byteLength": bin.len()}]
     });
-    let mut js = serde_json::to_vec(&json).unwrap_or_default();
-    pad4(&mut js, b' ');
-    let total = 12 + 8 + js.len() + 8 + bin.len();
-    let mut out = Vec::with_capacity(total);
-    out.extend_from_slice(b"glTF");
-    out.extend_from_slice(&2u32.to_le_bytes());
-    out.extend_from_slice(&(total as u32).to_le_bytes());
-    out.extend_from_slice(&(js.len() as u32).to_le_bytes());
-    out.extend_from_slice(b"JSON");
-    out.extend_from_slice(&js);
-    out.extend_from_slice(&(bin.len() as u32).to_le_bytes());
-    out.extend_from_slice(b"BIN\0");
-    out.extend_from_slice(&bin);
-    out
+    crate::gltf_io::glb_container(&json, &bin)
 }
