@@ -14,7 +14,7 @@ pub mod subdiv;
 
 use anyhow::{bail, Context, Result};
 pub use assets::{Assets, BaseMesh, Target};
-use glam::{Vec2, Vec3};
+use glam::Vec3;
 use std::collections::BTreeMap;
 
 /// Hair, as modelled here.
@@ -296,9 +296,7 @@ pub fn build(
         match assets.target(&name) {
             Ok(t) => t.apply(&mut pos, w),
             // An empty or absent universal target changes nothing; a race one must be there.
-            Err(e) if name.contains("universal") => {
-                let _ = e;
-            }
+            Err(_) if name.contains("universal") => {}
             Err(e) => return Err(e),
         }
     }
@@ -456,11 +454,6 @@ fn take_in(glb: &[u8], out: &std::path::Path, id: &str) -> Result<crate::intake:
             anyhow::anyhow!("the intake refused {id} (kept as {}): {e}", kept.display())
         },
     )
-}
-
-/// Uvs of every base vertex.
-pub(crate) fn vertex_uvs(base: &BaseMesh) -> Vec<Vec2> {
-    base.vertex_uvs()
 }
 
 #[cfg(test)]

@@ -191,7 +191,7 @@ pub(super) fn assemble(
         },
         body,
     );
-    let uvs = super::vertex_uvs(base);
+    let uvs = base.vertex_uvs();
     let lips = assets.mask("lips")?;
     let mouth_in = assets.mask("inside-mouth")?;
     let ears = assets.mask("ears")?;
@@ -221,7 +221,6 @@ pub(super) fn assemble(
             jaw_of[v as usize],
         ]);
     }
-    let n_base = orig.len();
     let skin = catmull_clark(&skin);
     let skin_tris = skin.triangles();
     let mut skin_n = Vec::new();
@@ -306,7 +305,6 @@ pub(super) fn assemble(
         .enumerate()
         .map(|(k, &o)| (o, k as u32))
         .collect();
-    debug_assert!(n_base <= skin.positions.len());
     let mut prims = vec![Prim {
         name: "skin".into(),
         positions: skin.positions.clone(),
