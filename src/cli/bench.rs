@@ -51,6 +51,7 @@ pub(super) fn bench_render(
             muscles: w,
             jaw: ta.jaw * (1.0 - f) + tb.jaw * f,
             blink: 0.0,
+            lower_lid: 0.0,
             gaze: [0.0, 0.0],
         };
         deform += st.pose(&pose);

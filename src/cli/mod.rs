@@ -307,6 +307,19 @@ enum CastCmd {
         #[arg(long)]
         pick_landmarks: Option<PathBuf>,
     },
+    /// The yardstick for the expressions: each one made with MakeHuman's ARKit faceunits on
+    /// every human, measured (`--json`, which the AU tests read) and drawn beside the muscle
+    /// rig's (`--sheets`).
+    FaceunitReference {
+        /// The wheel or directory.
+        src: PathBuf,
+        /// The measured action units.
+        #[arg(long, default_value = "assets/cast/faceunits.json")]
+        json: PathBuf,
+        /// Where the side-by-side sheets go.
+        #[arg(long, default_value = "docs/cast")]
+        sheets: PathBuf,
+    },
 }
 
 #[derive(Subcommand)]
@@ -450,6 +463,18 @@ fn run(cmd: Cmd) -> anyhow::Result<()> {
         } => {
             let w = studio::makehuman::import(&src, &out, pick_landmarks.as_deref())?;
             println!("{}", serde_json::to_string_pretty(&w)?);
+            Ok(())
+        }
+        Cmd::Cast {
+            what: CastCmd::FaceunitReference { src, json, sheets },
+        } => {
+            let r = studio::makehuman::reference::build(&src, &json, &sheets)?;
+            println!(
+                "wrote {} and {} sheets under {}",
+                json.display(),
+                r.characters.len(),
+                sheets.display()
+            );
             Ok(())
         }
         Cmd::Characters => face::characters(),

@@ -51,8 +51,9 @@ impl Expression {
         }
     }
 
-    /// The §5.3 table of this expression at full intensity.
-    pub fn table(self) -> ExpressionTable {
+    /// The spec's §5.3 table as written (the test vectors of Appendix A use these). The face
+    /// shows [`Expression::table`].
+    pub fn spec_table(self) -> ExpressionTable {
         let mut w = MuscleWeights::ZERO;
         let mut jaw = 0.0;
         let lids = match self {
@@ -114,6 +115,92 @@ impl Expression {
             weights: w,
             jaw,
             lids,
+            lower_lids: 0.0,
+        }
+    }
+
+    /// The table the face shows at full intensity: §5.3 with the departures issue 12 needed so
+    /// that a stranger names each one on the human cast (every change is measured by
+    /// `crates/studio/tests/expression_aus.rs`):
+    /// * happiness: lids 0.25 (the paper's Table 1 muscles unchanged);
+    /// * sadness: AU4 at D (LC 0.8) instead of C, so the inner brows visibly draw together;
+    /// * surprise: jaw 1.2 (of the heads with a mouth inside) and OO P₂ 0.6 for AU26/27;
+    /// * fear: AU20 as ZM 0.3 + AD 0.7, not equal pulls, which left the corners raised (fear
+    ///   read as a smile); AU26 as jaw 1.0 and OO P₂ 0.45; lids −0.4 (AU5);
+    /// * anger: AU4 at 1.25 (LC), and AU23/24 as the ring narrowed and the lower lip pressed up
+    ///   (OO [0.5, −0.6, −0.6, −0.6, 0.5], Mentalis ω₄ 1.25): the spec's OO [0.6, 0, 0.6, 0,
+    ///   0.6] moved neither lip's edge; lids −0.25 (AU5) and lower lids 1 (AU7);
+    /// * disgust: 9(C)+10(A)+15(E)+17(E)+4(C): the spec's AU16 (OO P₂) opened the mouth into an
+    ///   "O" and AU9 at E lifted the upper lip's middle into an arch; the issue's prototype asks
+    ///   for AU15 + AU17 (corners down, chin raised), and Waters' macros lower the brows.
+    pub fn table(self) -> ExpressionTable {
+        let mut w = MuscleWeights::ZERO;
+        let mut jaw = 0.0;
+        // (lids, lower_lids): the eyelid DOFs outside the 22 (AU5, AU6/AU7).
+        let (lids, lower_lids) = match self {
+            Expression::Neutral => (0.0, 0.0),
+            Expression::Happiness => (0.25, 0.4),
+            Expression::Sadness => (0.25, 0.0),
+            Expression::Surprise => (-0.35, 0.0),
+            Expression::Fear => (-0.4, 0.3),
+            Expression::Anger => (-0.25, 1.0),
+            Expression::Disgust => (0.3, 0.5),
+        };
+        match self {
+            Expression::Neutral => {}
+            Expression::Happiness => {
+                w.set_pair(ZygomaticMajorL, &[1.0, 0.5, 0.0]);
+                w.set_pair(FrontalisInnerL, &[0.2, 0.1, 0.0]);
+                w.set_pair(FrontalisMajorL, &[0.3, 0.1, 0.0]);
+                w.set_pair(FrontalisOuterL, &[0.3, 0.1, 0.0]);
+            }
+            Expression::Sadness => {
+                w.set_pair(FrontalisInnerL, &[0.8, 0.3, 0.0]);
+                w.set_pair(SecondaryFrontalisL, &[0.4, 0.1, 0.0]);
+                w.set_pair(FrontalisMajorL, &[0.3, 0.1, 0.0]);
+                w.set_pair(LateralCorrigatorL, &[0.8, 0.24, 0.0]);
+                w.set_pair(AngularDepressorL, &[0.8, 0.16, 0.0]);
+            }
+            Expression::Surprise => {
+                w.set_pair(FrontalisInnerL, &[0.8, 0.3, 0.0]);
+                w.set_pair(SecondaryFrontalisL, &[0.4, 0.1, 0.0]);
+                w.set_pair(FrontalisMajorL, &[0.6, 0.2, 0.0]);
+                w.set_pair(FrontalisOuterL, &[0.8, 0.3, 0.0]);
+                w.set_pair(OrbicularisOris, &[0.0, 0.0, 0.6, 0.0, 0.0]);
+                jaw = 1.2;
+            }
+            Expression::Fear => {
+                w.set_pair(FrontalisInnerL, &[0.8, 0.3, 0.0]);
+                w.set_pair(SecondaryFrontalisL, &[0.4, 0.1, 0.0]);
+                w.set_pair(FrontalisMajorL, &[0.48, 0.16, 0.0]);
+                w.set_pair(FrontalisOuterL, &[0.48, 0.18, 0.0]);
+                w.set_pair(LateralCorrigatorL, &[0.6, 0.18, 0.0]);
+                // AU20 as the spec's ZM + AD pair, but not equal: equal pulls left the corners
+                // raised on some heads and fear read as a smile (issue 12).
+                w.set_pair(ZygomaticMajorL, &[0.3, 0.0, 0.0]);
+                w.set_pair(AngularDepressorL, &[0.7, 0.0, 0.0]);
+                w.set_pair(OrbicularisOris, &[0.0, 0.0, 0.45, 0.0, 0.0]);
+                jaw = 1.0;
+            }
+            Expression::Anger => {
+                w.set_pair(LateralCorrigatorL, &[1.25, 0.35, 0.0]);
+                w.set_pair(OrbicularisOris, &[0.5, -0.6, -0.6, -0.6, 0.5]);
+                w.set_pair(Mentalis, &[0.0, 0.0, 0.0, 0.0, 1.25]);
+            }
+            Expression::Disgust => {
+                w.set_pair(InnerLabiNasiL, &[0.5, 0.15, 0.0]);
+                w.set_pair(LabiNasiL, &[0.16, 0.05, 0.0]);
+                w.set_pair(LevatorLabiiL, &[0.12, 0.04, 0.02, 0.0, 0.0]);
+                w.set_pair(AngularDepressorL, &[0.7, 0.14, 0.0]);
+                w.set_pair(LateralCorrigatorL, &[0.5, 0.15, 0.0]);
+                w.set_pair(Mentalis, &[0.0, 0.25, 0.25, 0.25, 1.25]);
+            }
+        }
+        ExpressionTable {
+            weights: w,
+            jaw,
+            lids,
+            lower_lids,
         }
     }
 }
@@ -190,6 +277,10 @@ pub struct ExpressionTable {
     /// leaves AU5 and AU7 unmodelled; without them surprise, fear and anger were hard to tell
     /// apart on the sheets. Not used in recognition.
     pub lids: f64,
+    /// Lower-lid raise (AU7 lid tightener, 0..1; 1 lifts it as far as a blink does), added to
+    /// what `lids` does to the lower lid. Anger's upper lids open (AU5) while the lower ones
+    /// tense (AU7), which one aperture channel cannot show. Not used in recognition.
+    pub lower_lids: f64,
 }
 
 /// FACS action units that the basis models (§5.2).
@@ -250,6 +341,7 @@ pub fn action_unit(au: ActionUnit) -> ExpressionTable {
         weights: w,
         jaw,
         lids: 0.0,
+        lower_lids: 0.0,
     }
 }
 
@@ -270,16 +362,19 @@ pub fn blend(parts: &[(Expression, f64)]) -> ExpressionTable {
     let mut w = MuscleWeights::ZERO;
     let mut jaw = 0.0;
     let mut lids = 0.0;
+    let mut lower_lids = 0.0;
     for (e, k) in parts {
         let t = e.table();
         w.add_scaled(&t.weights, *k);
         jaw += t.jaw * k;
         lids += t.lids * k;
+        lower_lids += t.lower_lids * k;
     }
     ExpressionTable {
         weights: w,
         jaw,
         lids,
+        lower_lids,
     }
 }
 
@@ -300,10 +395,17 @@ mod tests {
 
     #[test]
     fn sadness_table_is_the_au_sum_at_the_stated_intensities() {
-        // 1(E) + 4(C) + 15(D)
+        // The spec's 1(E) + 4(C) + 15(D); the face's AU4 at D (issue 12).
         let mut w = action_unit(ActionUnit::Au1).weights;
         w.add_scaled(&action_unit(ActionUnit::Au4).weights, 0.6);
         w.add_scaled(&action_unit(ActionUnit::Au15).weights, 0.8);
+        let t = Expression::Sadness.spec_table().weights;
+        for m in MuscleId::ALL {
+            for (a, b) in w.get(m).iter().zip(t.get(m)) {
+                assert!((a - b).abs() < 1e-12, "{}", m.abbr());
+            }
+        }
+        w.add_scaled(&action_unit(ActionUnit::Au4).weights, 0.2);
         let t = Expression::Sadness.table().weights;
         for m in MuscleId::ALL {
             for (a, b) in w.get(m).iter().zip(t.get(m)) {

@@ -6,6 +6,7 @@
 pub mod characters;
 pub mod curve;
 pub mod expression;
+pub mod facs;
 pub mod landmarks;
 pub mod linear;
 pub mod lipgain;

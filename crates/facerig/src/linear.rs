@@ -144,16 +144,18 @@ impl LinearMuscle {
         }
     }
 
-    /// Precompute the zone over a rest mesh; `allowed(i)` filters vertices (masks, §2.5).
-    pub fn build_zone(&mut self, rest: &[Vec3], allowed: impl Fn(usize) -> bool) {
+    /// Precompute the zone over a rest mesh; `mask(i)` scales each vertex's share (the masks of
+    /// §2.5: 0 leaves it out, 1 keeps it whole; in between fades a mask's edge so nothing tears).
+    pub fn build_zone(&mut self, rest: &[Vec3], mask: impl Fn(usize) -> f64) {
         self.zone.clear();
         for (i, p) in rest.iter().enumerate() {
-            if !allowed(i) {
+            let k = mask(i);
+            if k <= 0.0 {
                 continue;
             }
             let c = p.as_dvec3();
             if let Some((_, r, d)) = self.influence(c) {
-                let g = r * d;
+                let g = r * d * k.min(1.0);
                 if g > 0.0 {
                     self.zone.push(ZoneVertex {
                         index: i as u32,
@@ -334,7 +336,7 @@ mod tests {
             Vec3::new(3.9, 0.2, 0.0),
             Vec3::new(1.0, 1.2, 0.0),
         ];
-        m.build_zone(&pts, |_| true);
+        m.build_zone(&pts, |_| 1.0);
         let inc = [1.0, 0.3, 0.0];
         let mut disp = vec![Vec3::ZERO; 3];
         m.accumulate(&inc, &mut disp);

@@ -14,6 +14,9 @@ use crate::surface::Surface;
 use glam::{DVec3, Vec3};
 use MuscleId::*;
 
+/// How far toward the outer eye corner the Zygomatic Major's fat point sits, per unit length.
+const MALAR_LIFT: f64 = 0.38;
+
 /// α and d₁/L per muscle (§2.7).
 fn zone_params(m: MuscleId) -> (f64, f64) {
     match m {
@@ -23,7 +26,7 @@ fn zone_params(m: MuscleId) -> (f64, f64) {
         FrontalisMajorL | FrontalisMajorR => (65.0, 1.35),
         FrontalisOuterL | FrontalisOuterR => (45.0, 1.33),
         LabiNasiL | LabiNasiR => (35.0, 1.81),
-        InnerLabiNasiL | InnerLabiNasiR => (35.0, 2.18),
+        InnerLabiNasiL | InnerLabiNasiR => (35.0, 1.6),
         LateralCorrigatorL | LateralCorrigatorR => (45.0, 1.49),
         SecondaryFrontalisL | SecondaryFrontalisR => (45.0, 2.59),
         LevatorLabiiL | LevatorLabiiR => (35.0, 1.50),
@@ -32,14 +35,31 @@ fn zone_params(m: MuscleId) -> (f64, f64) {
     }
 }
 
-/// The masks of §2.5: which lip side a muscle may move.
-fn allowed(m: MuscleId, tag: LipTag) -> bool {
+/// The masks of §2.5: how much of a muscle a vertex takes, by its lip side and where it sits
+/// along the mouth (`xf` = |x|/w₀ in the mouth frame, 1 at a corner).
+///
+/// The spec keeps the depressors off the upper lip whole. On heads whose lips meet in a seam
+/// (the MakeHuman cast) the corner vertices lie on the upper side of the corner line, so the
+/// Angular Depressor never reached the corner and sadness and disgust could not pull it down
+/// (AU15 measured 0.000). It now fades in over the upper lip's outer part, 0 medial of 0.55·w₀
+/// to 1 at 0.9·w₀: the modiolus moves as one and the upper lip's middle stays put. On the
+/// lower lip it fades out toward the middle likewise (0 inside 0.15·w₀, whole from 0.7·w₀).
+fn allowed(m: MuscleId, tag: LipTag, xf: f64) -> f64 {
+    let whole = |ok: bool| if ok { 1.0 } else { 0.0 };
     match m {
         LevatorLabiiL | LevatorLabiiR | LabiNasiL | LabiNasiR | InnerLabiNasiL | InnerLabiNasiR => {
-            tag != LipTag::Lower
+            whole(tag != LipTag::Lower)
         }
-        Mentalis | AngularDepressorL | AngularDepressorR => tag != LipTag::Upper,
-        _ => true,
+        AngularDepressorL | AngularDepressorR if tag == LipTag::Upper => smoothstep(0.55, 0.9, xf),
+        // Depressor anguli oris inserts at the modiolus: the lower lip's middle is the depressor
+        // labii's (AU16). Whole, it dropped the lower lip and bared the teeth in sadness.
+        AngularDepressorL | AngularDepressorR if tag == LipTag::Lower => smoothstep(0.15, 0.7, xf),
+        Mentalis | AngularDepressorL | AngularDepressorR => whole(tag != LipTag::Upper),
+        // The zygomaticus inserts at the modiolus too: whole on the lips' middle and the nose
+        // it dragged the upper lip and the alae into a bulge at a full smile.
+        ZygomaticMajorL | ZygomaticMajorR if tag != LipTag::None => smoothstep(0.2, 0.75, xf),
+        ZygomaticMajorL | ZygomaticMajorR => smoothstep(0.5, 0.95, xf),
+        _ => 1.0,
     }
 }
 
@@ -86,8 +106,8 @@ fn raw_points(m: MuscleId, lm: &Landmarks) -> (Vec<DVec3>, bool) {
         }
         LateralCorrigatorL | LateralCorrigatorR => {
             let p0 = DVec3::new(
-                lerp(nasion, eye_i, 0.2).x,
-                lerp(brow_i, eye_i, 0.3).y,
+                lerp(nasion, eye_i, 0.05).x,
+                lerp(brow_i, eye_i, 0.8).y,
                 nasion.z,
             );
             let p2 = DVec3::new(
@@ -176,7 +196,16 @@ impl Rig {
                 } else {
                     n
                 };
-                cps.push(q + n * (TAU_FAT * len));
+                // §4.1 pushes the fat point out along the normal. The Zygomatic Major's also
+                // sits toward the outer eye corner, the malar pad's way, so its fat weight
+                // lifts the cheek (AU6) rather than only swelling it.
+                let lift = if matches!(m, ZygomaticMajorL | ZygomaticMajorR) {
+                    let eye = lm.sided("eye_outer", if m == ZygomaticMajorL { "l" } else { "r" });
+                    (eye - q).normalize_or_zero() * (MALAR_LIFT * len)
+                } else {
+                    DVec3::ZERO
+                };
+                cps.push(q + n * (TAU_FAT * len) + lift);
             }
             cps.push(pl);
             let (alpha, d1_ratio) = zone_params(m);
@@ -184,7 +213,13 @@ impl Rig {
             if muscle.is_degenerate() {
                 return Err(RigError::Degenerate(m.abbr()));
             }
-            muscle.build_zone(&rest, |i| is_skin(i) && allowed(m, lip_tags[i]));
+            muscle.build_zone(&rest, |i| {
+                if !is_skin(i) {
+                    return 0.0;
+                }
+                let xf = mouth.to_frame(rest[i].as_dvec3()).0.abs() / mouth.w0;
+                allowed(m, lip_tags[i], xf)
+            });
             calibrate_linear(m, &mut muscle, &rest);
             linear.push((m, muscle));
         }

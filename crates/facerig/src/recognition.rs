@@ -60,11 +60,21 @@ pub fn mismatch(
     sum_m / (100.0 * n as f64)
 }
 
-/// Classify tracked increments over neutral + the six (§6.2), all muscles tracked.
+/// Classify tracked increments over neutral + the six (§6.2), all muscles tracked, against the
+/// tables the face shows ([`Expression::table`]).
 pub fn recognise(tracked: &MuscleWeights) -> Recognition {
+    recognise_against(tracked, |e| e.table().weights)
+}
+
+/// [`recognise`] against other class tables (the spec's own, [`Expression::spec_table`], for
+/// its test vector TV6).
+pub fn recognise_against(
+    tracked: &MuscleWeights,
+    table: impl Fn(Expression) -> MuscleWeights,
+) -> Recognition {
     let d: Vec<f64> = Expression::ALL
         .iter()
-        .map(|e| mismatch(&e.table().weights, tracked, |_| true))
+        .map(|e| mismatch(&table(*e), tracked, |_| true))
         .collect();
     let dmin = d.iter().copied().fold(f64::INFINITY, f64::min);
     let ex: Vec<f64> = d.iter().map(|x| (-(x - dmin) / TAU).exp()).collect();
@@ -93,10 +103,10 @@ mod tests {
 
     #[test]
     fn tv6_recognition_of_a_slightly_weaker_smile() {
-        let mut tracked = Expression::Happiness.table().weights;
+        let mut tracked = Expression::Happiness.spec_table().weights;
         tracked.get_mut(MuscleId::ZygomaticMajorL)[0] = 0.8;
         tracked.get_mut(MuscleId::ZygomaticMajorR)[0] = 0.8;
-        let r = recognise(&tracked);
+        let r = recognise_against(&tracked, |e| e.spec_table().weights);
         let expected = [
             (Expression::Neutral, 0.07273, 0.0341),
             (Expression::Happiness, 0.00606, 0.9552),
@@ -126,6 +136,10 @@ mod tests {
     fn every_table_is_recognised_as_itself() {
         for e in Expression::ALL {
             assert_eq!(recognise(&e.table().weights).label, e);
+            assert_eq!(
+                recognise_against(&e.spec_table().weights, |x| x.spec_table().weights).label,
+                e
+            );
         }
     }
 }

@@ -22,9 +22,13 @@ pub const KAPPA: f64 = 0.18;
 /// ~0.4 the forehead skin folds where it bunches (visible on the scanned head).
 pub const KAPPA_BROW: f64 = 0.38;
 
+/// κ for the Zygomatic Major. At the common κ a full smile raised the corners 5 % of the face
+/// height where MakeHuman's mouthSmile faceunit raises them 8 %, and read as a thin grin.
+pub const KAPPA_SMILE: f64 = 0.26;
 /// κ for a muscle.
 pub fn kappa(m: MuscleId) -> f64 {
     match m {
+        ZygomaticMajorL | ZygomaticMajorR => KAPPA_SMILE,
         FrontalisInnerL | FrontalisInnerR | FrontalisMajorL | FrontalisMajorR | FrontalisOuterL
         | FrontalisOuterR | SecondaryFrontalisL | SecondaryFrontalisR | LateralCorrigatorL
         | LateralCorrigatorR => KAPPA_BROW,
@@ -49,6 +53,8 @@ pub struct FacePose {
     pub jaw: f64,
     /// Eyelid closure 0 (open) .. 1 (closed); down to −0.4 opens wider than rest (AU5).
     pub blink: f64,
+    /// Extra lower-lid raise (AU7), 0..1, on top of what `blink` does to the lower lid.
+    pub lower_lid: f64,
     /// Gaze (yaw, pitch) in radians.
     pub gaze: [f64; 2],
 }
@@ -61,6 +67,7 @@ impl FacePose {
             muscles: t.weights.scaled(spec.intensity),
             jaw: t.jaw * spec.intensity,
             blink: t.lids * spec.intensity,
+            lower_lid: t.lower_lids * spec.intensity,
             ..Default::default()
         }
     }
@@ -142,6 +149,34 @@ impl Rig {
         &self.lip_tags
     }
 
+    /// For each eye with lids, its (upper, lower) lid margin vertex at the middle of the eye:
+    /// of the lid vertices in front of the eyeball's centre and near its vertical, the lowest
+    /// of the upper lid above the centre and the highest of the lower lid below it.
+    pub fn lid_margins(&self) -> Vec<(u32, u32)> {
+        let p = |i: u32| self.rest[i as usize];
+        let pick = |e: &EyeRig, lid: &[(u32, f32)], upper: bool| -> Option<u32> {
+            let r = e
+                .eye
+                .iter()
+                .map(|&i| (p(i) - e.centre).length())
+                .fold(0.0f32, f32::max);
+            let cand: Vec<u32> = lid
+                .iter()
+                .filter(|&&(i, w)| {
+                    let d = p(i) - e.centre;
+                    w > 0.0 && d.z > 0.0 && d.x.abs() < 0.35 * r && (d.y > 0.0) == upper
+                })
+                .map(|l| l.0)
+                .collect();
+            let key = |i: &u32| if upper { p(*i).y } else { -p(*i).y };
+            cand.into_iter().min_by(|a, b| key(a).total_cmp(&key(b)))
+        };
+        self.eyes
+            .iter()
+            .filter_map(|e| Some((pick(e, &e.upper_lid, true)?, pick(e, &e.lower_lid, false)?)))
+            .collect()
+    }
+
     /// Whether the mesh has eyelids that can blink.
     pub fn can_blink(&self) -> bool {
         self.eyes.iter().any(|e| !e.upper_lid.is_empty())
@@ -192,16 +227,18 @@ impl Rig {
                 }
             }
         }
-        if pose.blink != 0.0 {
+        if pose.blink != 0.0 || pose.lower_lid != 0.0 {
             let b = pose.blink.clamp(-0.4, 1.0) as f32;
+            let tense = pose.lower_lid.clamp(0.0, 1.0) as f32;
             for e in &self.eyes {
                 let b = if b > 0.0 { b.powf(e.curve) } else { b };
+                let bl = (b + tense).min(1.0);
                 for &(i, w) in &e.upper_lid {
                     let up = Mat3::from_rotation_x(b * w * e.close_upper);
                     out[i as usize] = e.centre + up * (out[i as usize] - e.centre);
                 }
                 for &(i, w) in &e.lower_lid {
-                    let lo = Mat3::from_rotation_x(-b * w * e.close_lower);
+                    let lo = Mat3::from_rotation_x(-bl * w * e.close_lower);
                     out[i as usize] = e.centre + lo * (out[i as usize] - e.centre);
                 }
             }

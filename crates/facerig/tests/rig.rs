@@ -35,38 +35,47 @@ fn nearest(rig: &Rig, p: glam::DVec3) -> usize {
 }
 
 fn pose_of(e: Expression) -> FacePose {
-    let t = e.table();
-    FacePose {
-        muscles: t.weights,
-        jaw: t.jaw,
-        blink: t.lids,
-        ..Default::default()
-    }
+    FacePose::expression(facerig::ExpressionSpec {
+        expression: e,
+        intensity: 1.0,
+    })
 }
 
-/// Lowest point of the upper lid's front edge (mean y of its lowest tenth).
-fn upper_lid_edge(c: &facerig::characters::Character, pos: &[Vec3]) -> f32 {
+/// Mean y of the tenth of a lid part's vertices nearest the eye's opening.
+fn lid_edge(c: &facerig::characters::Character, pos: &[Vec3], part: facerig::Part) -> f32 {
     let mut ys: Vec<f32> = (0..pos.len())
-        .filter(|&i| c.mesh.parts[i] == facerig::Part::LidUpperL)
+        .filter(|&i| c.mesh.parts[i] == part)
         .map(|i| pos[i].y)
         .collect();
     ys.sort_by(f32::total_cmp);
+    if part == facerig::Part::LidLowerL {
+        ys.reverse();
+    }
     let n = (ys.len() / 10).max(1);
     ys[..n].iter().sum::<f32>() / n as f32
 }
 
 #[test]
-fn surprise_and_fear_widen_the_eyes_and_anger_narrows_them() {
+fn surprise_fear_and_anger_raise_the_upper_lids_and_anger_tenses_the_lower() {
     let (c, rig) = ada();
-    let rest = upper_lid_edge(c, rig.rest());
-    let lid = |e: Expression| upper_lid_edge(c, &deform(rig, &pose_of(e)));
+    let up = |pos: &[Vec3]| lid_edge(c, pos, facerig::Part::LidUpperL);
+    let lo = |pos: &[Vec3]| lid_edge(c, pos, facerig::Part::LidLowerL);
+    let rest = up(rig.rest());
+    // AU5 in all three (FACS: surprise 5B, fear 5, anger 5+7).
+    for e in [Expression::Surprise, Expression::Fear, Expression::Anger] {
+        let u = up(&deform(rig, &pose_of(e)));
+        assert!(u > rest + 0.02, "{e}: upper lid {u} vs {rest}");
+    }
+    // AU7: anger's lower lid rises; happiness's (AU6) too, and its upper lid lowers.
+    let anger = deform(rig, &pose_of(Expression::Anger));
     assert!(
-        lid(Expression::Surprise) > rest + 0.02,
-        "{} vs {rest}",
-        lid(Expression::Surprise)
+        lo(&anger) > lo(rig.rest()) + 0.01,
+        "{} vs {}",
+        lo(&anger),
+        lo(rig.rest())
     );
-    assert!(lid(Expression::Fear) > rest + 0.02);
-    assert!(lid(Expression::Anger) < rest - 0.02);
+    let happy = deform(rig, &pose_of(Expression::Happiness));
+    assert!(up(&happy) < rest - 0.02);
 }
 
 #[test]

@@ -1,61 +1,39 @@
-//! Signed landmark displacements from neutral for each expression, as fractions of the face
-//! height (hairline to menton) — the action units a stranger reads (issue 12):
-//! `cargo run --release -p studio --example au_table -- ID [ID…]`.
+//! The action units of each expression on each head (issue 12), as signed fractions of the
+//! face height (brow to menton): `cargo run --release -p studio --example au_table -- ID [ID…]`.
+use facerig::facs::Probe;
 use facerig::{Expression, ExpressionSpec, FacePose};
-use glam::Vec3;
 
 fn main() -> anyhow::Result<()> {
     let ids: Vec<String> = std::env::args().skip(1).collect();
-    println!("id\texpr\tbrowIn↑\tbrowIn↔\tbrowOut↑\tcorner↑\tcorner↔\tupperLip↑\tlowerLip↓\tmenton↓\talar↑\tchin↑");
+    println!("id\texpr\tAU1\tAU2\tgap4\tlid5\tlid7\tcheek6\tcorner\twiden\tlip10\tlipH\tjaw26\tala9\tchin17\tlowLip");
     for id in ids {
         let head = studio::cast::load(&id)?;
-        let lm = &head.landmarks;
-        let idx = |name: &str| {
-            let p = lm.get(name).as_vec3();
-            (0..head.mesh.positions.len())
-                .filter(|&i| head.mesh.parts[i] == facerig::Part::Skin)
-                .min_by(|&a, &b| {
-                    (head.mesh.positions[a] - p)
-                        .length_squared()
-                        .total_cmp(&(head.mesh.positions[b] - p).length_squared())
-                })
-                .unwrap_or(0)
-        };
-        let h = (lm.get("hairline") - lm.get("menton")).length() as f32;
-        let names = [
-            "brow_inner_l",
-            "brow_inner_r",
-            "brow_outer_l",
-            "mouth_corner_l",
-            "mouth_corner_r",
-            "upper_lip_top",
-            "lower_lip_bottom",
-            "menton",
-            "alar_l",
-            "chin",
-        ];
-        let ix: Vec<usize> = names.iter().map(|n| idx(n)).collect();
+        let probe = Probe::new(&head.mesh, &head.landmarks, &head.rig);
         let (mut disp, mut rest, mut out) = (Vec::new(), Vec::new(), Vec::new());
         head.rig.deform(&FacePose::default(), &mut disp, &mut rest);
-        for e in [
-            Expression::Happiness,
-            Expression::Sadness,
-            Expression::Surprise,
-            Expression::Fear,
-            Expression::Anger,
-            Expression::Disgust,
-        ] {
+        for e in &Expression::ALL[1..] {
             let pose = FacePose::expression(ExpressionSpec {
-                expression: e,
+                expression: *e,
                 intensity: 1.0,
             });
             head.rig.deform(&pose, &mut disp, &mut out);
-            let d = |k: usize| -> Vec3 { (out[ix[k]] - rest[ix[k]]) / h };
-            let gap_in = ((out[ix[0]].x - out[ix[1]].x) - (rest[ix[0]].x - rest[ix[1]].x)) / h;
-            let gap_c = ((out[ix[3]].x - out[ix[4]].x) - (rest[ix[3]].x - rest[ix[4]].x)) / h;
+            let m = probe.measure(&head.rig, &rest, &out);
             println!(
-                "{id}\t{e:?}\t{:+.3}\t{:+.3}\t{:+.3}\t{:+.3}\t{:+.3}\t{:+.3}\t{:+.3}\t{:+.3}\t{:+.3}\t{:+.3}",
-                d(0).y, gap_in, d(2).y, d(3).y, gap_c, d(5).y, -d(6).y, -d(7).y, d(8).y, d(9).y
+                "{id}\t{e}\t{:+.3}\t{:+.3}\t{:+.3}\t{:+.3}\t{:+.3}\t{:+.3}\t{:+.3}\t{:+.3}\t{:+.3}\t{:+.3}\t{:+.3}\t{:+.3}\t{:+.3}\t{:+.3}",
+                m.inner_brow_raise,
+                m.outer_brow_raise,
+                m.brow_gap,
+                m.upper_lid_raise,
+                m.lower_lid_raise,
+                m.cheek_raise,
+                m.corner_raise,
+                m.mouth_widen,
+                m.upper_lip_raise,
+                m.lip_height,
+                m.jaw_drop,
+                m.alar_raise,
+                m.chin_raise,
+                m.lower_lip_raise
             );
         }
     }

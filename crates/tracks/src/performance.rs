@@ -20,6 +20,8 @@ pub struct Drive {
     pub jaw: f64,
     /// Eyelid closure.
     pub blink: f64,
+    /// Lower-lid raise (AU7).
+    pub lower_lid: f64,
     /// Gaze (yaw, pitch) radians.
     pub gaze: [f64; 2],
     /// Head (yaw, pitch, roll) radians.
@@ -129,10 +131,13 @@ impl Performance {
                 }
             }
         };
-        let (expression, jaw, lids) = self
-            .expression
-            .as_ref()
-            .map_or((MuscleWeights::ZERO, 0.0, 0.0), |e| e.at(t));
+        let (expression, jaw, lids, lower_lid) =
+            self.expression
+                .as_ref()
+                .map_or((MuscleWeights::ZERO, 0.0, 0.0, 0.0), |e| {
+                    let x = e.at(t);
+                    (x.weights, x.jaw, x.lids, x.lower_lids)
+                });
         let blink = if self.life.blinks {
             self.blinks
                 .iter()
@@ -181,6 +186,7 @@ impl Performance {
             expression,
             jaw,
             blink,
+            lower_lid,
             gaze,
             head,
         }
@@ -207,6 +213,7 @@ pub fn compose(d: &Drive, mouth: &MouthFrame, gains: &LipGains) -> FacePose {
         muscles: w,
         jaw: jaw.clamp(0.0, 1.0),
         blink: d.blink,
+        lower_lid: d.lower_lid,
         gaze: d.gaze,
     }
 }

@@ -99,9 +99,9 @@ fn tracks_reject_bad_input_clearly() {
 #[test]
 fn expression_keys_ease_and_hold() {
     let e = ExpressionTrack::constant(Expression::Happiness, 1.0);
-    let (w0, _, _) = e.at(0.0);
-    let (w1, _, _) = e.at(0.2);
-    let (w2, _, l2) = e.at(3.0);
+    let w0 = e.at(0.0).weights;
+    let w1 = e.at(0.2).weights;
+    let (w2, l2) = (e.at(3.0).weights, e.at(3.0).lids);
     assert_eq!(l2, Expression::Happiness.table().lids);
     let full = Expression::Happiness.table().weights;
     assert_eq!(w0, MuscleWeights::ZERO);
@@ -140,6 +140,7 @@ fn speech_wins_on_shared_mouth_control_points() {
         expression: Expression::Sadness.table().weights,
         jaw: 0.0,
         blink: 0.0,
+        lower_lid: 0.0,
         gaze: [0.0; 2],
         head: [0.0; 3],
     };

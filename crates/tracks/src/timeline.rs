@@ -1,7 +1,7 @@
 //! Lip tracks (measured p̂ per frame) and expression tracks (keys or raw weights).
 
 use crate::TrackError;
-use facerig::expression::{blend, Expression};
+use facerig::expression::{blend, Expression, ExpressionTable};
 use facerig::muscles::MuscleWeights;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -95,16 +95,17 @@ impl ExpressionTrack {
         Ok(())
     }
 
-    /// Muscle increments, jaw and eyelid aperture at time t.
-    pub fn at(&self, t: f64) -> (MuscleWeights, f64, f64) {
+    /// Muscle increments, jaw and eyelids at time t.
+    pub fn at(&self, t: f64) -> ExpressionTable {
         match self {
             ExpressionTrack::Muscles { fps, frames } => {
                 let i = ((t * fps).floor().max(0.0) as usize).min(frames.len().saturating_sub(1));
-                (
-                    frames.get(i).copied().unwrap_or(MuscleWeights::ZERO),
-                    0.0,
-                    0.0,
-                )
+                ExpressionTable {
+                    weights: frames.get(i).copied().unwrap_or(MuscleWeights::ZERO),
+                    jaw: 0.0,
+                    lids: 0.0,
+                    lower_lids: 0.0,
+                }
             }
             ExpressionTrack::Keys { keys } => {
                 // The keys around t with their shares, mixed by `expression::blend`.
@@ -132,8 +133,7 @@ impl ExpressionTrack {
                         }
                     }
                 }
-                let e = blend(&parts);
-                (e.weights, e.jaw, e.lids)
+                blend(&parts)
             }
         }
     }

@@ -10,6 +10,7 @@
 pub mod assets;
 pub mod glb;
 mod parts;
+pub mod reference;
 pub mod subdiv;
 
 use anyhow::{bail, Context, Result};
@@ -291,6 +292,17 @@ pub fn build(
     r: &Recipe,
     landmarks: Option<&BTreeMap<String, u32>>,
 ) -> Result<Built> {
+    build_with(assets, base, r, landmarks, &[])
+}
+
+/// [`build`] with more targets on top (faceunits, for the reference of [`reference`]).
+pub fn build_with(
+    assets: &Assets,
+    base: &BaseMesh,
+    r: &Recipe,
+    landmarks: Option<&BTreeMap<String, u32>>,
+    extra: &[(String, f32)],
+) -> Result<Built> {
     let mut pos = base.positions.clone();
     for (name, w) in macro_weights(r.mix, r.male, r.age) {
         match assets.target(&name) {
@@ -302,6 +314,9 @@ pub fn build(
     }
     for &(name, w) in r.face {
         assets.target(name)?.apply(&mut pos, w);
+    }
+    for (name, w) in extra {
+        assets.target(name)?.apply(&mut pos, *w);
     }
     // Decimetres to centimetres.
     for p in &mut pos {
