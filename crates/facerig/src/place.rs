@@ -251,6 +251,7 @@ impl Rig {
         let (jaw_pivot, jaw_weights) = jaw_setup(mesh, lm, &mouth, &lip_tags);
         let eyes = eye_setup(mesh);
         let lip_loop = crate::lipmap::lip_loop(mesh, &mouth, &lip_tags);
+        let seal = seal_setup(mesh, lm, &mouth);
         let mut rig = Rig {
             rest,
             linear,
@@ -272,6 +273,7 @@ impl Rig {
             mouth,
             lip_gains: LipGains::default(),
             lip_loop,
+            seal,
         };
         rig.lip_gains = crate::lipgain::calibrate(&rig);
         Ok(rig)
@@ -409,6 +411,127 @@ fn jaw_setup(
         }
     }
     (pivot.as_vec3(), weights)
+}
+
+/// The lip seal (p, b, m): how far each lip vertex moves to close the gap the lips have at
+/// rest. MakeHuman's mouths rest slightly open (the teeth show through the slit), and no
+/// muscle of the 22 brings the lips' free edges together: the Mentalis and the ring move the
+/// lips' outer contour. Across the mouth in bins, the upper lip's lowest front-facing vertex and the
+/// lower lip's highest give the gap; each lip moves 0.7 of it, fully at its edge and fading
+/// over 0.8 of its height, and not at all at the corners where the lips join.
+fn seal_setup(mesh: &Mesh, lm: &Landmarks, mouth: &MouthFrame) -> Vec<crate::rig::SealVertex> {
+    const BINS: usize = 16;
+    let tags = &lip_sides(mesh, lm, mouth);
+    let w0 = mouth.w0;
+    // Bins over ±1.1·w₀: the slit runs a little past the landmarked corners.
+    let bin = |x: f64| {
+        (((x / (1.1 * w0) + 1.0) * 0.5 * BINS as f64).floor() as isize).clamp(0, BINS as isize - 1)
+            as usize
+    };
+    let mut up = [f64::INFINITY; BINS];
+    let mut lo = [f64::NEG_INFINITY; BINS];
+    let frame: Vec<(f64, f64, f64)> = mesh
+        .positions
+        .iter()
+        .map(|p| mouth.to_frame(p.as_dvec3()))
+        .collect();
+    let facing = |i: usize| {
+        mesh.normals
+            .get(i)
+            .is_some_and(|n| n.as_dvec3().dot(mouth.z) > 0.25)
+    };
+    for (i, &(x, y, z)) in frame.iter().enumerate() {
+        // The edges as seen from the front: the lips' inner faces curl back under each other.
+        if mesh.parts[i] != Part::Skin || x.abs() >= 1.1 * w0 || z < -0.5 * w0 || !facing(i) {
+            continue;
+        }
+        match tags[i] {
+            LipTag::Upper => up[bin(x)] = up[bin(x)].min(y),
+            LipTag::Lower => lo[bin(x)] = lo[bin(x)].max(y),
+            LipTag::None => {}
+        }
+    }
+    let mut out = Vec::new();
+    for (i, &(x, y, _)) in frame.iter().enumerate() {
+        if mesh.parts[i] != Part::Skin || x.abs() >= 1.1 * w0 || tags[i] == LipTag::None {
+            continue;
+        }
+        let b = bin(x);
+        if !up[b].is_finite() || !lo[b].is_finite() {
+            continue;
+        }
+        let gap = (up[b] - lo[b]).max(0.0);
+        let corner = 1.0 - smoothstep(0.9 * w0, 1.1 * w0, x.abs());
+        let (edge, h, dir) = match tags[i] {
+            LipTag::Upper => (up[b], mouth.h2, -1.0),
+            _ => (lo[b], mouth.h1, 1.0),
+        };
+        let fall = 1.0 - smoothstep(0.0, 0.8 * h.max(1e-9), (y - edge).abs());
+        // Each lip goes a little past the middle: for p, b and m the lips press together, and
+        // edges that only just meet still let a pixel of the teeth through between them.
+        let d = 0.7 * gap * fall * corner;
+        if d > 1e-6 * w0 {
+            out.push(crate::rig::SealVertex {
+                index: i as u32,
+                seal: (mouth.y * (dir * d)).as_vec3(),
+            });
+        }
+    }
+    out
+}
+
+/// Which lip each vertex round the mouth's slit belongs to, by the surface: a breadth-first walk
+/// over the lip region's triangles from the upper lip's top and the lower lip's bottom at
+/// once, each vertex taking the side that reaches it first. Where the lips rest apart the two
+/// walks meet only round the corners and deep inside, so the free edges get the right side;
+/// the mouth frame's y = 0 cuts through them on heads whose slit is not straight (the
+/// MakeHuman cast), and the seal then measured no gap where a pixel of teeth showed.
+fn lip_sides(mesh: &Mesh, lm: &Landmarks, mouth: &MouthFrame) -> Vec<LipTag> {
+    let n = mesh.positions.len();
+    let w0 = mouth.w0;
+    let h = mouth.h1.max(mouth.h2);
+    let inside = |i: usize| {
+        let (x, y, z) = mouth.to_frame(mesh.positions[i].as_dvec3());
+        mesh.parts[i] == Part::Skin && x.abs() < 1.1 * w0 && y.abs() < 2.0 * h && z > -w0
+    };
+    let mut adj: Vec<Vec<u32>> = vec![Vec::new(); n];
+    for t in mesh.indices.chunks_exact(3) {
+        for k in 0..3 {
+            let (a, b) = (t[k] as usize, t[(k + 1) % 3] as usize);
+            if inside(a) && inside(b) {
+                adj[a].push(b as u32);
+                adj[b].push(a as u32);
+            }
+        }
+    }
+    let nearest = |p: DVec3| {
+        (0..n).filter(|&i| inside(i)).min_by(|&a, &b| {
+            (mesh.positions[a].as_dvec3() - p)
+                .length_squared()
+                .total_cmp(&(mesh.positions[b].as_dvec3() - p).length_squared())
+        })
+    };
+    let mut side = vec![LipTag::None; n];
+    let mut queue = std::collections::VecDeque::new();
+    for (name, tag) in [
+        ("upper_lip_top", LipTag::Upper),
+        ("lower_lip_bottom", LipTag::Lower),
+    ] {
+        if let Some(i) = nearest(lm.get(name)) {
+            side[i] = tag;
+            queue.push_back(i);
+        }
+    }
+    while let Some(i) = queue.pop_front() {
+        for &j in &adj[i] {
+            let j = j as usize;
+            if side[j] == LipTag::None {
+                side[j] = side[i];
+                queue.push_back(j);
+            }
+        }
+    }
+    side
 }
 
 fn eye_setup(mesh: &Mesh) -> Vec<EyeRig> {

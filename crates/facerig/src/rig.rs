@@ -55,6 +55,9 @@ pub struct FacePose {
     pub blink: f64,
     /// Extra lower-lid raise (AU7), 0..1, on top of what `blink` does to the lower lid.
     pub lower_lid: f64,
+    /// Lip seal 0..1 (outside the 22, like the jaw): closes the gap the head's lips have at
+    /// rest, for p, b and m.
+    pub seal: f64,
     /// Gaze (yaw, pitch) in radians.
     pub gaze: [f64; 2],
 }
@@ -107,6 +110,14 @@ pub(crate) struct EyeRig {
     pub(crate) curve: f32,
 }
 
+/// A lip vertex of the seal (p, b, m; f, v).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct SealVertex {
+    pub(crate) index: u32,
+    /// Displacement at seal = 1: the lips' free edges meet, pressed a little.
+    pub(crate) seal: Vec3,
+}
+
 /// A placed, calibrated rig.
 #[derive(Debug, Clone)]
 pub struct Rig {
@@ -126,6 +137,8 @@ pub struct Rig {
     pub lip_gains: LipGains,
     /// Vertex loop of the outer lip contour (upper then lower) used for lip measurements.
     pub lip_loop: crate::lipmap::LipLoop,
+    /// The lip vertices the seal moves.
+    pub(crate) seal: Vec<SealVertex>,
 }
 
 impl Rig {
@@ -203,6 +216,12 @@ impl Rig {
             self.muscle_displacements(&pose.muscles, disp);
             for (o, d) in out.iter_mut().zip(disp.iter()) {
                 *o += *d;
+            }
+        }
+        if pose.seal > 0.0 {
+            let s = pose.seal.min(1.0) as f32;
+            for v in &self.seal {
+                out[v.index as usize] += v.seal * s;
             }
         }
         if pose.jaw != 0.0 {

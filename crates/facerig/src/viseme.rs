@@ -82,11 +82,12 @@ impl Viseme {
     /// consonants' h₁ (DD, TH, Kk, Nn, SS, CH, RR) is lowered to 1.05–1.15 from the spec's
     /// 1.15–1.40. With the spec's values a /t/ opened the mouth almost as far as /i/, and across
     /// the demo messages the opening did not follow the voice (r ≈ 0.25); the jaw is nearly
-    /// closed for these consonants in real speech.
+    /// closed for these consonants in real speech. PP's h₁ is 0.80 (spec 0.85) so that p, b
+    /// and m reach the full lip seal (`Rig` seal, read off h₁ in `tracks::compose`).
     pub fn target(self) -> LipTarget {
         LipTarget(match self {
             Viseme::Sil => [1.00, 1.00, 1.00, 1.00, 0.0],
-            Viseme::PP => [0.97, 0.85, 0.90, 1.00, 0.1],
+            Viseme::PP => [0.97, 0.80, 0.90, 1.00, 0.1],
             Viseme::FF => [1.00, 0.80, 1.10, 1.00, 0.2],
             Viseme::TH => [1.00, 1.10, 1.05, 1.00, 0.0],
             Viseme::DD => [1.00, 1.10, 1.05, 1.00, 0.0],

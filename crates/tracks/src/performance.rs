@@ -28,6 +28,22 @@ pub struct Drive {
     pub head: [f64; 3],
 }
 
+impl Drive {
+    /// A still mouth: lips held at `lips` (speaking or not), face otherwise at rest.
+    pub fn holding(lips: LipTarget, speaking: bool) -> Drive {
+        Drive {
+            lips,
+            speaking,
+            expression: MuscleWeights::ZERO,
+            jaw: 0.0,
+            blink: 0.0,
+            lower_lid: 0.0,
+            gaze: [0.0; 2],
+            head: [0.0; 3],
+        }
+    }
+}
+
 /// A message ready to sample.
 #[derive(Debug, Clone)]
 pub struct Performance {
@@ -214,6 +230,13 @@ pub fn compose(d: &Drive, mouth: &MouthFrame, gains: &LipGains) -> FacePose {
         jaw: jaw.clamp(0.0, 1.0),
         blink: d.blink,
         lower_lid: d.lower_lid,
+        // The lip seal, outside the 22, read off p̂ like the jaw (§9.2 table): p, b, m, f and v
+        // (h₁ ≤ 0.8) close the lips' resting gap; no other viseme reaches it.
+        seal: if d.speaking {
+            ((0.95 - d.lips.0[1]) / 0.15).clamp(0.0, 1.0)
+        } else {
+            0.0
+        },
         gaze: d.gaze,
     }
 }

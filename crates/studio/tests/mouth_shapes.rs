@@ -1,0 +1,219 @@
+//! Mouth shapes a viewer sees at the mobile size (issue 12): each character is drawn at
+//! 320×240 holding a viseme, with the mouth's inside (teeth, tongue, the cavity behind the lips)
+//! painted pure green, and the green that shows is counted. Measured in pixels of that
+//! picture, against the face height F in pixels there (brow to menton, about 100 px), because
+//! "visible at 320×240" is the bar.
+//!
+//! * Open vowels show the inside: `aa` at least 5 % of F down the mouth's middle column
+//!   (5 px: teeth and tongue read), `oh` at least 3 %, `E` (a mid vowel) 2.5 %.
+//! * p, b and m show none of it: the lips meet (at most 4 pixels of it in the mouth, at the
+//!   corners where the lips' surfaces fold into each other).
+//! * o and u round the lips: the lip model's width at `ou` at most 95 % of rest (the mouth is
+//!   35-40 px wide there, so 2 px narrower; most heads reach 70-86 %, Kwame only 94 %: his
+//!   ring's narrowing calibrates weak), `oh` at most 97 %.
+//! * f and v press the lower lip up: at most 4 pixels of the tongue or the cavity show. The
+//!   teeth may show above it (the generated heads bare 20-30 px of them); on the MakeHuman
+//!   cast they do not, as their incisors sit behind the upper lip, and lifting the lip far
+//!   enough to bare them opened a dark slit instead (issue 12's note).
+//!
+//! A sealed scan (Lee: no teeth, tongue or cavity; its lips are one surface) has no inside to
+//! show. Its vowels are held to the lip model's outer height instead: `aa` opens it by at
+//! least 5 % of F, by stretching the seam.
+
+use facerig::facs::Probe;
+use facerig::viseme::Viseme;
+use facerig::{FacePose, Part};
+use glam::Vec3;
+use studio::cast::{Head, Lod};
+use studio::stage::{HeadMotion, Studio};
+use tracks::{compose, Drive};
+
+const W: usize = 320;
+const H: usize = 240;
+
+/// What each vertex is painted: the teeth green, the rest of the inside (tongue, cavity) blue.
+#[derive(Clone, Copy, PartialEq)]
+enum Paint {
+    Keep,
+    Teeth,
+    Inside,
+}
+
+fn paint(head: &Head) -> Vec<Paint> {
+    let m = &head.mesh;
+    let mouth = &head.rig.mouth;
+    (0..m.positions.len())
+        .map(|i| match m.parts[i] {
+            Part::TeethUpper | Part::TeethLower => Paint::Teeth,
+            Part::Tongue | Part::Mouth => Paint::Inside,
+            Part::Skin => {
+                // The cavity's lining: skin well behind the lips, inside the mouth's box.
+                let (x, y, z) = mouth.to_frame(m.positions[i].as_dvec3());
+                if z < -0.8 * mouth.w0 && x.abs() < 1.1 * mouth.w0 && y.abs() < 1.2 * mouth.w0 {
+                    Paint::Inside
+                } else {
+                    Paint::Keep
+                }
+            }
+            _ => Paint::Keep,
+        })
+        .collect()
+}
+
+struct Shot {
+    /// Longest vertical run of the inside (teeth or not) down the mouth's middle (±2
+    /// columns), px.
+    column: usize,
+    /// Teeth pixels in the mouth's box.
+    teeth: usize,
+    /// Other inside pixels (tongue, cavity) there.
+    other: usize,
+}
+
+fn shoot(head: &Head, lod: &Lod, v: Viseme) -> Shot {
+    let mut st = Studio::new(head, W, H, 4, 1).unwrap().with_lod(lod);
+    let lm = &head.landmarks;
+    let pose = compose(
+        &Drive::holding(v.target(), v != Viseme::Sil),
+        &head.rig.mouth,
+        &head.rig.lip_gains,
+    );
+    let f = st.still(&pose, HeadMotion::default()).unwrap();
+    if let Ok(dir) = std::env::var("MOUTH_SHAPES_DUMP") {
+        let path = std::path::Path::new(&dir).join(format!("{}-{}.png", head.id, v.name()));
+        studio::png_io::write(&f, &path).unwrap();
+    }
+    let at = |n: &str| st.project(lm.get(n).as_vec3(), HeadMotion::default(), W, H);
+    let (cl, cr) = (at("mouth_corner_l"), at("mouth_corner_r"));
+    let (top, bottom) = (at("nose_tip").1, at("menton").1);
+    let cx = ((cl.0 + cr.0) * 0.5).round() as i64;
+    let (x0, x1) = (cl.0.min(cr.0).floor() as i64, cl.0.max(cr.0).ceil() as i64);
+    let px = |x: i64, y: i64| {
+        if x < 0 || y < 0 || x >= W as i64 || y >= H as i64 {
+            return (0.0, 0.0, 0.0);
+        }
+        let p = &f.rgba[(y as usize * W + x as usize) * 4..][..3];
+        (p[0] as f32, p[1] as f32, p[2] as f32)
+    };
+    // Pure green and pure blue, however dimly lit (the cavity is in shadow); nothing else in
+    // the mouth's box (skin, lips: red over green over blue) comes near either.
+    let teeth = |x: i64, y: i64| {
+        let (r, g, b) = px(x, y);
+        g > 1.5 * r.max(b) && g > 12.0
+    };
+    let other = |x: i64, y: i64| {
+        let (r, g, b) = px(x, y);
+        b > 1.5 * r.max(g) && b > 12.0
+    };
+    let green = |x: i64, y: i64| teeth(x, y) || other(x, y);
+    let mut column = 0;
+    for x in cx - 2..=cx + 2 {
+        let mut run = 0;
+        for y in top as i64..=bottom as i64 {
+            run = if green(x, y) { run + 1 } else { 0 };
+            column = column.max(run);
+        }
+    }
+    let (mut t, mut o) = (0, 0);
+    for y in top as i64..=bottom as i64 {
+        for x in x0..=x1 {
+            t += teeth(x, y) as usize;
+            o += other(x, y) as usize;
+        }
+    }
+    Shot {
+        column,
+        teeth: t,
+        other: o,
+    }
+}
+
+#[test]
+fn visemes_open_close_and_round_the_mouth_visibly_at_320x240() {
+    let mut failures = Vec::new();
+    for (id, _) in studio::cast::list() {
+        let head = studio::cast::load(&id).unwrap();
+        let st = Studio::new(&head, W, H, 4, 1).unwrap();
+        let lm = &head.landmarks;
+        let brow = (lm.get("brow_mid_l") + lm.get("brow_mid_r")) * 0.5;
+        let f_px = (st
+            .project(lm.get("menton").as_vec3(), HeadMotion::default(), W, H)
+            .1
+            - st.project(brow.as_vec3(), HeadMotion::default(), W, H).1) as f32;
+        let marks = paint(&head);
+        let sealed = !head.mesh.parts.iter().any(|p| {
+            matches!(
+                p,
+                Part::TeethUpper | Part::TeethLower | Part::Tongue | Part::Mouth
+            )
+        });
+        let mut lod = Lod::full(&head.mesh);
+        for (c, &m) in lod.colors.iter_mut().zip(&marks) {
+            match m {
+                Paint::Teeth => *c = Vec3::new(0.0, 1.0, 0.0),
+                Paint::Inside => *c = Vec3::new(0.0, 0.0, 1.0),
+                Paint::Keep => {}
+            }
+        }
+        let (mut disp, mut rest, mut out) = (Vec::new(), Vec::new(), Vec::new());
+        head.rig.deform(&FacePose::default(), &mut disp, &mut rest);
+        let w0 = facerig::lipgain::measure(&head.rig, &rest).w;
+        let probe = Probe::new(&head.mesh, lm, &head.rig);
+        let mut held = |v: Viseme| {
+            let pose = compose(
+                &Drive::holding(v.target(), true),
+                &head.rig.mouth,
+                &head.rig.lip_gains,
+            );
+            head.rig.deform(&pose, &mut disp, &mut out);
+            (
+                facerig::lipgain::measure(&head.rig, &out).w / w0,
+                probe.measure(&head.rig, &rest, &out).lip_height,
+            )
+        };
+        for (v, max) in [(Viseme::Ou, 0.95), (Viseme::Oh, 0.97)] {
+            let (w, _) = held(v);
+            if w > max {
+                failures.push(format!(
+                    "{id} {}: width {w:.3} of rest, above {max}",
+                    v.name()
+                ));
+            }
+        }
+        if sealed {
+            let (_, h) = held(Viseme::Aa);
+            if h < 0.05 {
+                failures.push(format!(
+                    "{id} aa (sealed): outer lip height +{h:.3} F, below 0.05"
+                ));
+            }
+            continue;
+        }
+        for (v, min) in [(Viseme::Aa, 0.05), (Viseme::E, 0.025), (Viseme::Oh, 0.03)] {
+            let s = shoot(&head, &lod, v);
+            let frac = s.column as f32 / f_px;
+            if frac < min {
+                failures.push(format!(
+                    "{id} {}: {} px of the inside show down the middle ({frac:.3} F), below {min}",
+                    v.name(),
+                    s.column
+                ));
+            }
+        }
+        let pp = shoot(&head, &lod, Viseme::PP);
+        if pp.teeth + pp.other > 4 {
+            failures.push(format!(
+                "{id} PP: {} px of the inside show",
+                pp.teeth + pp.other
+            ));
+        }
+        let ff = shoot(&head, &lod, Viseme::FF);
+        if ff.other > 4 {
+            failures.push(format!(
+                "{id} FF: {} px of the tongue or cavity show ({} of teeth)",
+                ff.other, ff.teeth
+            ));
+        }
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
