@@ -91,6 +91,10 @@ fn prototype(e: Expression) -> Vec<Au> {
     }
 }
 
+/// Why fear's AU5 falls short on two faces.
+const HOODED: &str = "at the lids' widest (-0.4 of the closing turn) a skin lid turned further \
+    shows its underside; on the hooded and aged lids (Kenji, Walter) that reaches 70-90 % of eyeWide";
+
 /// (character or "*", expression, AU, why) where the muscle rig knowingly does less than the
 /// faceunits. The visible bar still holds for each of them.
 const SHORT: &[(&str, &str, &str, &str)] = &[
@@ -113,28 +117,21 @@ const SHORT: &[(&str, &str, &str, &str)] = &[
     (
         "*",
         "fear",
-        "AU25/26 mouth open",
-        "as for surprise: the jaw's turn carries the chin further and the lower lip less far",
-    ),
-    (
-        "*",
-        "fear",
         "AU4 brows drawn together",
         "AU1's frontalis and AU4's corrugator share the inner brow; drawing it in as far as the \
          faceunit's browDown (which also lowers it) would cancel the raise that makes fear fear",
     ),
     (
-        "*",
-        "anger",
-        "AU5 upper lids raised",
-        "skin lids open by turning about the eyeball; the faceunit's eyeWide slides the whole lid",
-    ),
-    (
-        "*",
+        "kenji",
         "fear",
         "AU5 upper lids raised",
-        "at the lids' widest (-0.4 of the closing turn) a skin lid turned further shows its \
-         underside; on the hooded and aged lids (Kenji, Walter) that reaches 70-90 % of eyeWide",
+        HOODED,
+    ),
+    (
+        "walter",
+        "fear",
+        "AU5 upper lids raised",
+        HOODED,
     ),
     (
         "lin",
