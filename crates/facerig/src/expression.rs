@@ -134,58 +134,35 @@ impl Expression {
     ///   "O" and AU9 at E lifted the upper lip's middle into an arch; the issue's prototype asks
     ///   for AU15 + AU17 (corners down, chin raised), and Waters' macros lower the brows.
     pub fn table(self) -> ExpressionTable {
-        let mut w = MuscleWeights::ZERO;
-        let mut jaw = 0.0;
-        // (lids, lower_lids): the eyelid DOFs outside the 22 (AU5, AU6/AU7).
-        let (lids, lower_lids) = match self {
-            Expression::Neutral => (0.0, 0.0),
-            Expression::Happiness => (0.25, 0.4),
-            Expression::Sadness => (0.25, 0.0),
-            Expression::Surprise => (-0.35, 0.0),
-            Expression::Fear => (-0.4, 0.3),
-            Expression::Anger => (-0.25, 1.0),
-            Expression::Disgust => (0.3, 0.5),
-        };
+        let mut t = self.spec_table();
+        let w = &mut t.weights;
         match self {
             Expression::Neutral => {}
             Expression::Happiness => {
-                w.set_pair(ZygomaticMajorL, &[1.0, 0.5, 0.0]);
-                w.set_pair(FrontalisInnerL, &[0.2, 0.1, 0.0]);
-                w.set_pair(FrontalisMajorL, &[0.3, 0.1, 0.0]);
-                w.set_pair(FrontalisOuterL, &[0.3, 0.1, 0.0]);
+                t.lids = 0.25;
+                t.lower_lids = 0.4;
             }
-            Expression::Sadness => {
-                w.set_pair(FrontalisInnerL, &[0.8, 0.3, 0.0]);
-                w.set_pair(SecondaryFrontalisL, &[0.4, 0.1, 0.0]);
-                w.set_pair(FrontalisMajorL, &[0.3, 0.1, 0.0]);
-                w.set_pair(LateralCorrigatorL, &[0.8, 0.24, 0.0]);
-                w.set_pair(AngularDepressorL, &[0.8, 0.16, 0.0]);
-            }
+            Expression::Sadness => w.set_pair(LateralCorrigatorL, &[0.8, 0.24, 0.0]),
             Expression::Surprise => {
-                w.set_pair(FrontalisInnerL, &[0.8, 0.3, 0.0]);
-                w.set_pair(SecondaryFrontalisL, &[0.4, 0.1, 0.0]);
-                w.set_pair(FrontalisMajorL, &[0.6, 0.2, 0.0]);
-                w.set_pair(FrontalisOuterL, &[0.8, 0.3, 0.0]);
                 w.set_pair(OrbicularisOris, &[0.0, 0.0, 0.6, 0.0, 0.0]);
-                jaw = 1.2;
+                t.jaw = 1.2;
             }
             Expression::Fear => {
-                w.set_pair(FrontalisInnerL, &[0.8, 0.3, 0.0]);
-                w.set_pair(SecondaryFrontalisL, &[0.4, 0.1, 0.0]);
-                w.set_pair(FrontalisMajorL, &[0.48, 0.16, 0.0]);
-                w.set_pair(FrontalisOuterL, &[0.48, 0.18, 0.0]);
-                w.set_pair(LateralCorrigatorL, &[0.6, 0.18, 0.0]);
                 // AU20 as the spec's ZM + AD pair, but not equal: equal pulls left the corners
                 // raised on some heads and fear read as a smile (issue 12).
                 w.set_pair(ZygomaticMajorL, &[0.3, 0.0, 0.0]);
                 w.set_pair(AngularDepressorL, &[0.7, 0.0, 0.0]);
                 w.set_pair(OrbicularisOris, &[0.0, 0.0, 0.45, 0.0, 0.0]);
-                jaw = 1.0;
+                t.jaw = 1.0;
+                t.lids = -0.4;
+                t.lower_lids = 0.3;
             }
             Expression::Anger => {
                 w.set_pair(LateralCorrigatorL, &[1.25, 0.35, 0.0]);
                 w.set_pair(OrbicularisOris, &[0.5, -0.6, -0.6, -0.6, 0.5]);
                 w.set_pair(Mentalis, &[0.0, 0.0, 0.0, 0.0, 1.25]);
+                t.lids = -0.25;
+                t.lower_lids = 1.0;
             }
             Expression::Disgust => {
                 w.set_pair(InnerLabiNasiL, &[0.5, 0.15, 0.0]);
@@ -194,14 +171,11 @@ impl Expression {
                 w.set_pair(AngularDepressorL, &[0.7, 0.14, 0.0]);
                 w.set_pair(LateralCorrigatorL, &[0.5, 0.15, 0.0]);
                 w.set_pair(Mentalis, &[0.0, 0.25, 0.25, 0.25, 1.25]);
+                w.set_pair(OrbicularisOris, &[0.0; 5]);
+                t.lower_lids = 0.5;
             }
         }
-        ExpressionTable {
-            weights: w,
-            jaw,
-            lids,
-            lower_lids,
-        }
+        t
     }
 }
 

@@ -183,6 +183,19 @@ pub fn default_threads() -> usize {
         .unwrap_or(1)
 }
 
+/// An empty sheet in the contact sheets' dark grey.
+pub fn blank_sheet(width: usize, height: usize) -> Frame {
+    let mut sheet = Frame {
+        width,
+        height,
+        rgba: vec![0; width * height * 4],
+    };
+    for px in sheet.rgba.chunks_exact_mut(4) {
+        px.copy_from_slice(&[24, 26, 32, 255]);
+    }
+    sheet
+}
+
 /// A labelled contact sheet: neutral and the six expressions (like the paper's Figure 8).
 pub fn contact_sheet(head: &Head, cell_w: usize, cell_h: usize) -> anyhow::Result<Frame> {
     let cols = 4;
@@ -190,14 +203,7 @@ pub fn contact_sheet(head: &Head, cell_w: usize, cell_h: usize) -> anyhow::Resul
     let label_h = 28;
     let title_h = 36;
     let (w, h) = (cols * cell_w, title_h + rows * (cell_h + label_h));
-    let mut sheet = Frame {
-        width: w,
-        height: h,
-        rgba: vec![0; w * h * 4],
-    };
-    for px in sheet.rgba.chunks_exact_mut(4) {
-        px.copy_from_slice(&[24, 26, 32, 255]);
-    }
+    let mut sheet = blank_sheet(w, h);
     // Seven stills are cheap: the sheet shows the full mesh, whatever the cell size.
     let full = Lod::full(&head.mesh);
     let mut studio = Studio::new(head, cell_w, cell_h, 4, default_threads())?.with_lod(&full);

@@ -249,14 +249,7 @@ fn grid(title: &str, rows: &[(&str, Vec<Frame>)], w: usize, h: usize) -> Frame {
     let (label_w, title_h, foot_h) = (0, 30, 24);
     let cols = rows.iter().map(|r| r.1.len()).max().unwrap_or(0);
     let (sw, sh) = (label_w + cols * w, title_h + rows.len() * h + foot_h);
-    let mut sheet = Frame {
-        width: sw,
-        height: sh,
-        rgba: vec![0; sw * sh * 4],
-    };
-    for px in sheet.rgba.chunks_exact_mut(4) {
-        px.copy_from_slice(&[24, 26, 32, 255]);
-    }
+    let mut sheet = crate::stage::blank_sheet(sw, sh);
     crate::font::draw_text(&mut sheet, 10, 8, title, 2, [235, 235, 240]);
     for (ri, (label, frames)) in rows.iter().enumerate() {
         for (ci, f) in frames.iter().enumerate() {
