@@ -120,7 +120,7 @@ pub fn build(src: &Path, json: &Path, sheets: &Path) -> Result<Reference> {
         characters.insert(r.id.to_string(), measures);
         let sheet = grid(
             &format!(
-                "{}: the muscle rig (top) and MakeHuman's ARKit faceunits (bottom)",
+                "{}: the muscle rig (top), MakeHuman ARKit faceunits (bottom)",
                 r.name
             ),
             &[("muscle rig", ours), ("faceunits", theirs)],
