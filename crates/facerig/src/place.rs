@@ -166,6 +166,27 @@ impl Rig {
         let mouth = MouthFrame::from_landmarks(lm);
         let lip_tags = infer_lip_tags(mesh, &mouth);
 
+        // Eyeballs (centre, radius) from their parts' bounds.
+        let eyeballs: Vec<(Vec3, f32)> = [Part::EyeL, Part::EyeR]
+            .iter()
+            .filter_map(|&e| {
+                let (mut lo, mut hi) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
+                for (p, q) in rest.iter().zip(&mesh.parts) {
+                    if *q == e {
+                        lo = lo.min(*p);
+                        hi = hi.max(*p);
+                    }
+                }
+                lo.x.is_finite()
+                    .then(|| ((lo + hi) * 0.5, ((hi - lo) * 0.5).max_element()))
+            })
+            .collect();
+        let clear_of_eyes = |p: Vec3| {
+            eyeballs
+                .iter()
+                .map(|&(c, r)| smoothstep(1.05 * r as f64, 1.5 * r as f64, (p - c).length() as f64))
+                .fold(1.0, f64::min)
+        };
         // §4.1, §4.3: linear muscles from landmarks, snapped to the skin, fat points pushed out.
         let mut linear = Vec::new();
         for m in MuscleId::ALL {
@@ -213,12 +234,16 @@ impl Rig {
             if muscle.is_degenerate() {
                 return Err(RigError::Degenerate(m.abbr()));
             }
+            let cheek = matches!(m, ZygomaticMajorL | ZygomaticMajorR);
             muscle.build_zone(&rest, |i| {
                 if !is_skin(i) {
                     return 0.0;
                 }
                 let xf = mouth.to_frame(rest[i].as_dvec3()).0.abs() / mouth.w0;
-                allowed(m, lip_tags[i], xf)
+                // The malar lift must not slide the lower lid's skin off the eyeball below
+                // it (the white showed through under the eyes at a full smile).
+                let eye = if cheek { clear_of_eyes(rest[i]) } else { 1.0 };
+                allowed(m, lip_tags[i], xf) * eye
             });
             calibrate_linear(m, &mut muscle, &rest);
             linear.push((m, muscle));
