@@ -146,7 +146,9 @@ impl HeightField {
     pub fn at(&self, a: f32, b: f32) -> Option<f32> {
         let gx = (a - self.origin.0) / self.cell;
         let gy = (b - self.origin.1) / self.cell;
-        if gx < 0.0 || gy < 0.0 {
+        // Outside the grid, or not a number (a damaged file's coordinates): no depth. Checked
+        // before the cast, which saturates, so that `x + 1` cannot overflow.
+        if !(gx >= 0.0 && gy >= 0.0 && gx < self.w as f32 && gy < self.h as f32) {
             return None;
         }
         let (x, y) = (gx.floor() as usize, gy.floor() as usize);
