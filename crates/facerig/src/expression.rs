@@ -239,8 +239,9 @@ impl FromStr for ExpressionSpec {
     }
 }
 
-/// An expression's increments plus the optional jaw DOF (kept outside the 22, §4.3).
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// An expression's increments plus the optional jaw DOF (kept outside the 22, §4.3). The
+/// default is the neutral face.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct ExpressionTable {
     /// Δω for all 22 muscles.
     pub weights: MuscleWeights,

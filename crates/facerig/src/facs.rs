@@ -100,34 +100,6 @@ impl Probe {
         }
     }
 
-    /// The lips' inner gap at the middle of the mouth (the upper lip's lowest front vertex above
-    /// the lower lip's highest, within a tenth of the half-width of the midline), as a fraction
-    /// of the face height: what shows of the mouth's inside on a vowel, 0 when the lips touch.
-    pub fn inner_gap(&self, rig: &Rig, mesh: &Mesh, out: &[Vec3]) -> f32 {
-        let m = &rig.mouth;
-        let tags = rig.lip_tags();
-        let (mut up, mut lo) = (f64::INFINITY, f64::NEG_INFINITY);
-        for (i, p) in out.iter().enumerate() {
-            if mesh.parts[i] != Part::Skin {
-                continue;
-            }
-            let (x, _, z) = m.to_frame(rig.rest()[i].as_dvec3());
-            if x.abs() > 0.1 * m.w0 || z < -0.5 * m.w0 {
-                continue;
-            }
-            let yy = m.to_frame(p.as_dvec3()).1;
-            match tags[i] {
-                crate::mesh::LipTag::Upper => up = up.min(yy),
-                crate::mesh::LipTag::Lower => lo = lo.max(yy),
-                crate::mesh::LipTag::None => {}
-            }
-        }
-        if !(up.is_finite() && lo.is_finite()) {
-            return 0.0;
-        }
-        ((up - lo).max(0.0) as f32) / self.face_height.max(1e-6)
-    }
-
     /// The action units of `out` against `rest` (both deformed by the same rig's mesh order).
     pub fn measure(&self, rig: &Rig, rest: &[Vec3], out: &[Vec3]) -> Measure {
         let h = self.face_height.max(1e-6);

@@ -59,6 +59,20 @@ pub struct Mesh {
     pub jaw_hint: Vec<f32>,
 }
 
+/// Append an optional per-vertex hint: kept only if either side has one, the side without
+/// it filled with `none` (`base` vertices before, `total` after).
+fn append_hint<T: Clone>(dst: &mut Vec<T>, src: &[T], base: usize, total: usize, none: T) {
+    if src.is_empty() && dst.is_empty() {
+        return;
+    }
+    dst.resize(base, none.clone());
+    if src.is_empty() {
+        dst.resize(total, none);
+    } else {
+        dst.extend_from_slice(src);
+    }
+}
+
 impl Mesh {
     /// Number of triangles.
     pub fn triangle_count(&self) -> usize {
@@ -73,30 +87,28 @@ impl Mesh {
         self.colors.extend_from_slice(&other.colors);
         self.gloss.extend_from_slice(&other.gloss);
         self.parts.extend_from_slice(&other.parts);
-        if !other.lip_hint.is_empty() || !self.lip_hint.is_empty() {
-            self.lip_hint.resize(base as usize, LipTag::None);
-            if other.lip_hint.is_empty() {
-                self.lip_hint.resize(self.positions.len(), LipTag::None);
-            } else {
-                self.lip_hint.extend_from_slice(&other.lip_hint);
-            }
-        }
-        if !other.lid_hint.is_empty() || !self.lid_hint.is_empty() {
-            self.lid_hint.resize(base as usize, 0.0);
-            if other.lid_hint.is_empty() {
-                self.lid_hint.resize(self.positions.len(), 0.0);
-            } else {
-                self.lid_hint.extend_from_slice(&other.lid_hint);
-            }
-        }
-        if !other.jaw_hint.is_empty() || !self.jaw_hint.is_empty() {
-            self.jaw_hint.resize(base as usize, 0.0);
-            if other.jaw_hint.is_empty() {
-                self.jaw_hint.resize(self.positions.len(), 0.0);
-            } else {
-                self.jaw_hint.extend_from_slice(&other.jaw_hint);
-            }
-        }
+        let total = self.positions.len();
+        append_hint(
+            &mut self.lip_hint,
+            &other.lip_hint,
+            base as usize,
+            total,
+            LipTag::None,
+        );
+        append_hint(
+            &mut self.lid_hint,
+            &other.lid_hint,
+            base as usize,
+            total,
+            0.0,
+        );
+        append_hint(
+            &mut self.jaw_hint,
+            &other.jaw_hint,
+            base as usize,
+            total,
+            0.0,
+        );
         self.indices.extend(other.indices.iter().map(|i| i + base));
     }
 

@@ -166,25 +166,13 @@ impl Rig {
         let mouth = MouthFrame::from_landmarks(lm);
         let lip_tags = infer_lip_tags(mesh, &mouth);
 
-        // Eyeballs (centre, radius) from their parts' bounds.
-        let eyeballs: Vec<(Vec3, f32)> = [Part::EyeL, Part::EyeR]
-            .iter()
-            .filter_map(|&e| {
-                let (mut lo, mut hi) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
-                for (p, q) in rest.iter().zip(&mesh.parts) {
-                    if *q == e {
-                        lo = lo.min(*p);
-                        hi = hi.max(*p);
-                    }
-                }
-                lo.x.is_finite()
-                    .then(|| ((lo + hi) * 0.5, ((hi - lo) * 0.5).max_element()))
-            })
-            .collect();
+        let eyes = eye_setup(mesh);
         let clear_of_eyes = |p: Vec3| {
-            eyeballs
-                .iter()
-                .map(|&(c, r)| smoothstep(1.05 * r as f64, 1.5 * r as f64, (p - c).length() as f64))
+            eyes.iter()
+                .map(|e| {
+                    let (r, d) = (f64::from(e.radius), f64::from((p - e.centre).length()));
+                    smoothstep(1.05 * r, 1.5 * r, d)
+                })
                 .fold(1.0, f64::min)
         };
         // §4.1, §4.3: linear muscles from landmarks, snapped to the skin, fat points pushed out.
@@ -274,7 +262,6 @@ impl Rig {
         calibrate_sphincter(&mut sph, &rest, &mouth, &lip_tags);
 
         let (jaw_pivot, jaw_weights) = jaw_setup(mesh, lm, &mouth, &lip_tags);
-        let eyes = eye_setup(mesh);
         let lip_loop = crate::lipmap::lip_loop(mesh, &mouth, &lip_tags);
         let seal = seal_setup(mesh, lm, &mouth);
         let mut rig = Rig {
@@ -515,22 +502,24 @@ fn lip_sides(mesh: &Mesh, lm: &Landmarks, mouth: &MouthFrame) -> Vec<LipTag> {
     let n = mesh.positions.len();
     let w0 = mouth.w0;
     let h = mouth.h1.max(mouth.h2);
-    let inside = |i: usize| {
-        let (x, y, z) = mouth.to_frame(mesh.positions[i].as_dvec3());
-        mesh.parts[i] == Part::Skin && x.abs() < 1.1 * w0 && y.abs() < 2.0 * h && z > -w0
-    };
+    let inside: Vec<bool> = (0..n)
+        .map(|i| {
+            let (x, y, z) = mouth.to_frame(mesh.positions[i].as_dvec3());
+            mesh.parts[i] == Part::Skin && x.abs() < 1.1 * w0 && y.abs() < 2.0 * h && z > -w0
+        })
+        .collect();
     let mut adj: Vec<Vec<u32>> = vec![Vec::new(); n];
     for t in mesh.indices.chunks_exact(3) {
         for k in 0..3 {
             let (a, b) = (t[k] as usize, t[(k + 1) % 3] as usize);
-            if inside(a) && inside(b) {
+            if inside[a] && inside[b] {
                 adj[a].push(b as u32);
                 adj[b].push(a as u32);
             }
         }
     }
     let nearest = |p: DVec3| {
-        (0..n).filter(|&i| inside(i)).min_by(|&a, &b| {
+        (0..n).filter(|&i| inside[i]).min_by(|&a, &b| {
             (mesh.positions[a].as_dvec3() - p)
                 .length_squared()
                 .total_cmp(&(mesh.positions[b].as_dvec3() - p).length_squared())
@@ -583,6 +572,10 @@ fn eye_setup(mesh: &Mesh) -> Vec<EyeRig> {
             hi_b = hi_b.max(mesh.positions[i as usize]);
         }
         let centre = (lo_b + hi_b) * 0.5;
+        let radius = e
+            .iter()
+            .map(|&i| (mesh.positions[i as usize] - centre).length())
+            .fold(0.0f32, f32::max);
         let (upper, lower) = (idx(up), idx(lo));
         let rig = if upper.is_empty() {
             // Lids that are skin (a made or uploaded head with an opening round the eyeball).
@@ -590,6 +583,7 @@ fn eye_setup(mesh: &Mesh) -> Vec<EyeRig> {
                 mesh,
                 centre,
                 ((hi_b - lo_b) * 0.5).element_sum() / 3.0,
+                radius,
                 e.clone(),
             )
         } else {
@@ -597,6 +591,7 @@ fn eye_setup(mesh: &Mesh) -> Vec<EyeRig> {
         };
         out.push(rig.unwrap_or_else(|| EyeRig {
             centre,
+            radius,
             eye: e,
             upper_lid: upper.into_iter().map(|i| (i, 1.0)).collect(),
             lower_lid: lower.into_iter().map(|i| (i, 1.0)).collect(),
@@ -613,7 +608,7 @@ fn eye_setup(mesh: &Mesh) -> Vec<EyeRig> {
 /// its weight (1 at the margin, fading to the crease and the cheek), so nothing tears. The
 /// closing angles come from where the two margins (weight > 0.9) sit. `None` without weights
 /// near this eye.
-fn skin_lids(mesh: &Mesh, c: Vec3, r: f32, eye: Vec<u32>) -> Option<EyeRig> {
+fn skin_lids(mesh: &Mesh, c: Vec3, r: f32, radius: f32, eye: Vec<u32>) -> Option<EyeRig> {
     if mesh.lid_hint.len() != mesh.positions.len() {
         return None;
     }
@@ -660,6 +655,7 @@ fn skin_lids(mesh: &Mesh, c: Vec3, r: f32, eye: Vec<u32>) -> Option<EyeRig> {
     let meet = lo_a + 0.25 * (up_a - lo_a);
     Some(EyeRig {
         centre: c,
+        radius,
         eye,
         upper_lid,
         lower_lid,

@@ -94,6 +94,8 @@ pub enum RigError {
 #[derive(Debug, Clone)]
 pub(crate) struct EyeRig {
     pub(crate) centre: Vec3,
+    /// The eyeball's radius (its farthest vertex from the centre).
+    pub(crate) radius: f32,
     pub(crate) eye: Vec<u32>,
     /// Upper-lid vertices and how much of the closing rotation each takes (1 for a separate
     /// lid part; fading away from the lid margin for lids that are skin).
@@ -168,11 +170,7 @@ impl Rig {
     pub fn lid_margins(&self) -> Vec<(u32, u32)> {
         let p = |i: u32| self.rest[i as usize];
         let pick = |e: &EyeRig, lid: &[(u32, f32)], upper: bool| -> Option<u32> {
-            let r = e
-                .eye
-                .iter()
-                .map(|&i| (p(i) - e.centre).length())
-                .fold(0.0f32, f32::max);
+            let r = e.radius;
             let cand: Vec<u32> = lid
                 .iter()
                 .filter(|&&(i, w)| {

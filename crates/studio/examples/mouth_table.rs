@@ -1,5 +1,5 @@
-//! The mouth at each viseme on each head (issue 12): the lips' inner gap and the outer lip
-//! height as fractions of the face height, and the width over the rest width:
+//! The mouth at each viseme on each head (issue 12): the outer lip height's change as a
+//! fraction of the face height, and the width over the rest width:
 //! `cargo run --release -p studio --example mouth_table -- ID [ID…]`.
 use facerig::facs::Probe;
 use facerig::viseme::Viseme;
@@ -7,7 +7,7 @@ use facerig::FacePose;
 use tracks::{compose, Drive};
 
 fn main() -> anyhow::Result<()> {
-    println!("id\tviseme\tgap\tlipH\twidth");
+    println!("id\tviseme\tlipH\twidth");
     for id in std::env::args().skip(1) {
         let head = studio::cast::load(&id)?;
         let probe = Probe::new(&head.mesh, &head.landmarks, &head.rig);
@@ -23,13 +23,7 @@ fn main() -> anyhow::Result<()> {
             head.rig.deform(&pose, &mut disp, &mut out);
             let m = probe.measure(&head.rig, &rest, &out);
             let w = facerig::lipgain::measure(&head.rig, &out).w;
-            println!(
-                "{id}\t{}\t{:.4}\t{:+.4}\t{:.3}",
-                v.name(),
-                probe.inner_gap(&head.rig, &head.mesh, &out),
-                m.lip_height,
-                w / w0
-            );
+            println!("{id}\t{}\t{:+.4}\t{:.3}", v.name(), m.lip_height, w / w0);
         }
     }
     Ok(())

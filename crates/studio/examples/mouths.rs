@@ -33,27 +33,11 @@ fn main() -> anyhow::Result<()> {
         let c = (lm.get("mouth_corner_l") + lm.get("mouth_corner_r")) * 0.5;
         let (mx, my) = st.project(c.as_vec3(), HeadMotion::default(), 320, 240);
         for (col, v) in vis.iter().enumerate() {
-            let d = Drive {
-                lips: v.target(),
-                speaking: *v != Viseme::Sil,
-                expression: facerig::MuscleWeights::ZERO,
-                jaw: 0.0,
-                blink: 0.0,
-                lower_lid: 0.0,
-                gaze: [0.0; 2],
-                head: [0.0; 3],
-            };
-            let pose = compose(&d, &head.rig.mouth, &head.rig.lip_gains);
-            if std::env::var("MOUTHS_DEBUG").is_ok() && *v == Viseme::PP {
-                eprintln!(
-                    "{id} gains {:?}\nPP pose ME {:?} OO {:?} LL {:?} jaw {}",
-                    head.rig.lip_gains,
-                    pose.muscles.get(facerig::MuscleId::Mentalis),
-                    pose.muscles.get(facerig::MuscleId::OrbicularisOris),
-                    pose.muscles.get(facerig::MuscleId::LevatorLabiiL),
-                    pose.jaw
-                );
-            }
+            let pose = compose(
+                &Drive::holding(v.target(), *v != Viseme::Sil),
+                &head.rig.mouth,
+                &head.rig.lip_gains,
+            );
             let f = st.still(&pose, HeadMotion::default())?;
             for y in 0..ch * k {
                 for x in 0..cw * k {

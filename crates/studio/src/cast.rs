@@ -325,16 +325,6 @@ pub fn from_mesh(id: &str, name: &str, mesh: Mesh, landmarks: Landmarks) -> anyh
     place(id, name.to_string(), mesh, landmarks)
 }
 
-/// A head of a mesh and its landmarks, with the rig placed on it.
-pub fn place_mesh(
-    id: &str,
-    name: String,
-    mesh: Mesh,
-    landmarks: Landmarks,
-) -> anyhow::Result<Head> {
-    place(id, name, mesh, landmarks)
-}
-
 fn place(id: &str, name: String, mesh: Mesh, landmarks: Landmarks) -> anyhow::Result<Head> {
     let rig =
         Rig::build(&mesh, &landmarks).with_context(|| format!("placing the rig on `{id}`"))?;

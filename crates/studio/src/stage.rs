@@ -93,6 +93,20 @@ impl<'a> Studio<'a> {
             .rig
             .deform(pose, &mut self.disp, &mut self.positions);
         let d = t.elapsed().as_secs_f64();
+        self.refresh();
+        d
+    }
+
+    /// Take positions moved by other means than the rig (the faceunit yardstick's) as the
+    /// posed mesh.
+    pub fn show(&mut self, positions: &[Vec3]) {
+        self.positions.clear();
+        self.positions.extend_from_slice(positions);
+        self.refresh();
+    }
+
+    /// Normals of the posed mesh, and the level's share of both.
+    fn refresh(&mut self) {
         compute_normals(&self.positions, &self.lod.normal_indices, &mut self.normals);
         if !self.lod.is_full() {
             let v = &self.lod.vertices;
@@ -103,7 +117,6 @@ impl<'a> Studio<'a> {
             self.lod_normals
                 .extend(v.iter().map(|&i| self.normals[i as usize]));
         }
-        d
     }
 
     /// Draw the last posed mesh.
@@ -166,6 +179,11 @@ impl<'a> Studio<'a> {
     /// Pose and draw in one go.
     pub fn still(&mut self, pose: &FacePose, motion: HeadMotion) -> anyhow::Result<Frame> {
         self.pose(pose);
+        self.drawn(motion)
+    }
+
+    /// Draw the last posed (or shown) mesh into a new frame.
+    pub fn drawn(&self, motion: HeadMotion) -> anyhow::Result<Frame> {
         let mut f = Frame {
             width: 0,
             height: 0,

@@ -147,13 +147,11 @@ impl Performance {
                 }
             }
         };
-        let (expression, jaw, lids, lower_lid) =
-            self.expression
-                .as_ref()
-                .map_or((MuscleWeights::ZERO, 0.0, 0.0, 0.0), |e| {
-                    let x = e.at(t);
-                    (x.weights, x.jaw, x.lids, x.lower_lids)
-                });
+        let held = self
+            .expression
+            .as_ref()
+            .map(|e| e.at(t))
+            .unwrap_or_default();
         let blink = if self.life.blinks {
             self.blinks
                 .iter()
@@ -195,14 +193,14 @@ impl Performance {
             a * (0.015 * (tau * 0.11 * t + p[4]).sin() + 0.008 * (tau * 0.37 * t + p[5]).sin()),
         ];
         // Blinks close the lids from wherever the expression holds them.
-        let blink = blink + (1.0 - blink) * lids;
+        let blink = blink + (1.0 - blink) * held.lids;
         Drive {
             lips,
             speaking,
-            expression,
-            jaw,
+            expression: held.weights,
+            jaw: held.jaw,
             blink,
-            lower_lid,
+            lower_lid: held.lower_lids,
             gaze,
             head,
         }

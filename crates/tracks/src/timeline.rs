@@ -102,9 +102,7 @@ impl ExpressionTrack {
                 let i = ((t * fps).floor().max(0.0) as usize).min(frames.len().saturating_sub(1));
                 ExpressionTable {
                     weights: frames.get(i).copied().unwrap_or(MuscleWeights::ZERO),
-                    jaw: 0.0,
-                    lids: 0.0,
-                    lower_lids: 0.0,
+                    ..Default::default()
                 }
             }
             ExpressionTrack::Keys { keys } => {

@@ -102,20 +102,20 @@ pub fn build(src: &Path, json: &Path, sheets: &Path) -> Result<Reference> {
         let (w, h) = (240, 280);
         let b0 = build_with(&assets, &base, &r, Some(&chosen), &[])?;
         let map = Transfer::new(&head, &b0, &chosen)?;
+        let full = crate::cast::Lod::full(&head.mesh);
+        let mut studio = Studio::new(&head, w, h, 4, default_threads())?.with_lod(&full);
         for e in Expression::ALL {
             let pose = FacePose::expression(ExpressionSpec {
                 expression: e,
                 intensity: 1.0,
             });
-            ours.push(still(&head, &pose, w, h)?);
+            ours.push(studio.still(&pose, HeadMotion::default())?);
             // The same character built with the prototype's faceunits.
             let b1 = build_with(&assets, &base, &r, Some(&chosen), &targets(e, &assets))?;
             let fu = map.apply(&head, &b0.skin_positions, &b1.skin_positions);
             measures.insert(e.name().to_string(), probe.measure(&head.rig, &rest, &fu));
-            let mut mesh = head.mesh.clone();
-            mesh.positions = fu;
-            let fu_head = cast::place_mesh(r.id, r.name.to_string(), mesh, head.landmarks.clone())?;
-            theirs.push(still(&fu_head, &FacePose::default(), w, h)?);
+            studio.show(&fu);
+            theirs.push(studio.drawn(HeadMotion::default())?);
         }
         characters.insert(r.id.to_string(), measures);
         let sheet = grid(
@@ -236,12 +236,6 @@ impl Transfer {
         }
         out
     }
-}
-
-fn still(head: &Head, pose: &FacePose, w: usize, h: usize) -> Result<Frame> {
-    let full = crate::cast::Lod::full(&head.mesh);
-    let mut studio = Studio::new(head, w, h, 4, default_threads())?.with_lod(&full);
-    studio.still(pose, HeadMotion::default())
 }
 
 /// Rows of labelled cells under a title.
