@@ -193,6 +193,43 @@ impl Rig {
         self.eyes.iter().any(|e| !e.upper_lid.is_empty())
     }
 
+    /// The muscles' action on a few vertices only: a rig whose vertex i is `keep[i]` of this
+    /// one, with no jaw, eyes, seal or lip tags. Evaluating it costs as many zone entries as
+    /// it keeps, which makes a per-frame nonlinear solve on a handful of markers cheap.
+    pub fn restricted(&self, keep: &[u32]) -> Rig {
+        let map: std::collections::HashMap<u32, u32> = keep
+            .iter()
+            .enumerate()
+            .map(|(new, &old)| (old, new as u32))
+            .collect();
+        let linear = self
+            .linear
+            .iter()
+            .map(|(m, l)| {
+                let mut l = l.clone();
+                l.zone = l
+                    .zone
+                    .iter()
+                    .filter_map(|z| {
+                        map.get(&z.index)
+                            .map(|&index| crate::linear::ZoneVertex { index, ..*z })
+                    })
+                    .collect();
+                (*m, l)
+            })
+            .collect();
+        Rig {
+            rest: keep.iter().map(|&i| self.rest[i as usize]).collect(),
+            linear,
+            sphincter: self.sphincter.restricted(&map),
+            jaw_weights: Vec::new(),
+            eyes: Vec::new(),
+            lip_tags: Vec::new(),
+            seal: Vec::new(),
+            ..self.clone()
+        }
+    }
+
     /// Muscle displacements only (§1.6 stateless superposition), added into `disp`.
     pub fn muscle_displacements(&self, w: &MuscleWeights, disp: &mut [Vec3]) {
         for (m, muscle) in &self.linear {

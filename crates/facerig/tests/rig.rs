@@ -202,3 +202,33 @@ proptest! {
         prop_assert_eq!(deform(rig, &pose), deform(rig, &pose));
     }
 }
+
+/// A rig restricted to a few vertices moves them exactly as the whole rig does.
+#[test]
+fn a_restricted_rig_moves_its_vertices_as_the_whole_rig_does() {
+    let (_, rig) = ada();
+    let n = rig.rest().len();
+    let keep: Vec<u32> = (0..n as u32).step_by(97).collect();
+    let small = rig.restricted(&keep);
+    assert_eq!(small.rest().len(), keep.len());
+    for e in [
+        Expression::Happiness,
+        Expression::Surprise,
+        Expression::Anger,
+    ] {
+        let w = e.table().weights;
+        let mut full = vec![Vec3::ZERO; n];
+        rig.muscle_displacements(&w, &mut full);
+        let mut part = vec![Vec3::ZERO; keep.len()];
+        small.muscle_displacements(&w, &mut part);
+        let moved = keep
+            .iter()
+            .filter(|&&k| full[k as usize].length() > 1e-4)
+            .count();
+        assert!(moved > 5, "{e:?} moves {moved} of the kept vertices");
+        for (i, &k) in keep.iter().enumerate() {
+            assert_eq!(part[i], full[k as usize], "{e:?} vertex {k}");
+            assert_eq!(small.rest()[i], rig.rest()[k as usize]);
+        }
+    }
+}

@@ -74,6 +74,8 @@ const MARKER_TAU: f64 = 45.0;
 /// The marker side of an analysis, frame by frame.
 struct MarkerPass {
     tracker: Option<MarkerTracker>,
+    /// The reference head as the first frame sees it.
+    camera: Option<vision::markers::Camera>,
     weights: Vec<MuscleWeights>,
     found: usize,
 }
@@ -99,11 +101,13 @@ impl MarkerPass {
                     *s = l.unwrap_or_default();
                 }
                 self.tracker = Some(MarkerTracker::new(frame, &start));
+                self.camera = Some(reference.model.camera(&start));
             }
             Some(t) => t.track(frame),
         }
-        if let Some(t) = &self.tracker {
-            self.weights.push(reference.model.solve(&t.displacements()));
+        if let (Some(t), Some(c)) = (&self.tracker, &self.camera) {
+            self.weights
+                .push(reference.model.solve(&t.displacements(), c));
         }
         Ok(())
     }
@@ -166,6 +170,7 @@ pub fn analyze(
         let mut writer: Option<Mp4Writer<BufWriter<File>>> = None;
         let mut markers = opts.markers.then(|| MarkerPass {
             tracker: None,
+            camera: None,
             weights: Vec::new(),
             found: 0,
         });

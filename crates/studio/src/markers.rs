@@ -7,7 +7,7 @@ use crate::cast::{self, Head};
 use facerig::{Mesh, Part};
 use glam::Vec3;
 use std::sync::OnceLock;
-use vision::markers::{MarkerModel, MARKERS};
+use vision::markers::MarkerModel;
 
 /// The reference head, its markers and their frontal layout.
 pub struct Reference {
@@ -64,25 +64,42 @@ pub fn place(head: &Head) -> MarkerModel {
             -1.0
         }
     };
-    MarkerModel::place(&head.rig, &get, &facing, SPACING * face_h)
+    let model = MarkerModel::place(&head.rig, &get, &facing, SPACING * face_h);
+    let patches: Vec<Vec<u32>> = model
+        .vertices
+        .iter()
+        .map(|&v| {
+            // What the camera sees of it: the skin that faces it (a patch on the lower lip
+            // wraps over the lip's edge, and that part moves unseen).
+            patch(head, v)
+                .into_iter()
+                .filter(|&i| normals[i].z > 0.3)
+                .map(|i| i as u32)
+                .collect()
+        })
+        .collect();
+    model.with_patches(&head.rig, &patches)
+}
+
+/// The skin a marker on vertex `v` covers: every skin vertex within [`RADIUS`] of it.
+fn patch(head: &Head, v: u32) -> Vec<usize> {
+    let lm = &head.landmarks;
+    let face_h = (lm.get("hairline") - lm.get("menton")).length() as f32;
+    let r = RADIUS * face_h;
+    let mesh = &head.mesh;
+    let c = mesh.positions[v as usize];
+    (0..mesh.positions.len())
+        .filter(|&i| mesh.parts[i] == Part::Skin && (mesh.positions[i] - c).length() < r)
+        .collect()
 }
 
 /// Paint the markers on a copy of a head's mesh (saturated blue, every skin vertex within
 /// [`RADIUS`] of a marker's vertex); returns the mesh and each marker's painted vertices.
 pub fn paint(head: &Head, model: &MarkerModel) -> (Mesh, Vec<Vec<usize>>) {
-    let lm = &head.landmarks;
-    let face_h = (lm.get("hairline") - lm.get("menton")).length() as f32;
-    let r = RADIUS * face_h;
     let mut mesh = head.mesh.clone();
-    let mut painted: Vec<Vec<usize>> = vec![Vec::new(); MARKERS];
-    for (m, &v) in model.vertices.iter().enumerate() {
-        let c = mesh.positions[v as usize];
-        for i in 0..mesh.positions.len() {
-            if mesh.parts[i] == Part::Skin && (mesh.positions[i] - c).length() < r {
-                mesh.colors[i] = Vec3::new(0.01, 0.04, 0.75);
-                painted[m].push(i);
-            }
-        }
+    let painted: Vec<Vec<usize>> = model.vertices.iter().map(|&v| patch(head, v)).collect();
+    for &i in painted.iter().flatten() {
+        mesh.colors[i] = Vec3::new(0.01, 0.04, 0.75);
     }
     (mesh, painted)
 }

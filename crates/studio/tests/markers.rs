@@ -137,6 +137,7 @@ fn markers_on_a_rendered_face_give_back_its_muscle_weights() {
     let (reader, _) =
         vision::VideoReader::open(BufReader::new(File::open(&clip).unwrap())).unwrap();
     let mut tracker: Option<MarkerTracker> = None;
+    let mut camera = None;
     let mut got_w = Vec::new();
     let mut scalar_w = Vec::new();
     let mut err2 = 0.0;
@@ -172,6 +173,7 @@ fn markers_on_a_rendered_face_give_back_its_muscle_weights() {
                     start[m] = labelled[m].unwrap();
                 }
                 tracker = Some(MarkerTracker::new(&f, &start));
+                camera = Some(model.camera(&start));
             }
             Some(t) => t.track(&f),
         }
@@ -196,7 +198,17 @@ fn markers_on_a_rendered_face_give_back_its_muscle_weights() {
         }
         frame_err.push((fe / MARKERS as f64).sqrt());
         let dp = t.displacements();
-        got_w.push(model.solve(&dp));
+        let cam = camera.as_ref().unwrap();
+        if k == 0 {
+            eprintln!(
+                "camera distance {:.2} temple distances",
+                1.0 / cam.kappa() / {
+                    let r = model.rest();
+                    (r[34] - r[35]).length() as f64
+                }
+            );
+        }
+        got_w.push(model.solve(&dp, cam));
         scalar_w.push(model.solve_scalar(&dp));
     }
     assert_eq!(got_w.len(), FRAMES);
@@ -258,10 +270,12 @@ fn markers_on_a_rendered_face_give_back_its_muscle_weights() {
     for (u, r) in &per {
         eprintln!("  {}.w{} r = {r:.3}", u.0.abbr(), u.1);
     }
-    // Issue 13 aims at 0.5 px and r ≥ 0.95; this build gives 0.81 px and r = 0.80 (FI ω₁, FO
-    // ω₁ and AD ω₁ come out anti-correlated; why is not established). The test holds today's
-    // level with margin so it cannot silently get worse; BENCHMARKS.md has the gap.
-    assert!(rms <= 1.2, "marker positions {rms:.3} px RMS");
+    // Issue 13 asks 0.5 px and r ≥ 0.95. This build: 0.31 px, r 0.87 pooled, median 0.96
+    // per control point. On exact vertex displacements the solve gives r 0.98; what is left
+    // is the model's marker (its patch's mean) against the disc's centroid as drawn, 0.3-0.7
+    // px apart near the lips, which OO ω₂ and FI ω₁ are most sensitive to. The bounds hold
+    // today's level with margin so it cannot silently get worse; BENCHMARKS.md has the gap.
+    assert!(rms <= 0.45, "marker positions {rms:.3} px RMS");
     // The product path: `analyze` with markers on the same clip writes the weights as the
     // message's expression track.
     let out = dir.path().join("analysed");
@@ -285,8 +299,8 @@ fn markers_on_a_rendered_face_give_back_its_muscle_weights() {
     }
     let r_cli = pearson(&x, &y);
     eprintln!("analyze --markers: r = {r_cli:.3} over every control point");
-    assert!(r_cli >= 0.7, "r = {r_cli:.3}");
-    assert!(pooled >= 0.7, "muscle weights r = {pooled:.3}");
+    assert!(r_cli >= 0.8, "r = {r_cli:.3}");
+    assert!(pooled >= 0.8, "muscle weights r = {pooled:.3}");
     let median = rs[rs.len() / 2];
-    assert!(median >= 0.85, "median per-control-point r = {median:.3}");
+    assert!(median >= 0.92, "median per-control-point r = {median:.3}");
 }

@@ -10,7 +10,7 @@ mod model;
 mod tracker;
 
 pub use detect::{find_blobs, label, similarity};
-pub use model::MarkerModel;
+pub use model::{Camera, MarkerModel};
 pub use tracker::MarkerTracker;
 
 use facerig::muscles::{MuscleId, MuscleWeights};

@@ -1,7 +1,7 @@
 //! Where the markers sit on a model and how they move (spec §7.5 calibration), and Eq. (11):
 //! stacked with Tikhonov regularisation, and as the paper states it, one marker at a time.
 
-use super::{apply, read, unknowns, Role, LAYOUT, MARKERS};
+use super::{apply, read, unknowns, Point, Role, LAYOUT, MARKERS, RIGID};
 use facerig::muscles::{MuscleId, MuscleWeights};
 use facerig::Rig;
 use glam::Vec3;
@@ -18,6 +18,12 @@ pub struct MarkerModel {
     /// G: for marker m and unknown k, the frontal-plane displacement per unit increment
     /// divided by the temple distance (spec §7.5's g_m), `[m][k]`.
     pub g: Vec<Vec<[f64; 2]>>,
+    /// The rig restricted to the markers' patches, for the nonlinear refinement of the
+    /// solve: marker m is the mean of its vertices `spans[m]` there.
+    rig: Rig,
+    spans: Vec<std::ops::Range<usize>>,
+    /// Each marker's rest position: its patch's mean.
+    rest: Vec<Vec3>,
 }
 
 /// Displacements of every vertex for one unknown at 0.5 (spec §7.5 calibration).
@@ -96,11 +102,186 @@ impl MarkerModel {
                 g[m][k] = [v.x as f64 / 0.5 / temple, -v.y as f64 / 0.5 / temple];
             }
         }
+        let one: Vec<Vec<u32>> = vertices.iter().map(|&v| vec![v]).collect();
         MarkerModel {
             vertices,
             unknowns,
             g,
+            rig: rig.restricted(&vertices),
+            spans: (0..MARKERS).map(|m| m..m + 1).collect(),
+            rest: vertices.iter().map(|&v| rest[v as usize]).collect(),
         }
+        .with_patches(rig, &one)
+    }
+
+    /// Markers as the discs they are: `patches[m]` are the mesh vertices marker m covers.
+    /// The camera sees a disc's centroid, which moves as the mean of its skin, not as its
+    /// centre vertex; at the frontalis and the lower lip, where the muscles' zones fall off
+    /// across a marker, the difference was enough to turn FI ω₁ from r 0.97 to 0.75.
+    pub fn with_patches(mut self, rig: &Rig, patches: &[Vec<u32>]) -> MarkerModel {
+        let mut keep = Vec::new();
+        let mut spans = Vec::new();
+        for (m, p) in patches.iter().enumerate().take(MARKERS) {
+            let start = keep.len();
+            if p.is_empty() {
+                keep.push(self.vertices[m]);
+            } else {
+                keep.extend_from_slice(p);
+            }
+            spans.push(start..keep.len());
+        }
+        self.rig = rig.restricted(&keep);
+        let sub = self.rig.rest();
+        self.rest = spans
+            .iter()
+            .map(|s| s.clone().map(|i| sub[i]).sum::<Vec3>() / s.len() as f32)
+            .collect();
+        self.spans = spans;
+        // The linear calibration (the solve's start) on the patch means as well.
+        let temple = (self.rest[RIGID[0]] - self.rest[RIGID[1]]).length() as f64;
+        for (k, &u) in self.unknowns.iter().enumerate() {
+            let d = response(&self.rig, u);
+            for (m, s) in self.spans.iter().enumerate() {
+                let v = s.clone().map(|i| d[i]).sum::<Vec3>() / s.len() as f32;
+                self.g[m][k] = [v.x as f64 / 0.5 / temple, -v.y as f64 / 0.5 / temple];
+            }
+        }
+        self
+    }
+
+    /// Eq. (11) stacked, then refined on the rig itself: the linear solve below gives the
+    /// start and Gauss–Newton on the rig's true response at the marker vertices finishes.
+    ///
+    /// A departure from spec §7.5, which stops at the linear solve. A muscle's control
+    /// points act through one rational curve, so their effects do not add: two frontalis
+    /// points raised together move the brow less than the sum of each alone, and the
+    /// linear solve made up the difference by driving the other point the wrong way (FI ω₁,
+    /// FO ω₁ and OO ω₂ came out anti-correlated with the truth, r ≈ −0.96 even on exact
+    /// displacements; refined, 0.97–1.0).
+    ///
+    /// The rig's motion is seen through `camera` (fitted on the neutral frame), because
+    /// perspective matters at marker scale: a brow that moves forward as it rises shifts
+    /// in the picture, and with an orthographic model the projected truth alone gave FI ω₁
+    /// r = −0.12.
+    pub fn solve(&self, dp: &[Option<[f64; 2]>; MARKERS], camera: &Camera) -> MuscleWeights {
+        let start = self.solve_linear(dp);
+        self.refine(dp, camera, start, 6)
+    }
+
+    /// The markers' rest positions on the model (marker order).
+    pub fn rest(&self) -> &[Vec3] {
+        &self.rest
+    }
+
+    /// How the neutral frame `p0` sees this model (see [`Camera`]).
+    pub fn camera(&self, p0: &[Point; MARKERS]) -> Camera {
+        Camera::fit(&self.rest, p0)
+    }
+
+    /// The displacements `w` gives, as [`MarkerModel::solve`] expects to see them.
+    pub fn predicted(&self, w: &MuscleWeights, camera: &Camera) -> Vec<[f64; 2]> {
+        let mut scratch = vec![Vec3::ZERO; self.rig.rest().len()];
+        let mut out = vec![[0.0; 2]; MARKERS];
+        self.predict(w, camera, &mut scratch, &mut out);
+        out
+    }
+
+    /// The marker displacements (in neutral-frame image pixels over s₀) the rig gives for
+    /// `w`, seen through `camera`.
+    fn predict(
+        &self,
+        w: &MuscleWeights,
+        camera: &Camera,
+        scratch: &mut [Vec3],
+        out: &mut [[f64; 2]],
+    ) {
+        scratch.iter_mut().for_each(|d| *d = Vec3::ZERO);
+        self.rig.muscle_displacements(w, scratch);
+        let sub = self.rig.rest();
+        for (o, s) in out.iter_mut().zip(&self.spans) {
+            let (mut dx, mut dy) = (0.0, 0.0);
+            for i in s.clone() {
+                let (a, b) = (camera.project(sub[i] + scratch[i]), camera.project(sub[i]));
+                dx += a.0 - b.0;
+                dy += a.1 - b.1;
+            }
+            let n = s.len() as f64 * camera.s0;
+            *o = [dx / n, dy / n];
+        }
+    }
+
+    /// Gauss–Newton with Levenberg damping on the seen driving markers; the
+    /// Jacobian by forward differences, one muscle at a time (an unknown moves only its
+    /// own muscle, so each column costs one muscle's evaluation).
+    #[allow(clippy::needless_range_loop)] // matrix algebra reads clearer with indices
+    fn refine(
+        &self,
+        dp: &[Option<[f64; 2]>; MARKERS],
+        camera: &Camera,
+        start: MuscleWeights,
+        iterations: usize,
+    ) -> MuscleWeights {
+        let rows: Vec<usize> = (0..MARKERS)
+            .filter(|&m| matches!(LAYOUT[m].1, Role::Drives(..)) && dp[m].is_some())
+            .collect();
+        let n = self.unknowns.len();
+        let mut w = start;
+        let mut scratch = vec![Vec3::ZERO; self.rig.rest().len()];
+        let mut base = vec![[0.0; 2]; MARKERS];
+        let mut one = vec![[0.0; 2]; MARKERS];
+        let mut moved = vec![[0.0; 2]; MARKERS];
+        const H: f64 = 1e-3;
+        for _ in 0..iterations {
+            self.predict(&w, camera, &mut scratch, &mut base);
+            let resid: Vec<f64> = rows
+                .iter()
+                .flat_map(|&m| {
+                    let (p, o) = (base[m], dp[m].unwrap_or([0.0; 2]));
+                    [o[0] - p[0], o[1] - p[1]]
+                })
+                .collect();
+            let mut jac = vec![vec![0.0; n]; resid.len()];
+            for (k, &u) in self.unknowns.iter().enumerate() {
+                let mut alone = MuscleWeights::ZERO;
+                alone.get_mut(u.0).copy_from_slice(w.get(u.0));
+                self.predict(&alone, camera, &mut scratch, &mut one);
+                let mut bumped = alone;
+                apply(&mut bumped, u, read(&alone, u) + H);
+                self.predict(&bumped, camera, &mut scratch, &mut moved);
+                for (r, &m) in rows.iter().enumerate() {
+                    let (a, b) = (one[m], moved[m]);
+                    jac[2 * r][k] = (b[0] - a[0]) / H;
+                    jac[2 * r + 1][k] = (b[1] - a[1]) / H;
+                }
+            }
+            let mut ata = vec![vec![0.0; n]; n];
+            let mut atb = vec![0.0; n];
+            for (r, row) in jac.iter().enumerate() {
+                for a in 0..n {
+                    atb[a] += row[a] * resid[r];
+                    for b in 0..n {
+                        ata[a][b] += row[a] * row[b];
+                    }
+                }
+            }
+            let scale = (0..n).map(|a| ata[a][a]).fold(0.0, f64::max).max(1e-12);
+            for (a, row) in ata.iter_mut().enumerate() {
+                // Damped as the linear solve is: on the tracked clip 1e-4 let the tracking
+                // noise through (pooled r 0.63), 1e-2 to 3e-2 gave 0.87.
+                row[a] += 1e-2 * scale;
+            }
+            let dx = solve_spd(ata, atb);
+            let mut step = 0.0f64;
+            for (k, &u) in self.unknowns.iter().enumerate() {
+                let v = (read(&w, u) + dx[k]).clamp(-1.0, 1.5);
+                step = step.max((v - read(&w, u)).abs());
+                apply(&mut w, u, v);
+            }
+            if step < 1e-4 {
+                break;
+            }
+        }
+        w
     }
 
     /// Eq. (11) stacked (spec §7.5's refinement): solve G·Δω ≈ Δp̂ over every non-rigid
@@ -108,7 +289,7 @@ impl MarkerModel {
     /// λ is 1e-2 of GᵀG's largest diagonal rather than the spec's 1e-3 (synthetic test: r
     /// 0.80 pooled against 0.79).
     #[allow(clippy::needless_range_loop)] // matrix algebra reads clearer with indices
-    pub fn solve(&self, dp: &[Option<[f64; 2]>; MARKERS]) -> MuscleWeights {
+    pub fn solve_linear(&self, dp: &[Option<[f64; 2]>; MARKERS]) -> MuscleWeights {
         let n = self.unknowns.len();
         let mut ata = vec![vec![0.0; n]; n];
         let mut atb = vec![0.0; n];
@@ -222,4 +403,146 @@ fn solve_spd(mut a: Vec<Vec<f64>>, mut b: Vec<f64>) -> Vec<f64> {
         };
     }
     x
+}
+
+/// How the neutral frame sees the model: a turn (pitch, then yaw) about the markers'
+/// centroid, perspective division by depth, then a similarity onto the picture, all fitted
+/// on the 43 markers' rest positions against where they are in the first frame. κ is the
+/// inverse camera distance in model units; 0 is orthographic. The turn matters: a camera a
+/// little above the face moves every point in the picture by its depth.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Camera {
+    kappa: f64,
+    /// The markers' centroid (model units), the turn's pivot.
+    centre: Vec3,
+    turn: glam::Quat,
+    /// The similarity: p = t + a·q with a complex (scale and roll).
+    a: (f64, f64),
+    t: (f64, f64),
+    /// The tracker's s₀ (temple distance in the first frame, pixels), the displacements' unit.
+    pub s0: f64,
+}
+
+impl Camera {
+    /// Turned, perspective-divided frontal coordinates, image axes (y down).
+    fn divide(&self, x: Vec3) -> (f64, f64) {
+        let v = self.turn * (x - self.centre);
+        let k = 1.0 - self.kappa * v.z as f64;
+        (v.x as f64 / k, -v.y as f64 / k)
+    }
+
+    /// A model point in first-frame pixels.
+    pub fn project(&self, x: Vec3) -> (f64, f64) {
+        let q = self.divide(x);
+        (
+            self.t.0 + self.a.0 * q.0 - self.a.1 * q.1,
+            self.t.1 + self.a.1 * q.0 + self.a.0 * q.1,
+        )
+    }
+
+    /// The best similarity for a given turn and κ, and its squared residual.
+    fn fit_at(rest: &[Vec3], p0: &[Point; MARKERS], mut c: Camera) -> (Camera, f64) {
+        let q: Vec<(f64, f64)> = rest.iter().map(|&x| c.divide(x)).collect();
+        let n = q.len() as f64;
+        let qm = q
+            .iter()
+            .fold((0.0, 0.0), |s, v| (s.0 + v.0 / n, s.1 + v.1 / n));
+        let pm = p0
+            .iter()
+            .fold((0.0, 0.0), |s, v| (s.0 + v.0 / n, s.1 + v.1 / n));
+        // Complex least squares: a = Σ conj(q)·p / Σ |q|² (centred).
+        let (mut re, mut im, mut den) = (0.0, 0.0, 0.0);
+        for (qv, pv) in q.iter().zip(p0) {
+            let (qx, qy) = (qv.0 - qm.0, qv.1 - qm.1);
+            let (px, py) = (pv.0 - pm.0, pv.1 - pm.1);
+            re += qx * px + qy * py;
+            im += qx * py - qy * px;
+            den += qx * qx + qy * qy;
+        }
+        c.a = (re / den.max(1e-12), im / den.max(1e-12));
+        c.t = (
+            pm.0 - (c.a.0 * qm.0 - c.a.1 * qm.1),
+            pm.1 - (c.a.1 * qm.0 + c.a.0 * qm.1),
+        );
+        let err = rest
+            .iter()
+            .zip(p0)
+            .map(|(&x, p)| {
+                let r = c.project(x);
+                (r.0 - p.0).powi(2) + (r.1 - p.1).powi(2)
+            })
+            .sum();
+        (c, err)
+    }
+
+    /// Fit on the rest positions `rest` (marker order) and the first frame's `p0`: pitch,
+    /// yaw and κ by Nelder–Mead (κ kept between orthographic and a camera 1.25 temple
+    /// distances away), the similarity in closed form inside.
+    pub fn fit(rest: &[Vec3], p0: &[Point; MARKERS]) -> Camera {
+        let s0 = (p0[RIGID[0]].0 - p0[RIGID[1]].0).hypot(p0[RIGID[0]].1 - p0[RIGID[1]].1);
+        let centre = rest.iter().copied().sum::<Vec3>() / rest.len().max(1) as f32;
+        let temple = ((rest[RIGID[0]] - rest[RIGID[1]]).length() as f64).max(1e-9);
+        let make = |x: &[f64]| Camera {
+            kappa: (x[2] / temple).clamp(0.0, 0.8 / temple),
+            centre,
+            turn: glam::Quat::from_euler(
+                glam::EulerRot::YXZ,
+                x[1].clamp(-0.6, 0.6) as f32,
+                x[0].clamp(-0.6, 0.6) as f32,
+                0.0,
+            ),
+            a: (1.0, 0.0),
+            t: (0.0, 0.0),
+            s0,
+        };
+        let cost = |x: &[f64]| Self::fit_at(rest, p0, make(x)).1;
+        let best =
+            facerig::optim::nelder_mead(&cost, &[0.0, 0.0, 0.2], &[0.1, 0.1, 0.1], 400, 1e-10);
+        Self::fit_at(rest, p0, make(&best)).0
+    }
+
+    /// Inverse camera distance found (model units).
+    pub fn kappa(&self) -> f64 {
+        self.kappa
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_camera_is_recovered_from_a_neutral_frame() {
+        // 43 points on a face-sized bump, seen from a little above and to the side.
+        let rest: Vec<Vec3> = (0..MARKERS)
+            .map(|k| {
+                let (x, y) = ((k % 7) as f32 - 3.0, (k / 7) as f32 - 3.0);
+                Vec3::new(x, y, 2.0 - 0.08 * (x * x + y * y))
+            })
+            .collect();
+        let truth = Camera {
+            kappa: 0.04,
+            centre: rest.iter().copied().sum::<Vec3>() / MARKERS as f32,
+            turn: glam::Quat::from_euler(glam::EulerRot::YXZ, 0.1, -0.15, 0.0),
+            a: (30.0, 2.0),
+            t: (320.0, 240.0),
+            s0: 0.0,
+        };
+        let mut p0 = [(0.0, 0.0); MARKERS];
+        for (p, &x) in p0.iter_mut().zip(&rest) {
+            *p = truth.project(x);
+        }
+        let got = Camera::fit(&rest, &p0);
+        for (p, &x) in p0.iter().zip(&rest) {
+            let q = got.project(x);
+            assert!((q.0 - p.0).hypot(q.1 - p.1) < 0.01, "{q:?} against {p:?}");
+        }
+        assert!((got.kappa() - 0.04).abs() < 0.004, "κ {}", got.kappa());
+        // A displacement towards the camera shows as the true camera shows it.
+        let (a, b) = (rest[3], rest[3] + Vec3::new(0.0, 0.0, 0.3));
+        let (ta, tb) = (truth.project(a), truth.project(b));
+        let (ga, gb) = (got.project(a), got.project(b));
+        assert!(((tb.0 - ta.0) - (gb.0 - ga.0)).abs() < 0.02);
+        assert!(((tb.1 - ta.1) - (gb.1 - ga.1)).abs() < 0.02);
+    }
 }
