@@ -147,7 +147,8 @@ pub fn fit(map: &LipMap, init: &LipParams, full: bool, max_w: f64) -> (LipParams
 pub struct MouthReading {
     /// The fitted θ.
     pub params: LipParams,
-    /// Inner opening at the midline: the non-lip stretch between the lips, pixels.
+    /// Inner opening over the middle of the mouth: the non-lip stretch between the lips,
+    /// pixels.
     pub gap: f64,
     /// Corner to corner, pixels.
     pub width: f64,
@@ -155,55 +156,110 @@ pub struct MouthReading {
     pub contrast: f64,
 }
 
+/// Which grid cells a closed contour covers, row by row: each row's crossings (at the
+/// row's centre line), so a cell test is a range check rather than a polygon walk.
+struct Cover {
+    rows: Vec<Vec<f64>>,
+}
+
+impl Cover {
+    /// `p` scaled about its centre (w, h₁, h₂ by `scale`), in grid coordinates.
+    fn new(p: &LipParams, scale: f64, g: &crate::lipmap::Grid) -> Cover {
+        let mut q = *p;
+        q.shape.w *= scale;
+        q.shape.h1 *= scale;
+        q.shape.h2 *= scale;
+        let poly: Vec<(f64, f64)> = contour(&q, 32).into_iter().map(|v| g.to_grid(v)).collect();
+        let rows = (0..g.h)
+            .map(|j| {
+                let y = j as f64 + 0.5;
+                let mut xs: Vec<f64> = (0..poly.len())
+                    .filter_map(|k| {
+                        let (a, b) = (poly[k], poly[(k + 1) % poly.len()]);
+                        ((a.1 > y) != (b.1 > y))
+                            .then(|| a.0 + (y - a.1) / (b.1 - a.1) * (b.0 - a.0))
+                    })
+                    .collect();
+                xs.sort_by(f64::total_cmp);
+                xs
+            })
+            .collect();
+        Cover { rows }
+    }
+
+    /// Whether cell (i, j) is inside.
+    fn has(&self, i: usize, j: usize) -> bool {
+        let x = i as f64 + 0.5;
+        self.rows[j]
+            .chunks(2)
+            .any(|c| c.len() == 2 && x >= c[0] && x < c[1])
+    }
+}
+
 /// Read the gap, width and contrast off a fit.
+///
+/// Both the gap and the width are read off the map around the fitted contour, not off the
+/// contour's parameters: the model's corners and lower edge are a compromise of the whole
+/// shape, while the lips' own extent is in the map (d11 width r 0.72 from 2w, 0.88 from
+/// the map; d20 0.74 and 0.81).
 pub fn read_mouth(map: &LipMap, p: &LipParams) -> MouthReading {
     let g = map.grid;
     let sh = &p.shape;
-    // Gap: over the central fifth of the mouth, walk the mouth's vertical axis from above
-    // the upper lip to below the lower one and measure the stretch that looks like the
-    // inside of a mouth (dark or teeth), bounded by lip on both sides.
-    let mut gaps = Vec::new();
-    for c in -4i32..=4 {
-        let t = sh.w * 0.05 * c as f64;
-        let margin = 0.1 * sh.w;
-        let (top, bottom) = (sh.upper(t), sh.lower(t));
-        let top = (top.0, top.1 + margin);
-        let bottom = (bottom.0, bottom.1 - margin);
-        let len = top.1 - bottom.1;
-        let n = ((len / g.step).ceil() as usize * 2).clamp(4, 400);
-        // 0 skin/other, 1 lip, 2 inside of the mouth.
-        let class: Vec<u8> = (0..n)
-            .map(|s| {
-                let f = (s as f64 + 0.5) / n as f64;
-                let q = (
-                    top.0 + f * (bottom.0 - top.0),
-                    top.1 + f * (bottom.1 - top.1),
-                );
-                let (gx, gy) = g.to_grid(p.to_image(q));
-                if map.open_at(gx, gy) {
-                    2
-                } else if map.at(gx, gy) > 0.5 {
-                    1
-                } else {
-                    0
-                }
-            })
-            .collect();
-        // "Inside" counts only between lip cells: a shadow under the lower lip or a nostril
-        // is not an open mouth.
-        let first = class.iter().position(|&c| c == 1);
-        let last = class.iter().rposition(|&c| c == 1);
-        let open_cells = match (first, last) {
-            (Some(a), Some(b)) if b > a => class[a..b].iter().filter(|&&c| c == 2).count(),
-            _ => 0,
-        };
-        let open = open_cells as f64 / n as f64 * len;
-        gaps.push(open);
+    let lip = |i: usize, j: usize| map.m[j * g.w + i] > 0.5;
+    // Gap: in each grid column over the middle of the mouth (half its width either side),
+    // the cells from the upper lip down to the lower lip that are not lip. The upper end is
+    // the first run of two lip cells, or an inside-of-the-mouth cell (dark, teeth) near the
+    // mouth: a wide-open mouth's pale upper lip can be too thin to be seen, its dark
+    // cavity cannot. The tongue is lip-coloured and is not counted; that is the method's
+    // bias on a tongue that fills the mouth. The mean over the columns, in pixels.
+    let near = Cover::new(p, 1.6, &g);
+    let (cx, _) = g.to_grid((p.xc, p.yc));
+    let half = 0.5 * sh.w / g.step;
+    let (c0, c1) = (
+        (cx - half).max(0.0) as usize,
+        ((cx + half).max(0.0) as usize).min(g.w),
+    );
+    let mut total = 0.0;
+    let mut columns = 0usize;
+    for i in c0..c1 {
+        columns += 1;
+        let run = |j: usize| j + 1 < g.h && lip(i, j) && lip(i, j + 1);
+        let cavity = |j: usize| map.open[j * g.w + i] && near.has(i, j);
+        let top = (0..g.h).find(|&j| run(j) || cavity(j));
+        let bottom = (1..g.h).rev().find(|&j| run(j - 1));
+        if let (Some(a), Some(b)) = (top, bottom) {
+            let n = (a..=b)
+                .filter(|&j| !lip(i, j) || map.open[j * g.w + i])
+                .count();
+            total += n as f64 * g.step;
+        }
     }
-    // The second largest of nine: one column through a tooth gap or a highlight neither
-    // makes nor breaks the opening.
-    gaps.sort_by(f64::total_cmp);
-    let gap = gaps[gaps.len() - 2];
+    let gap = if columns > 0 {
+        total / columns as f64
+    } else {
+        0.0
+    };
+    // Width: the lip cells within 1.3 times the contour, projected on the mouth's axis,
+    // from the 3rd to the 97th percentile (a stray cell at a corner neither makes nor
+    // breaks it).
+    let wide = Cover::new(p, 1.3, &g);
+    let (sn, cs) = p.phi.sin_cos();
+    let mut along = Vec::new();
+    for j in 0..g.h {
+        for i in 0..g.w {
+            if lip(i, j) && wide.has(i, j) {
+                let (x, y) = g.to_image((i as f64 + 0.5, j as f64 + 0.5));
+                along.push((x - p.xc) * cs - (y - p.yc) * sn);
+            }
+        }
+    }
+    let width = if along.len() > 10 {
+        along.sort_by(f64::total_cmp);
+        let q = |f: f64| along[((along.len() - 1) as f64 * f) as usize];
+        q(0.97) - q(0.03)
+    } else {
+        2.0 * sh.w
+    };
     // Contrast: mean membership inside the (filled) contour against a ring around it.
     let grow = |scale: f64| {
         let mut q = *p;
@@ -235,7 +291,7 @@ pub fn read_mouth(map: &LipMap, p: &LipParams) -> MouthReading {
     MouthReading {
         params: *p,
         gap,
-        width: 2.0 * sh.w,
+        width,
         contrast,
     }
 }

@@ -67,6 +67,8 @@ pub struct LipMap {
     pub filled: Vec<f32>,
     /// Cells that look like the inside of an open mouth (dark, or teeth).
     pub open: Vec<bool>,
+    /// CIELAB L* per cell.
+    pub light: Vec<f32>,
     /// Row prefix sums of the filled map's log-odds, `w + 1` per row.
     prefix: Vec<f64>,
     /// The centres found.
@@ -127,6 +129,17 @@ pub fn lip_map(
                 || feat[k][0] < 0.0
         })
         .collect();
+    // The skin's slow change across the region taken out of both features: a face lit from
+    // one side or turned has skin on its shadowed cheek as red as the lips, and the fit's
+    // contour slid onto it (d11: the mouth's centre 0.07 face widths off, width r −0.04;
+    // detrended, 0.007 and 0.66). A departure from spec §8.4, which clusters raw chroma.
+    for c in 0..2 {
+        let ch: Vec<f32> = feat.iter().map(|f| f[c]).collect();
+        let trend = skin_plane(&ch, &inside, grid.w, grid.h);
+        for (f, t) in feat.iter_mut().zip(&trend) {
+            f[c] -= t;
+        }
+    }
     let mut centres = warm.unwrap_or_else(|| seed(&feat, &hue, &inside));
     let mut u = vec![0.5f32; n];
     let mut h = vec![0f32; n];
@@ -228,6 +241,7 @@ pub fn lip_map(
     let mut map = LipMap::from_membership(grid, m, centres);
     map.iterations = iterations;
     map.open = open;
+    map.light = light;
     map
 }
 
@@ -250,6 +264,7 @@ impl LipMap {
             m,
             filled,
             open,
+            light: Vec::new(),
             prefix,
             centres,
             iterations: 0,
@@ -276,6 +291,76 @@ fn seed(feat: &[[f32; 2]], hue: &[f32], inside: &[bool]) -> Centres {
         lip: mean(&idx[..(n / 5).max(1)]),
         skin: mean(&idx[n / 2..]),
     }
+}
+
+/// The skin's slow change across the region (shading, a turned face): a plane fitted to
+/// the cells by least squares, twice, the second time without the reddest quarter (the
+/// lips and what else stands out), evaluated everywhere.
+fn skin_plane(v: &[f32], skip: &[bool], w: usize, h: usize) -> Vec<f32> {
+    let fit = |use_cell: &dyn Fn(usize) -> bool| {
+        // Normal equations for v ≈ a + b·x + c·y, x and y in [-1, 1].
+        let mut m = [[0f64; 3]; 3];
+        let mut r = [0f64; 3];
+        for j in 0..h {
+            for i in 0..w {
+                let k = j * w + i;
+                if skip[k] || !use_cell(k) {
+                    continue;
+                }
+                let q = [
+                    1.0,
+                    i as f64 / w as f64 * 2.0 - 1.0,
+                    j as f64 / h as f64 * 2.0 - 1.0,
+                ];
+                for a in 0..3 {
+                    r[a] += q[a] * v[k] as f64;
+                    for b in 0..3 {
+                        m[a][b] += q[a] * q[b];
+                    }
+                }
+            }
+        }
+        solve3(m, r)
+    };
+    let eval = |p: [f64; 3], k: usize| {
+        let (i, j) = (k % w, k / w);
+        (p[0] + p[1] * (i as f64 / w as f64 * 2.0 - 1.0) + p[2] * (j as f64 / h as f64 * 2.0 - 1.0))
+            as f32
+    };
+    let first = fit(&|_| true);
+    let mut res: Vec<f32> = (0..v.len())
+        .filter(|&k| !skip[k])
+        .map(|k| v[k] - eval(first, k))
+        .collect();
+    if res.is_empty() {
+        return vec![0.0; v.len()];
+    }
+    res.sort_by(f32::total_cmp);
+    let cut = res[res.len() * 3 / 4];
+    let second = fit(&|k| v[k] - eval(first, k) < cut);
+    (0..v.len()).map(|k| eval(second, k)).collect()
+}
+
+/// 3×3 linear solve by Cramer's rule (zero when singular).
+fn solve3(m: [[f64; 3]; 3], r: [f64; 3]) -> [f64; 3] {
+    let det = |a: [[f64; 3]; 3]| {
+        a[0][0] * (a[1][1] * a[2][2] - a[1][2] * a[2][1])
+            - a[0][1] * (a[1][0] * a[2][2] - a[1][2] * a[2][0])
+            + a[0][2] * (a[1][0] * a[2][1] - a[1][1] * a[2][0])
+    };
+    let d = det(m);
+    if d.abs() < 1e-12 {
+        return [0.0; 3];
+    }
+    let mut out = [0.0; 3];
+    for (c, o) in out.iter_mut().enumerate() {
+        let mut a = m;
+        for row in 0..3 {
+            a[row][c] = r[row];
+        }
+        *o = det(a) / d;
+    }
+    out
 }
 
 fn box3(u: &[f32], w: usize, h: usize, out: &mut [f32]) {
