@@ -111,8 +111,9 @@ fn encode(p: &LipParams) -> [f64; 9] {
 }
 
 /// Fit θ on `map` from `init` (image pixels). `full` runs the first-frame schedule (1500
-/// iterations, then a restart with steps ÷3); tracking frames start from the previous θ and
-/// need far fewer. Returns θ and J.
+/// iterations, then a restart with steps ÷3); tracking frames start from the previous θ or
+/// the map's own guess and stop at 120 iterations (300 cost 40 % of the analysis for the
+/// same tracks: d11 opening r 0.912 at 300, 0.919 at 120, 0.903 at 80). Returns θ and J.
 pub fn fit(map: &LipMap, init: &LipParams, full: bool, max_w: f64) -> (LipParams, f64) {
     let g = map.grid;
     let table = Abscissae::new(SAMPLES);
@@ -131,7 +132,7 @@ pub fn fit(map: &LipMap, init: &LipParams, full: bool, max_w: f64) -> (LipParams
     let k = (init.shape.w / 40.0).max(0.25);
     let steps = [3.0 * k, 3.0 * k, 0.1, 0.15, 0.2, 0.2, 0.8, 0.2, 0.1];
     let x0 = encode(init);
-    let (iters, tol) = if full { (1500, 1e-6) } else { (300, 1e-5) };
+    let (iters, tol) = if full { (1500, 1e-6) } else { (120, 1e-5) };
     let best = nelder_mead(&cost, &x0, &steps, iters, tol);
     let best = if full {
         nelder_mead(&cost, &best, &steps.map(|s| s / 3.0), iters, tol)
@@ -230,8 +231,8 @@ pub fn read_mouth(map: &LipMap, p: &LipParams) -> MouthReading {
         if let (Some(a), Some(b)) = (top, bottom) {
             let n = (a..=b)
                 .filter(|&j| !lip(i, j) || map.open[j * g.w + i])
-                .count();
-            total += n as f64 * g.step;
+                .count() as f64;
+            total += n * g.step;
         }
     }
     let gap = if columns > 0 {
@@ -254,8 +255,10 @@ pub fn read_mouth(map: &LipMap, p: &LipParams) -> MouthReading {
         }
     }
     let width = if along.len() > 10 {
-        along.sort_by(f64::total_cmp);
-        let q = |f: f64| along[((along.len() - 1) as f64 * f) as usize];
+        let mut q = |f: f64| {
+            let k = ((along.len() - 1) as f64 * f) as usize;
+            *along.select_nth_unstable_by(k, f64::total_cmp).1
+        };
         q(0.97) - q(0.03)
     } else {
         2.0 * sh.w

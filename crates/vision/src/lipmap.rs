@@ -116,8 +116,8 @@ pub fn lip_map(
     // Those cells are set aside as "not lip" and the fill below puts them inside the mouth.
     let med = |v: &[f32]| {
         let mut s = v.to_vec();
-        s.sort_by(f32::total_cmp);
-        s[s.len() / 2]
+        let mid = s.len() / 2;
+        *s.select_nth_unstable_by(mid, f32::total_cmp).1
     };
     let (ml, mc) = (med(&light), med(&chroma));
     // Green or blue cells (a* < 0: a backdrop, foliage, clothing) are neither lip nor skin
@@ -335,8 +335,8 @@ fn skin_plane(v: &[f32], skip: &[bool], w: usize, h: usize) -> Vec<f32> {
     if res.is_empty() {
         return vec![0.0; v.len()];
     }
-    res.sort_by(f32::total_cmp);
-    let cut = res[res.len() * 3 / 4];
+    let q = res.len() * 3 / 4;
+    let cut = *res.select_nth_unstable_by(q, f32::total_cmp).1;
     let second = fit(&|k| v[k] - eval(first, k) < cut);
     (0..v.len()).map(|k| eval(second, k)).collect()
 }

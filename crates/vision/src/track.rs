@@ -62,11 +62,13 @@ impl LipTracker {
 
     fn find_face(&mut self, f: &Frame) -> Option<FaceBox> {
         let found = match self.face {
-            // Near the last face, at a scale that makes it about 80 detector pixels wide.
-            // (Smaller scales and a raised minimum size are 15-35 % faster, but the boxes
-            // come out coarser and the d20 opening r fell from 0.72 to 0.50-0.66.)
+            // Near the last face, at a scale that makes it about 50 detector pixels wide.
+            // The detector's pyramid always starts at full scale (rustface ignores the
+            // minimum face size), so the picture is shrunk instead: at 80 pixels it was a
+            // quarter of the analysis. Coarser boxes cost nothing since the readings stopped
+            // depending on the box (the face size is averaged over a second).
             Some(b) => {
-                let shrink = ((b.w / 80.0).round() as usize).max(1);
+                let shrink = ((b.w / 50.0).round() as usize).max(1);
                 let m = b.w * 0.6;
                 let x = (b.x - m).max(0.0) as usize;
                 let y = (b.y - m).max(0.0) as usize;
@@ -162,7 +164,10 @@ impl LipTracker {
             }
             _ => expected,
         };
-        let step = (0.6 * fw / 64.0).max(1.0);
+        // 96 cells across the region (1.7 px for a 270-px face): at 64 the closed mouth's
+        // dark line and the thin openings fell between cells (d11 opening r 0.89 against
+        // 0.91), at 48 they were lost (0.64).
+        let step = (0.6 * fw / 96.0).max(1.0);
         let grid = Grid::cover(
             anchor.0 - 0.30 * fw,
             anchor.1 - 0.20 * fw,

@@ -1,6 +1,7 @@
 //! The markerless lip track of both real clips against the MediaPipe reference beside them
 //! (issue 13's accuracy figure; `bash bench/vision.sh` reports the same numbers). The
-//! bounds sit under today's figures with a margin for other machines' float rounding;
+//! bounds sit under today's figures (d11 0.92 / 0.87, d20 0.91 / 0.88) with a margin for
+//! other machines' float rounding;
 //! the issue asks 0.9 for the opening and 0.8 for the width.
 
 mod common;
@@ -44,10 +45,10 @@ fn check(clip: &str, min_opening: f64, min_width: f64) {
 
 #[test]
 fn the_childs_clip_follows_the_reference() {
-    check("d11", 0.86, 0.84);
+    check("d11", 0.89, 0.84);
 }
 
 #[test]
 fn the_young_mans_clip_follows_the_reference() {
-    check("d20", 0.88, 0.78);
+    check("d20", 0.88, 0.84);
 }
