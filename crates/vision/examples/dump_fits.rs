@@ -13,7 +13,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut tracker = LipTracker::new()?;
     let mut face = None;
     let maps = std::env::var("DUMP_MAPS").ok();
-    println!("frame,fx,fy,fw,xc,yc,phi,w,h1,h2,gap,width,contrast");
+    println!("frame,fx,fy,fw,xc,yc,phi,w,h1,h2,gap,width,contrast,fcm_iterations");
     for f in r {
         let f = f?;
         let o = tracker.push(&f);
@@ -44,8 +44,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             )
         });
         let m = m.unwrap_or_default();
+        let it = tracker.map.as_ref().map_or(0, |m| m.iterations);
         println!(
-            "{},{:.1},{:.1},{:.1},{:.2},{:.2},{:.3},{:.2},{:.2},{:.2},{:.2},{:.2},{:.3}",
+            "{},{:.1},{:.1},{:.1},{:.2},{:.2},{:.3},{:.2},{:.2},{:.2},{:.2},{:.2},{:.3},{it}",
             f.index, b.0, b.1, b.2, m.0, m.1, m.2, m.3, m.4, m.5, m.6, m.7, m.8
         );
     }
