@@ -246,6 +246,83 @@ fn nose_score(f: &HeightField) -> (f32, f32) {
     (best, if n > 0 { err / n as f32 / width } else { 1.0 })
 }
 
+/// How far a face is turned about the vertical, in degrees to turn it by, when it is more
+/// than 4°: of turns within ±30° the one whose front view is most symmetric about the
+/// nose, over the face (the detector's box when it sees one, else the middle of the head).
+fn fine_yaw(
+    s: &Scene,
+    keep: &dyn Fn(usize) -> bool,
+    finder: &mut Option<vision::face::FaceFinder>,
+) -> Option<f32> {
+    let n = s.positions.len().max(1) as f32;
+    let c = s.positions.iter().copied().sum::<Vec3>() / n;
+    let mut asym = |deg: f32| -> Option<f32> {
+        let r = Mat3::from_rotation_y(deg.to_radians());
+        let pts: Vec<Vec3> = s.positions.iter().map(|p| c + r * (*p - c)).collect();
+        let f = HeightField::new(&pts, &s.indices, keep, View::Front, 96)?;
+        let (r0, r1, c0, c1, half) = match face_on(&f, finder) {
+            Some((bottom, top, cx)) => {
+                let span = top - bottom;
+                (
+                    (bottom + 0.15 * span).max(0.0) as usize,
+                    ((top - 0.15 * span) as usize).min(f.h - 1),
+                    (cx - 0.2 * span).max(0.0) as usize,
+                    ((cx + 0.2 * span) as usize).min(f.w - 1),
+                    (0.4 * span) as usize,
+                )
+            }
+            None => (f.h / 4, 3 * f.h / 4, f.w / 3, 2 * f.w / 3, f.w / 8),
+        };
+        // The nose: the most prominent cell of the middle of the face.
+        let mut tip = (f32::MIN, (c0 + c1) / 2);
+        for y in r0..=r1 {
+            for x in c0..=c1 {
+                let d = f.depth[y * f.w + x];
+                if !d.is_nan() && d > tip.0 {
+                    tip = (d, x);
+                }
+            }
+        }
+        let m = face_symmetry(&f, tip.1, r0, r1, half.max(3));
+        let (mut err, mut cnt) = (0.0, 0);
+        for y in r0..=r1 {
+            for dx in 1..half.max(3) {
+                let (Some(a), Some(b)) = (
+                    m.checked_sub(dx)
+                        .and_then(|x| f.depth.get(y * f.w + x))
+                        .filter(|d| !d.is_nan()),
+                    (m + dx < f.w)
+                        .then(|| f.depth[y * f.w + m + dx])
+                        .filter(|d| !d.is_nan()),
+                ) else {
+                    continue;
+                };
+                err += (a - b).abs();
+                cnt += 1;
+            }
+        }
+        (cnt > 20).then(|| err / cnt as f32 / f.cell)
+    };
+    let mut best = (asym(0.0)?, 0.0f32);
+    for k in -10..=10 {
+        let deg = 3.0 * k as f32;
+        if let Some(e) = asym(deg) {
+            if e < best.0 {
+                best = (e, deg);
+            }
+        }
+    }
+    for k in -2..=2 {
+        let deg = best.1 + k as f32;
+        if let Some(e) = asym(deg) {
+            if e < best.0 {
+                best = (e, deg);
+            }
+        }
+    }
+    (best.1.abs() > 4.0).then_some(best.1)
+}
+
 /// The column of the symmetry plane: of the columns near the middle, the one about which the
 /// field is most symmetric.
 fn centre_column(f: &HeightField) -> usize {
@@ -356,12 +433,6 @@ pub(crate) fn place(
             100.0 * nose
         )));
     }
-    if asym > 0.08 {
-        warnings.push(format!(
-            "the face is not symmetric (mean left–right difference {:.1} % of its width); check the landmarks",
-            100.0 * asym
-        ));
-    }
     if q != 0 {
         let r = yaw(q);
         for p in &mut s.positions {
@@ -371,6 +442,33 @@ pub(crate) fn place(
             "turned {}° about the vertical: the face looked down {}",
             q * 90,
             ["+z", "−x", "−z", "+x"][((4 - q) % 4) as usize]
+        ));
+    }
+    // 1b. A face turned part of the way (an artist's pose): the turn at which the face is
+    // most symmetric about its own midline. The landmarks come from a mean face laid on
+    // the front view symmetrically, so a face turned 15° got its far mouth corner and brow
+    // on the cheek and smiled lopsidedly.
+    let turn = fine_yaw(s, &keep_face, &mut finder);
+    let turned = turn.is_some();
+    if let Some(deg) = turn {
+        let r = Mat3::from_rotation_y(deg.to_radians());
+        let n = s.positions.len().max(1) as f32;
+        let c = s.positions.iter().copied().sum::<Vec3>() / n;
+        for p in &mut s.positions {
+            *p = c + r * (*p - c);
+        }
+        changes.push(format!(
+            "turned {:.0}° about the vertical: the face looked that far to its {}",
+            deg.abs(),
+            if deg > 0.0 { "right" } else { "left" }
+        ));
+    }
+    // A head turned to the face's own symmetry is symmetric where it matters; what stays
+    // asymmetric is the hair, horns and shoulders around it.
+    if asym > 0.08 && !turned {
+        warnings.push(format!(
+            "the face is not symmetric (mean left–right difference {:.1} % of its width); check the landmarks",
+            100.0 * asym
         ));
     }
     // 3. The midline profile.

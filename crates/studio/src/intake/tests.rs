@@ -106,6 +106,52 @@ fn a_face_turned_away_or_scaled_is_turned_back_and_scaled_and_the_report_says_so
 }
 
 #[test]
+fn a_face_turned_part_of_the_way_is_turned_to_face_ahead_before_its_landmarks() {
+    // A sculptor's pose: the head looking 15° to its left. The mean face is laid on the
+    // front view symmetrically, so a turned face got its far mouth corner on the cheek.
+    for (id, deg) in [("amara", 15.0f32), ("walter", -12.0)] {
+        let (_, mut mesh, truth) = cast::load_mesh(id).expect("cast");
+        let r = glam::Mat3::from_rotation_y(deg.to_radians());
+        for p in &mut mesh.positions {
+            *p = r * *p;
+        }
+        let got = inspect(
+            &export_glb(&mesh, id),
+            &Limits::default(),
+            &Corrections::default(),
+        )
+        .expect("accepted");
+        let c = got.report.changes.join("; ");
+        let turn = got
+            .report
+            .changes
+            .iter()
+            .find_map(|c| {
+                c.strip_prefix("turned ")
+                    .and_then(|r| r.split('°').next())
+                    .and_then(|v| v.parse::<f32>().ok())
+            })
+            .unwrap_or_else(|| panic!("{id}: not turned: {c}"));
+        assert!(
+            (turn - deg.abs()).abs() <= 3.0,
+            "{id}: turned {turn}° for {deg}°: {c}"
+        );
+        let side = if deg > 0.0 { "left" } else { "right" };
+        assert!(c.contains(&format!("to its {side}")), "{id}: {c}");
+        // Mouth corners and eyes either side of the midline by the same amount.
+        let lm = &got.landmarks;
+        let x0 = lm.get("nose_tip").x;
+        let iod = (lm.get("eye_outer_l") - lm.get("eye_outer_r")).length();
+        for p in ["mouth_corner", "eye_outer", "brow_outer"] {
+            let (l, r) = (lm.sided(p, "l").x - x0, x0 - lm.sided(p, "r").x);
+            assert!((l - r).abs() < 0.12 * iod, "{id} {p}: {l:.3} and {r:.3}");
+        }
+        let (mean, _, _) = errors(&got.landmarks, &truth);
+        assert!(mean < 0.25, "{id}: mean error {mean:.3} IOD");
+    }
+}
+
+#[test]
 fn a_sphere_with_a_skeleton_is_refused_as_not_a_face() {
     let Some(bytes) = head("sphere.vrm") else {
         return;
