@@ -204,6 +204,8 @@ async fn oversize_bodies_answer_413_for_forms_and_json() {
     let a = app.post_form("/greetings", &big, &[]).await;
     assert_eq!(a.status, 413, "{}", a.body);
     assert!(a.body.contains("<html"));
+    // The unread rest of the body is still on the wire: the connection is not reused.
+    assert_eq!(a.headers[header::CONNECTION], "close");
     let a = app
         .post_json(
             "/api/v1/greetings",
@@ -213,6 +215,7 @@ async fn oversize_bodies_answer_413_for_forms_and_json() {
         .await;
     assert_eq!(a.status, 413);
     assert!(a.json()["error"].is_string());
+    assert_eq!(a.headers[header::CONNECTION], "close");
 }
 
 #[tokio::test]

@@ -118,7 +118,7 @@ fn render(style: Style, resp: Response) -> Response {
     if let Some(d) = &err.detail {
         tracing::error!("internal error: {d}");
     }
-    match style {
+    let mut out = match style {
         Style::Json => (
             err.status,
             Json(serde_json::json!({ "error": err.message })),
@@ -140,5 +140,16 @@ fn render(style: Style, resp: Response) -> Response {
                 Err(_) => (err.status, err.message).into_response(),
             }
         }
+    };
+    // An upload refused for its size is answered before its body is read: the rest of it is
+    // still on the wire, so the connection cannot carry another request. Saying so keeps a
+    // client from sending its next request down it (under load, the test's next upload got
+    // a broken pipe).
+    if err.status == StatusCode::PAYLOAD_TOO_LARGE {
+        out.headers_mut().insert(
+            axum::http::header::CONNECTION,
+            axum::http::HeaderValue::from_static("close"),
+        );
     }
+    out
 }
