@@ -10,7 +10,7 @@ use std::fs::File;
 use std::io::BufReader;
 use std::path::PathBuf;
 use std::time::Instant;
-use vision::series::{best_lagged_r, LipSeries};
+use vision::series::{best_lagged_r, reference_track, LipSeries};
 use vision::track::LipTracker;
 use vision::VideoReader;
 
@@ -21,14 +21,7 @@ fn testdata() -> PathBuf {
 }
 
 fn reference(path: &std::path::Path) -> (Vec<f64>, Vec<f64>) {
-    let csv = std::fs::read_to_string(path).expect("reference CSV");
-    let (mut gap, mut width) = (Vec::new(), Vec::new());
-    for line in csv.lines().skip(1) {
-        let v: Vec<f64> = line.split(',').filter_map(|x| x.parse().ok()).collect();
-        gap.push(v[2]);
-        width.push(v[3]);
-    }
-    (gap, width)
+    reference_track(&std::fs::read_to_string(path).expect("the reference CSV beside the clip"))
 }
 
 fn median(mut v: Vec<f64>) -> f64 {

@@ -254,6 +254,20 @@ impl LipSeries {
     }
 }
 
+/// A reference lip track as the shared clips carry it (`frame,t,gap,width,…`, one row per
+/// displayed frame): its gap and width columns.
+pub fn reference_track(csv: &str) -> (Vec<f64>, Vec<f64>) {
+    let (mut gap, mut width) = (Vec::new(), Vec::new());
+    for line in csv.lines().skip(1) {
+        let v: Vec<f64> = line.split(',').filter_map(|x| x.parse().ok()).collect();
+        if v.len() >= 4 {
+            gap.push(v[2]);
+            width.push(v[3]);
+        }
+    }
+    (gap, width)
+}
+
 /// Pearson's r.
 pub fn pearson(a: &[f64], b: &[f64]) -> f64 {
     let n = a.len().min(b.len());

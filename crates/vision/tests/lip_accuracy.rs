@@ -8,19 +8,12 @@ mod common;
 
 use std::fs::File;
 use std::io::BufReader;
-use vision::series::{best_lagged_r, LipSeries};
+use vision::series::{best_lagged_r, reference_track, LipSeries};
 use vision::track::LipTracker;
 use vision::VideoReader;
 
 fn reference(path: &std::path::Path) -> (Vec<f64>, Vec<f64>) {
-    let csv = std::fs::read_to_string(path).expect("the reference CSV beside the clip");
-    let (mut gap, mut width) = (Vec::new(), Vec::new());
-    for line in csv.lines().skip(1) {
-        let v: Vec<f64> = line.split(',').filter_map(|x| x.parse().ok()).collect();
-        gap.push(v[2]);
-        width.push(v[3]);
-    }
-    (gap, width)
+    reference_track(&std::fs::read_to_string(path).expect("the reference CSV beside the clip"))
 }
 
 fn check(clip: &str, min_opening: f64, min_width: f64) {
