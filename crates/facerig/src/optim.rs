@@ -10,82 +10,77 @@ pub fn nelder_mead(
     tol: f64,
 ) -> Vec<f64> {
     let n = x0.len();
-    let mut simplex: Vec<Vec<f64>> = vec![x0.to_vec()];
+    // (value, point), kept sorted by value; the trial points live in their own buffers and
+    // are swapped in, so an iteration allocates nothing (the lip fit runs this hundreds of
+    // times a video frame).
+    let mut simplex: Vec<(f64, Vec<f64>)> = Vec::with_capacity(n + 1);
+    simplex.push((f(x0), x0.to_vec()));
     for i in 0..n {
         let mut p = x0.to_vec();
         p[i] += steps[i];
-        simplex.push(p);
+        simplex.push((f(&p), p));
     }
-    let mut vals: Vec<f64> = simplex.iter().map(|p| f(p)).collect();
+    let mut centroid = vec![0.0; n];
+    let (mut xr, mut xe, mut xc) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+    let along = |centroid: &[f64], worst: &[f64], k: f64, out: &mut Vec<f64>| {
+        for ((o, c), w) in out.iter_mut().zip(centroid).zip(worst) {
+            *o = c + k * (w - c);
+        }
+    };
     for _ in 0..max_iter {
-        // order
-        let mut idx: Vec<usize> = (0..=n).collect();
-        idx.sort_by(|&a, &b| vals[a].total_cmp(&vals[b]));
-        simplex = idx.iter().map(|&i| simplex[i].clone()).collect();
-        vals = idx.iter().map(|&i| vals[i]).collect();
-        let spread = (vals[n] - vals[0]).abs() / (vals[0].abs() + vals[n].abs() + 1e-300);
+        simplex.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let (v0, vn) = (simplex[0].0, simplex[n].0);
+        let spread = (vn - v0).abs() / (v0.abs() + vn.abs() + 1e-300);
         if spread < tol {
             break;
         }
-        let mut centroid = vec![0.0; n];
-        for p in &simplex[..n] {
+        centroid.iter_mut().for_each(|c| *c = 0.0);
+        for (_, p) in &simplex[..n] {
             for (c, v) in centroid.iter_mut().zip(p) {
                 *c += v / n as f64;
             }
         }
-        let along = |k: f64| -> Vec<f64> {
-            centroid
-                .iter()
-                .zip(&simplex[n])
-                .map(|(c, w)| c + k * (w - c))
-                .collect()
-        };
-        let xr = along(-1.0);
+        along(&centroid, &simplex[n].1, -1.0, &mut xr);
         let fr = f(&xr);
-        if fr < vals[0] {
-            let xe = along(-2.0);
+        if fr < v0 {
+            along(&centroid, &simplex[n].1, -2.0, &mut xe);
             let fe = f(&xe);
             if fe < fr {
-                simplex[n] = xe;
-                vals[n] = fe;
+                std::mem::swap(&mut simplex[n].1, &mut xe);
+                simplex[n].0 = fe;
             } else {
-                simplex[n] = xr;
-                vals[n] = fr;
+                std::mem::swap(&mut simplex[n].1, &mut xr);
+                simplex[n].0 = fr;
             }
-        } else if fr < vals[n - 1] {
-            simplex[n] = xr;
-            vals[n] = fr;
+        } else if fr < simplex[n - 1].0 {
+            std::mem::swap(&mut simplex[n].1, &mut xr);
+            simplex[n].0 = fr;
         } else {
-            let (xc, fc) = if fr < vals[n] {
-                let x = along(-0.5);
-                let v = f(&x);
-                (x, v)
+            let k = if fr < vn { -0.5 } else { 0.5 };
+            along(&centroid, &simplex[n].1, k, &mut xc);
+            let fc = f(&xc);
+            if fc < vn.min(fr) {
+                std::mem::swap(&mut simplex[n].1, &mut xc);
+                simplex[n].0 = fc;
             } else {
-                let x = along(0.5);
-                let v = f(&x);
-                (x, v)
-            };
-            if fc < vals[n].min(fr) {
-                simplex[n] = xc;
-                vals[n] = fc;
-            } else {
-                let best = simplex[0].clone();
-                for i in 1..=n {
-                    for (x, b) in simplex[i].iter_mut().zip(&best) {
+                let (head, tail) = simplex.split_at_mut(1);
+                let best = &head[0].1;
+                for (v, p) in tail.iter_mut() {
+                    for (x, b) in p.iter_mut().zip(best) {
                         *x = b + 0.5 * (*x - b);
                     }
-                    vals[i] = f(&simplex[i]);
+                    *v = f(p);
                 }
             }
         }
     }
     let mut best = 0;
     for i in 1..=n {
-        if vals[i] < vals[best] {
+        if simplex[i].0 < simplex[best].0 {
             best = i;
         }
     }
-    simplex[best].clone()
+    simplex.swap_remove(best).1
 }
 
 #[cfg(test)]

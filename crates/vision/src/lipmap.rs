@@ -143,27 +143,29 @@ pub fn lip_map(
     let mut centres = warm.unwrap_or_else(|| seed(&feat, &hue, &inside));
     let mut u = vec![0.5f32; n];
     let mut h = vec![0f32; n];
+    let mut rows = vec![0f32; n];
+    let mut fresh = vec![0f32; n];
+    let counts: Vec<f32> = (0..n)
+        .map(|k| count3(k % grid.w, k / grid.w, grid.w, grid.h))
+        .collect();
     let mut iterations = 0;
     for it in 0..50 {
         iterations = it + 1;
         // Memberships (m = 2 with squared distances: u_lip = D_skin / (D_lip + D_skin)).
         let mut delta = 0f32;
         let d2 = |f: [f32; 2], c: [f32; 2]| (f[0] - c[0]).powi(2) + (f[1] - c[1]).powi(2) + 1e-6;
-        let fresh: Vec<f32> = feat
-            .iter()
-            .zip(&inside)
-            .map(|(&f, &out)| {
-                if out {
-                    return 0.0;
-                }
+        for ((v, &f), &out) in fresh.iter_mut().zip(&feat).zip(&inside) {
+            *v = if out {
+                0.0
+            } else {
                 let (dl, ds) = (d2(f, centres.lip), d2(f, centres.skin));
                 ds / (dl + ds)
-            })
-            .collect();
+            };
+        }
         // Spatial step (Chuang et al.): weight by the 3×3 neighbourhood's memberships.
-        box3(&fresh, grid.w, grid.h, &mut h);
+        box3(&fresh, grid.w, grid.h, &mut rows, &mut h);
         for k in 0..n {
-            let cnt = count3(k % grid.w, k / grid.w, grid.w, grid.h);
+            let cnt = counts[k];
             let (hl, hs) = (h[k], cnt - h[k]);
             let a = fresh[k] * hl;
             let b = (1.0 - fresh[k]) * hs;
@@ -363,16 +365,33 @@ fn solve3(m: [[f64; 3]; 3], r: [f64; 3]) -> [f64; 3] {
     out
 }
 
-fn box3(u: &[f32], w: usize, h: usize, out: &mut [f32]) {
+/// 3×3 sums (clipped at the edges), separably: along the rows into `rows`, then down.
+fn box3(u: &[f32], w: usize, h: usize, rows: &mut [f32], out: &mut [f32]) {
+    for j in 0..h {
+        let r = &u[j * w..(j + 1) * w];
+        let o = &mut rows[j * w..(j + 1) * w];
+        for i in 0..w {
+            let mut s = r[i];
+            if i > 0 {
+                s += r[i - 1];
+            }
+            if i + 1 < w {
+                s += r[i + 1];
+            }
+            o[i] = s;
+        }
+    }
     for j in 0..h {
         for i in 0..w {
-            let mut s = 0.0;
-            for y in j.saturating_sub(1)..=(j + 1).min(h - 1) {
-                for x in i.saturating_sub(1)..=(i + 1).min(w - 1) {
-                    s += u[y * w + x];
-                }
+            let k = j * w + i;
+            let mut s = rows[k];
+            if j > 0 {
+                s += rows[k - w];
             }
-            out[j * w + i] = s;
+            if j + 1 < h {
+                s += rows[k + w];
+            }
+            out[k] = s;
         }
     }
 }
