@@ -86,16 +86,12 @@ pub fn draw(
         for k in 0..pts.len() {
             c.line(pts[k], pts[(k + 1) % pts.len()], col, 2);
         }
-        // The measured inner gap, at the midline.
+        // The measured inner gap, down the mouth's middle (it is read in picture columns).
         let p = &m.params;
-        let top = p.to_image((0.0, p.shape.upper_y(0.0)));
-        let dir = (top.0 - p.xc, top.1 - p.yc);
-        let len = (dir.0 * dir.0 + dir.1 * dir.1).sqrt().max(1e-9);
-        let (ux, uy) = (dir.0 / len, dir.1 / len);
         let g2 = 0.5 * m.gap;
         c.line(
-            (p.xc + ux * g2, p.yc + uy * g2),
-            (p.xc - ux * g2, p.yc - uy * g2),
+            (p.xc, p.yc - g2),
+            (p.xc, p.yc + g2),
             [255, 255, 255],
             1,
         );
