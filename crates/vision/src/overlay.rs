@@ -89,12 +89,7 @@ pub fn draw(
         // The measured inner gap, down the mouth's middle (it is read in picture columns).
         let p = &m.params;
         let g2 = 0.5 * m.gap;
-        c.line(
-            (p.xc, p.yc - g2),
-            (p.xc, p.yc + g2),
-            [255, 255, 255],
-            1,
-        );
+        c.line((p.xc, p.yc - g2), (p.xc, p.yc + g2), [255, 255, 255], 1);
     }
     if let Some(map) = map {
         let g = map.grid;
