@@ -176,7 +176,6 @@ impl Sphincter {
             .collect()
     }
 
-    /// disp[v] += K_s·Σ_c D₂,c(v)·Δe⁽ᶜ⁾_{j*(v)} (§3.3). `inc` has 5 entries.
     /// The same ring moving only the kept vertices, renumbered by `map` (old → new index).
     pub(crate) fn restricted(&self, map: &std::collections::HashMap<u32, u32>) -> Sphincter {
         let mut s = self.clone();
@@ -194,6 +193,7 @@ impl Sphincter {
         s
     }
 
+    /// disp[v] += K_s·Σ_c D₂,c(v)·Δe⁽ᶜ⁾_{j*(v)} (§3.3). `inc` has 5 entries.
     pub fn accumulate(&self, inc: &[f64], disp: &mut [Vec3]) {
         for g in 0..GROUPS {
             if Self::group_increments(g, inc).iter().all(|&d| d == 0.0) {

@@ -157,6 +157,15 @@ pub struct MouthReading {
     pub contrast: f64,
 }
 
+/// The mouth scaled about its centre: w, h₁ and h₂ by `scale`.
+fn grown(p: &LipParams, scale: f64) -> LipParams {
+    let mut q = *p;
+    q.shape.w *= scale;
+    q.shape.h1 *= scale;
+    q.shape.h2 *= scale;
+    q
+}
+
 /// Which grid cells a closed contour covers, row by row: each row's crossings (at the
 /// row's centre line), so a cell test is a range check rather than a polygon walk.
 struct Cover {
@@ -164,13 +173,12 @@ struct Cover {
 }
 
 impl Cover {
-    /// `p` scaled about its centre (w, h₁, h₂ by `scale`), in grid coordinates.
+    /// `p` grown by `scale` (see [`grown`]), in grid coordinates.
     fn new(p: &LipParams, scale: f64, g: &crate::lipmap::Grid) -> Cover {
-        let mut q = *p;
-        q.shape.w *= scale;
-        q.shape.h1 *= scale;
-        q.shape.h2 *= scale;
-        let poly: Vec<(f64, f64)> = contour(&q, 32).into_iter().map(|v| g.to_grid(v)).collect();
+        let poly: Vec<(f64, f64)> = contour(&grown(p, scale), 32)
+            .into_iter()
+            .map(|v| g.to_grid(v))
+            .collect();
         let rows = (0..g.h)
             .map(|j| {
                 let y = j as f64 + 0.5;
@@ -264,15 +272,8 @@ pub fn read_mouth(map: &LipMap, p: &LipParams) -> MouthReading {
         2.0 * sh.w
     };
     // Contrast: mean membership inside the (filled) contour against a ring around it.
-    let grow = |scale: f64| {
-        let mut q = *p;
-        q.shape.w *= scale;
-        q.shape.h1 *= scale;
-        q.shape.h2 *= scale;
-        q
-    };
-    let inner = contour(&grow(0.8), 16);
-    let outer = contour(&grow(1.35), 16);
+    let inner = contour(&grown(p, 0.8), 16);
+    let outer = contour(&grown(p, 1.35), 16);
     let mean = |pts: &[(f64, f64)], filled: bool| {
         let mut s = 0.0;
         for &q in pts {

@@ -67,8 +67,6 @@ pub struct LipMap {
     pub filled: Vec<f32>,
     /// Cells that look like the inside of an open mouth (dark, or teeth).
     pub open: Vec<bool>,
-    /// CIELAB L* per cell.
-    pub light: Vec<f32>,
     /// Row prefix sums of the filled map's log-odds, `w + 1` per row.
     prefix: Vec<f64>,
     /// The centres found.
@@ -243,7 +241,6 @@ pub fn lip_map(
     let mut map = LipMap::from_membership(grid, m, centres);
     map.iterations = iterations;
     map.open = open;
-    map.light = light;
     map
 }
 
@@ -266,7 +263,6 @@ impl LipMap {
             m,
             filled,
             open,
-            light: Vec::new(),
             prefix,
             centres,
             iterations: 0,
@@ -460,15 +456,6 @@ impl LipMap {
             }
         }
         j
-    }
-
-    /// Whether the cell at grid coordinates looks like the inside of the mouth.
-    pub fn open_at(&self, x: f64, y: f64) -> bool {
-        let g = &self.grid;
-        if x < 0.0 || y < 0.0 || x >= g.w as f64 || y >= g.h as f64 {
-            return false;
-        }
-        self.open[(y as usize) * g.w + x as usize]
     }
 
     /// Membership at grid coordinates (nearest cell; 0.02 outside).

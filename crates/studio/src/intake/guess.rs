@@ -254,11 +254,8 @@ fn fine_yaw(
     keep: &dyn Fn(usize) -> bool,
     finder: &mut Option<vision::face::FaceFinder>,
 ) -> Option<f32> {
-    let n = s.positions.len().max(1) as f32;
-    let c = s.positions.iter().copied().sum::<Vec3>() / n;
     let mut asym = |deg: f32| -> Option<f32> {
-        let r = Mat3::from_rotation_y(deg.to_radians());
-        let pts: Vec<Vec3> = s.positions.iter().map(|p| c + r * (*p - c)).collect();
+        let pts = turned_about_centroid(&s.positions, deg);
         let f = HeightField::new(&pts, &s.indices, keep, View::Front, 96)?;
         let (r0, r1, c0, c1, half) = match face_on(&f, finder) {
             Some((bottom, top, cx)) => {
@@ -284,36 +281,21 @@ fn fine_yaw(
             }
         }
         let m = face_symmetry(&f, tip.1, r0, r1, half.max(3));
-        let (mut err, mut cnt) = (0.0, 0);
-        for y in r0..=r1 {
-            for dx in 1..half.max(3) {
-                let (Some(a), Some(b)) = (
-                    m.checked_sub(dx)
-                        .and_then(|x| f.depth.get(y * f.w + x))
-                        .filter(|d| !d.is_nan()),
-                    (m + dx < f.w)
-                        .then(|| f.depth[y * f.w + m + dx])
-                        .filter(|d| !d.is_nan()),
-                ) else {
-                    continue;
-                };
-                err += (a - b).abs();
-                cnt += 1;
-            }
-        }
+        let (err, cnt) = mirror_error(&f, m, r0, r1, half.max(3));
         (cnt > 20).then(|| err / cnt as f32 / f.cell)
     };
     let mut best = (asym(0.0)?, 0.0f32);
-    for k in -10..=10 {
-        let deg = 3.0 * k as f32;
+    // Every 3° first, then the degrees either side of the best.
+    let coarse = (-10..=10).filter(|&k| k != 0).map(|k| 3.0 * k as f32);
+    for deg in coarse {
         if let Some(e) = asym(deg) {
             if e < best.0 {
                 best = (e, deg);
             }
         }
     }
-    for k in -2..=2 {
-        let deg = best.1 + k as f32;
+    let centre = best.1;
+    for deg in [-2.0, -1.0, 1.0, 2.0].map(|d| centre + d) {
         if let Some(e) = asym(deg) {
             if e < best.0 {
                 best = (e, deg);
@@ -321,6 +303,36 @@ fn fine_yaw(
         }
     }
     (best.1.abs() > 4.0).then_some(best.1)
+}
+
+/// The points turned by `deg` about the vertical through their centroid.
+fn turned_about_centroid(ps: &[Vec3], deg: f32) -> Vec<Vec3> {
+    let r = Mat3::from_rotation_y(deg.to_radians());
+    let c = ps.iter().copied().sum::<Vec3>() / ps.len().max(1) as f32;
+    ps.iter().map(|p| c + r * (*p - c)).collect()
+}
+
+/// Σ |left − right| of the depths mirrored about column `m` over rows `r0..=r1` and `half`
+/// columns either side, and how many pairs were there.
+fn mirror_error(f: &HeightField, m: usize, r0: usize, r1: usize, half: usize) -> (f32, usize) {
+    let (mut err, mut n) = (0.0, 0);
+    for y in r0..=r1 {
+        for dx in 1..half {
+            let (Some(a), Some(b)) = (
+                m.checked_sub(dx)
+                    .and_then(|x| f.depth.get(y * f.w + x))
+                    .filter(|d| !d.is_nan()),
+                f.depth
+                    .get(y * f.w + m + dx)
+                    .filter(|d| !d.is_nan() && m + dx < f.w),
+            ) else {
+                continue;
+            };
+            err += (a - b).abs();
+            n += 1;
+        }
+    }
+    (err, n)
 }
 
 /// The column of the symmetry plane: of the columns near the middle, the one about which the
@@ -335,23 +347,7 @@ fn face_symmetry(f: &HeightField, c: usize, r0: usize, r1: usize, half: usize) -
     let radius = (half / 6).max(2);
     let mut best = (f32::MAX, c);
     for m in c.saturating_sub(radius)..=(c + radius).min(f.w.saturating_sub(1)) {
-        let (mut err, mut n) = (0.0, 0);
-        for y in r0..=r1 {
-            for dx in 1..half {
-                let (Some(a), Some(b)) = (
-                    m.checked_sub(dx)
-                        .and_then(|x| f.depth.get(y * f.w + x))
-                        .filter(|d| !d.is_nan()),
-                    f.depth
-                        .get(y * f.w + m + dx)
-                        .filter(|d| !d.is_nan() && m + dx < f.w),
-                ) else {
-                    continue;
-                };
-                err += (a - b).abs();
-                n += 1;
-            }
-        }
+        let (err, n) = mirror_error(f, m, r0, r1, half);
         if n > 0 && err / (n as f32) < best.0 {
             best = (err / n as f32, m);
         }
@@ -451,12 +447,7 @@ pub(crate) fn place(
     let turn = fine_yaw(s, &keep_face, &mut finder);
     let turned = turn.is_some();
     if let Some(deg) = turn {
-        let r = Mat3::from_rotation_y(deg.to_radians());
-        let n = s.positions.len().max(1) as f32;
-        let c = s.positions.iter().copied().sum::<Vec3>() / n;
-        for p in &mut s.positions {
-            *p = c + r * (*p - c);
-        }
+        s.positions = turned_about_centroid(&s.positions, deg);
         changes.push(format!(
             "turned {:.0}° about the vertical: the face looked that far to its {}",
             deg.abs(),

@@ -91,62 +91,58 @@ impl MarkerModel {
             vertices[k] = best as u32;
             placed.push(rest[best]);
         }
-        let temple = (landmark("temple_l") - landmark("temple_r")).length() as f64;
-        let unknowns = unknowns();
-        let mut g = vec![vec![[0.0; 2]; unknowns.len()]; MARKERS];
-        for (k, &u) in unknowns.iter().enumerate() {
-            let d = response(rig, u);
-            for m in 0..MARKERS {
-                let v = d[vertices[m] as usize];
-                // Frontal plane, image axes (y down), per unit increment, per temple distance.
-                g[m][k] = [v.x as f64 / 0.5 / temple, -v.y as f64 / 0.5 / temple];
-            }
-        }
+        // Each marker its own vertex until `with_patches` gives them their discs.
         let one: Vec<Vec<u32>> = vertices.iter().map(|&v| vec![v]).collect();
-        MarkerModel {
-            vertices,
-            unknowns,
-            g,
-            rig: rig.restricted(&vertices),
-            spans: (0..MARKERS).map(|m| m..m + 1).collect(),
-            rest: vertices.iter().map(|&v| rest[v as usize]).collect(),
-        }
-        .with_patches(rig, &one)
+        Self::calibrated(vertices, rig, &one)
     }
 
     /// Markers as the discs they are: `patches[m]` are the mesh vertices marker m covers.
     /// The camera sees a disc's centroid, which moves as the mean of its skin, not as its
     /// centre vertex; at the frontalis and the lower lip, where the muscles' zones fall off
     /// across a marker, the difference was enough to turn FI ω₁ from r 0.97 to 0.75.
-    pub fn with_patches(mut self, rig: &Rig, patches: &[Vec<u32>]) -> MarkerModel {
+    pub fn with_patches(self, rig: &Rig, patches: &[Vec<u32>]) -> MarkerModel {
+        Self::calibrated(self.vertices, rig, patches)
+    }
+
+    /// The rig cut down to the patches, and G (spec §7.5) on the patch means, per temple
+    /// distance between the temple markers.
+    fn calibrated(vertices: [u32; MARKERS], rig: &Rig, patches: &[Vec<u32>]) -> MarkerModel {
         let mut keep = Vec::new();
         let mut spans = Vec::new();
         for (m, p) in patches.iter().enumerate().take(MARKERS) {
             let start = keep.len();
             if p.is_empty() {
-                keep.push(self.vertices[m]);
+                keep.push(vertices[m]);
             } else {
                 keep.extend_from_slice(p);
             }
             spans.push(start..keep.len());
         }
-        self.rig = rig.restricted(&keep);
-        let sub = self.rig.rest();
-        self.rest = spans
+        let rig = rig.restricted(&keep);
+        let sub = rig.rest();
+        let rest: Vec<Vec3> = spans
             .iter()
             .map(|s| s.clone().map(|i| sub[i]).sum::<Vec3>() / s.len() as f32)
             .collect();
-        self.spans = spans;
-        // The linear calibration (the solve's start) on the patch means as well.
-        let temple = (self.rest[RIGID[0]] - self.rest[RIGID[1]]).length() as f64;
-        for (k, &u) in self.unknowns.iter().enumerate() {
-            let d = response(&self.rig, u);
-            for (m, s) in self.spans.iter().enumerate() {
+        let temple = (rest[RIGID[0]] - rest[RIGID[1]]).length() as f64;
+        let unknowns = unknowns();
+        let mut g = vec![vec![[0.0; 2]; unknowns.len()]; MARKERS];
+        for (k, &u) in unknowns.iter().enumerate() {
+            let d = response(&rig, u);
+            for (m, s) in spans.iter().enumerate() {
                 let v = s.clone().map(|i| d[i]).sum::<Vec3>() / s.len() as f32;
-                self.g[m][k] = [v.x as f64 / 0.5 / temple, -v.y as f64 / 0.5 / temple];
+                // Frontal plane, image axes (y down), per unit increment, per temple distance.
+                g[m][k] = [v.x as f64 / 0.5 / temple, -v.y as f64 / 0.5 / temple];
             }
         }
-        self
+        MarkerModel {
+            vertices,
+            unknowns,
+            g,
+            rig,
+            spans,
+            rest,
+        }
     }
 
     /// Eq. (11) stacked, then refined on the rig itself: the linear solve below gives the
