@@ -237,10 +237,18 @@ impl MarkerModel {
                 })
                 .collect();
             let mut jac = vec![vec![0.0; n]; resid.len()];
+            // Each muscle's own motion, once per iteration (several unknowns share one).
+            let mut alone_of: Vec<(MuscleId, Vec<[f64; 2]>)> = Vec::new();
             for (k, &u) in self.unknowns.iter().enumerate() {
                 let mut alone = MuscleWeights::ZERO;
                 alone.get_mut(u.0).copy_from_slice(w.get(u.0));
-                self.predict(&alone, camera, &mut scratch, &mut one);
+                match alone_of.iter().find(|(m, _)| *m == u.0) {
+                    Some((_, d)) => one.copy_from_slice(d),
+                    None => {
+                        self.predict(&alone, camera, &mut scratch, &mut one);
+                        alone_of.push((u.0, one.clone()));
+                    }
+                }
                 let mut bumped = alone;
                 apply(&mut bumped, u, read(&alone, u) + H);
                 self.predict(&bumped, camera, &mut scratch, &mut moved);
