@@ -1,7 +1,7 @@
 //! Where the face is and where its landmarks are, from the surface alone.
 //!
-//! 1. The front: of the four turns about +y (glTF is +y up; VRM 0.x faces −z), the one whose
-//!    front height field has a nose: a ridge on the symmetry plane standing out of the cheeks.
+//! 1. The front (`orient.rs`): of the four turns about +y, the one whose front view shows a
+//!    face or a nose; then a turn part of the way, to the face's own symmetry.
 //! 2. A full body keeps its head: the narrowest slab below the head (the neck) is found, and
 //!    what is more than half a head below it is dropped.
 //! 3. The midline profile gives the measured anchors: the nose tip (its maximum), the nasion
@@ -16,11 +16,12 @@
 //! report says so.
 
 use super::height::{HeightField, View};
+use super::orient::{centre_column, face_on, face_symmetry, orient};
 use super::scene::Scene;
 use super::{Kind, Refusal};
 use facerig::landmarks::REQUIRED;
 use facerig::Landmarks;
-use glam::{Mat3, Vec3};
+use glam::Vec3;
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::sync::OnceLock;
@@ -138,250 +139,9 @@ fn template() -> &'static Template {
     })
 }
 
-/// A frontal face seen on a shaded picture of a height field (SeetaFace, the detector video
-/// analysis uses): its rows and centre column in field cells, if one is there. A sculpted or
-/// scanned face is found whatever else the model has (a bust, horns, a body); a robot or a
-/// ball is not, and the geometry alone decides.
-fn face_on(
-    f: &HeightField,
-    finder: &mut Option<vision::face::FaceFinder>,
-) -> Option<(f32, f32, f32)> {
-    let finder = finder.as_mut()?;
-    // About 200–250 pixels tall: a face of a fifth of the model is still 40 pixels.
-    let scale = (240 / f.h).clamp(1, 3);
-    let (w, h, rgba) = f.picture(scale);
-    let y: Vec<u8> = rgba
-        .chunks_exact(4)
-        .map(|p| ((u32::from(p[0]) * 77 + u32::from(p[1]) * 150 + u32::from(p[2]) * 29) >> 8) as u8)
-        .collect();
-    let frame = vision::Frame {
-        index: 0,
-        t: 0.0,
-        width: w,
-        height: h,
-        y,
-        u: Vec::new(),
-        v: Vec::new(),
-        colour: vision::colour::Colour::from_code(Some(1), true, h as u32),
-    };
-    let b = finder.detect_in(&frame, (0, 0, w, h), 1, 24)?;
-    // Picture rows count down from the top; field rows up from the bottom.
-    let to_row = |py: f64| f.h as f32 - (py as f32) / scale as f32;
-    Some((
-        to_row(b.y + b.h),
-        to_row(b.y),
-        (b.x + 0.5 * b.w) as f32 / scale as f32,
-    ))
-}
-
 /// The kinds whose surface the landmarks lie on (not hair, clothes, lashes or hats).
 fn face_kind(k: Kind) -> bool {
     matches!(k, Kind::Skin | Kind::Eye)
-}
-
-/// Rotation making `front` of the four turns the +z one.
-fn yaw(quarter: u32) -> Mat3 {
-    Mat3::from_rotation_y(quarter as f32 * std::f32::consts::FRAC_PI_2)
-}
-
-/// How much a nose stands out on a front height field of the head: the largest height of the
-/// midline over the cheeks either side, over the head's width. Also the symmetry error.
-fn nose_score(f: &HeightField) -> (f32, f32) {
-    let mid = centre_column(f);
-    let mut best = 0.0f32;
-    let mut width = 0.0f32;
-    for y in f.h / 5..(4 * f.h / 5) {
-        let row = |x: usize| f.depth.get(y * f.w + x).copied().filter(|d| !d.is_nan());
-        // The head's own width on this row (a wider body or prop elsewhere does not count).
-        let (mut l, mut r) = (mid, mid);
-        if row(mid).is_none() {
-            continue;
-        }
-        while l > 0 && row(l - 1).is_some() {
-            l -= 1;
-        }
-        while r + 1 < f.w && row(r + 1).is_some() {
-            r += 1;
-        }
-        let off = (0.22 * (r - l) as f32) as usize;
-        if off < 2 {
-            continue;
-        }
-        let (Some(c), Some(a), Some(b)) = (
-            (mid.saturating_sub(1)..=mid + 1)
-                .filter_map(row)
-                .reduce(f32::max),
-            mid.checked_sub(off).and_then(row),
-            row(mid + off),
-        ) else {
-            continue;
-        };
-        let w = (r - l + 1) as f32 * f.cell;
-        if (c - a.max(b)) / w > best {
-            best = (c - a.max(b)) / w;
-            width = w;
-        }
-    }
-    let width = if width > 0.0 {
-        width
-    } else {
-        f.w as f32 * f.cell
-    };
-    let mut err = 0.0;
-    let mut n = 0;
-    for y in 0..f.h {
-        for dx in 1..f.w / 2 {
-            let (Some(a), Some(b)) = (
-                mid.checked_sub(dx)
-                    .and_then(|x| f.depth.get(y * f.w + x))
-                    .filter(|d| !d.is_nan()),
-                f.depth.get(y * f.w + mid + dx).filter(|d| !d.is_nan()),
-            ) else {
-                continue;
-            };
-            err += (a - b).abs();
-            n += 1;
-        }
-    }
-    (best, if n > 0 { err / n as f32 / width } else { 1.0 })
-}
-
-/// How far a face is turned about the vertical, in degrees to turn it by, when it is more
-/// than 4°: of turns within ±30° the one whose front view is most symmetric about the
-/// nose, over the face (the detector's box when it sees one, else the middle of the head).
-fn fine_yaw(
-    s: &Scene,
-    keep: &dyn Fn(usize) -> bool,
-    finder: &mut Option<vision::face::FaceFinder>,
-) -> Option<f32> {
-    let mut asym = |deg: f32| -> Option<f32> {
-        let pts = turned_about_centroid(&s.positions, deg);
-        let f = HeightField::new(&pts, &s.indices, keep, View::Front, 96)?;
-        let (r0, r1, c0, c1, half) = match face_on(&f, finder) {
-            Some((bottom, top, cx)) => {
-                let span = top - bottom;
-                (
-                    (bottom + 0.15 * span).max(0.0) as usize,
-                    ((top - 0.15 * span) as usize).min(f.h - 1),
-                    (cx - 0.2 * span).max(0.0) as usize,
-                    ((cx + 0.2 * span) as usize).min(f.w - 1),
-                    (0.4 * span) as usize,
-                )
-            }
-            None => (f.h / 4, 3 * f.h / 4, f.w / 3, 2 * f.w / 3, f.w / 8),
-        };
-        // The nose: the most prominent cell of the middle of the face.
-        let mut tip = (f32::MIN, (c0 + c1) / 2);
-        for y in r0..=r1 {
-            for x in c0..=c1 {
-                let d = f.depth[y * f.w + x];
-                if !d.is_nan() && d > tip.0 {
-                    tip = (d, x);
-                }
-            }
-        }
-        let m = face_symmetry(&f, tip.1, r0, r1, half.max(3));
-        let (err, cnt) = mirror_error(&f, m, r0, r1, half.max(3));
-        (cnt > 20).then(|| err / cnt as f32 / f.cell)
-    };
-    let mut best = (asym(0.0)?, 0.0f32);
-    // Every 3° first, then the degrees either side of the best.
-    let coarse = (-10..=10).filter(|&k| k != 0).map(|k| 3.0 * k as f32);
-    for deg in coarse {
-        if let Some(e) = asym(deg) {
-            if e < best.0 {
-                best = (e, deg);
-            }
-        }
-    }
-    let centre = best.1;
-    for deg in [-2.0, -1.0, 1.0, 2.0].map(|d| centre + d) {
-        if let Some(e) = asym(deg) {
-            if e < best.0 {
-                best = (e, deg);
-            }
-        }
-    }
-    (best.1.abs() > 4.0).then_some(best.1)
-}
-
-/// The points turned by `deg` about the vertical through their centroid.
-fn turned_about_centroid(ps: &[Vec3], deg: f32) -> Vec<Vec3> {
-    let r = Mat3::from_rotation_y(deg.to_radians());
-    let c = ps.iter().copied().sum::<Vec3>() / ps.len().max(1) as f32;
-    ps.iter().map(|p| c + r * (*p - c)).collect()
-}
-
-/// Σ |left − right| of the depths mirrored about column `m` over rows `r0..=r1` and `half`
-/// columns either side, and how many pairs were there.
-fn mirror_error(f: &HeightField, m: usize, r0: usize, r1: usize, half: usize) -> (f32, usize) {
-    let (mut err, mut n) = (0.0, 0);
-    for y in r0..=r1 {
-        for dx in 1..half {
-            let (Some(a), Some(b)) = (
-                m.checked_sub(dx)
-                    .and_then(|x| f.depth.get(y * f.w + x))
-                    .filter(|d| !d.is_nan()),
-                f.depth
-                    .get(y * f.w + m + dx)
-                    .filter(|d| !d.is_nan() && m + dx < f.w),
-            ) else {
-                continue;
-            };
-            err += (a - b).abs();
-            n += 1;
-        }
-    }
-    (err, n)
-}
-
-/// The column of the symmetry plane: of the columns near the middle, the one about which the
-/// field is most symmetric.
-fn centre_column(f: &HeightField) -> usize {
-    centre_column_near(f, f.w / 2)
-}
-
-/// The column about which rows `r0..=r1` are most symmetric over `half` columns either side,
-/// within a few columns of `c` (the face's own midline).
-fn face_symmetry(f: &HeightField, c: usize, r0: usize, r1: usize, half: usize) -> usize {
-    let radius = (half / 6).max(2);
-    let mut best = (f32::MAX, c);
-    for m in c.saturating_sub(radius)..=(c + radius).min(f.w.saturating_sub(1)) {
-        let (err, n) = mirror_error(f, m, r0, r1, half);
-        if n > 0 && err / (n as f32) < best.0 {
-            best = (err / n as f32, m);
-        }
-    }
-    best.1
-}
-
-/// The same search around column `c`.
-fn centre_column_near(f: &HeightField, c: usize) -> usize {
-    let c = c.min(f.w.saturating_sub(1));
-    let mut best = (f32::MAX, c);
-    let r = (f.w / 8).max(1);
-    for m in c.saturating_sub(r)..=(c + r).min(f.w - 1) {
-        let mut err = 0.0;
-        let mut n = 0;
-        for y in (0..f.h).step_by(2) {
-            for dx in 1..(f.w / 3) {
-                let (Some(a), Some(b)) = (
-                    m.checked_sub(dx)
-                        .and_then(|x| f.depth.get(y * f.w + x))
-                        .filter(|d| !d.is_nan()),
-                    f.depth.get(y * f.w + m + dx).filter(|d| !d.is_nan()),
-                ) else {
-                    continue;
-                };
-                err += (a - b).abs();
-                n += 1;
-            }
-        }
-        if n > 0 && err / (n as f32) < best.0 {
-            best = (err / n as f32, m);
-        }
-    }
-    best.1
 }
 
 /// Orient, crop and scale the scene in place; guess the landmarks.
@@ -401,67 +161,9 @@ pub(crate) fn place(
     crop_to_head(s, changes)?;
     let kinds = s.kinds.clone();
     let keep_face = |i: usize| face_kind(kinds[i]);
-    // 1. The front: a face the detector sees wins; else the most nose-like midline.
+    // 1. The front, then a turn part of the way (orient.rs).
     let mut finder = vision::face::FaceFinder::new().ok();
-    let mut best: Option<(f32, u32, f32, f32)> = None;
-    let mut seen = false;
-    for q in 0..4u32 {
-        let r = yaw(q);
-        let pts: Vec<Vec3> = s.positions.iter().map(|p| r * *p).collect();
-        let Some(f) = HeightField::new(&pts, &s.indices, &keep_face, View::Front, 96) else {
-            continue;
-        };
-        let (nose, asym) = nose_score(&f);
-        let face = face_on(&f, &mut finder).is_some();
-        let score = nose - 0.5 * asym + if face { 10.0 } else { 0.0 };
-        seen |= face;
-        if best.is_none_or(|b| score > b.0) {
-            best = Some((score, q, nose, asym));
-        }
-    }
-    let Some((_, q, nose, asym)) = best else {
-        return Err(Refusal::NotAFace("the surface is flat or empty".into()));
-    };
-    if nose < 0.035 && !seen {
-        return Err(Refusal::NotAFace(format!(
-            "no nose: seen from every side, nothing on the midline stands out of the cheeks \
-             (at most {:.1} % of the head's width; a face has 8 % or more)",
-            100.0 * nose
-        )));
-    }
-    if q != 0 {
-        let r = yaw(q);
-        for p in &mut s.positions {
-            *p = r * *p;
-        }
-        changes.push(format!(
-            "turned {}° about the vertical: the face looked down {}",
-            q * 90,
-            ["+z", "−x", "−z", "+x"][((4 - q) % 4) as usize]
-        ));
-    }
-    // 1b. A face turned part of the way (an artist's pose): the turn at which the face is
-    // most symmetric about its own midline. The landmarks come from a mean face laid on
-    // the front view symmetrically, so a face turned 15° got its far mouth corner and brow
-    // on the cheek and smiled lopsidedly.
-    let turn = fine_yaw(s, &keep_face, &mut finder);
-    let turned = turn.is_some();
-    if let Some(deg) = turn {
-        s.positions = turned_about_centroid(&s.positions, deg);
-        changes.push(format!(
-            "turned {:.0}° about the vertical: the face looked that far to its {}",
-            deg.abs(),
-            if deg > 0.0 { "right" } else { "left" }
-        ));
-    }
-    // A head turned to the face's own symmetry is symmetric where it matters; what stays
-    // asymmetric is the hair, horns and shoulders around it.
-    if asym > 0.08 && !turned {
-        warnings.push(format!(
-            "the face is not symmetric (mean left–right difference {:.1} % of its width); check the landmarks",
-            100.0 * asym
-        ));
-    }
+    orient(s, &keep_face, &mut finder, changes, warnings)?;
     // 3. The midline profile.
     let t = template();
     let front = HeightField::new(&s.positions, &s.indices, &keep_face, View::Front, 240)

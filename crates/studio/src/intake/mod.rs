@@ -9,6 +9,7 @@
 mod container;
 mod guess;
 mod height;
+mod orient;
 mod scene;
 pub mod views;
 
