@@ -9,7 +9,7 @@ cd "$(dirname "$0")/.."
 DATA=${FACEGREET_TESTDATA:-../shared/testdata}
 PY=${PY:-target/mpenv/bin/python}
 if [ ! -x "$PY" ]; then
-  python3 -m venv target/mpenv
+  python3 -m venv target/mpenv || { echo "needs Python's venv: apt-get install -y python3-venv" >&2; exit 1; }
   target/mpenv/bin/pip install -q mediapipe==0.10.21
 fi
 cargo bench -p facegreet-bench --bench vision --no-run >/dev/null 2>&1

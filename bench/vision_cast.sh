@@ -8,17 +8,17 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 PY=${PY:-target/mpenv/bin/python}
 if [ ! -x "$PY" ]; then
-  python3 -m venv target/mpenv
+  python3 -m venv target/mpenv || { echo "needs Python's venv: apt-get install -y python3-venv" >&2; exit 1; }
   target/mpenv/bin/pip install -q mediapipe==0.10.21
 fi
 cargo build --release -q
 OUT=$(mktemp -d)
-for c in "${@:-amara kwame walter rosa kenji lin}"; do
-  for id in $c; do
-    ./target/release/facegreet render --character "$id" --message assets/messages/birthday-en \
-      --format pc --out "$OUT/$id.mp4" >/dev/null
-    ./target/release/facegreet analyze --no-overlay --video "$OUT/$id.mp4" --out "$OUT/$id" >/dev/null 2>&1
-    "$PY" bench/mediapipe_compare.py "$OUT/$id.mp4" "$OUT/$id/tracks.csv" 2>/dev/null
-  done
+ids=("$@")
+[ ${#ids[@]} -gt 0 ] || ids=(amara kwame walter rosa kenji lin)
+for id in "${ids[@]}"; do
+  ./target/release/facegreet render --character "$id" --message assets/messages/birthday-en \
+    --format pc --out "$OUT/$id.mp4" >/dev/null
+  ./target/release/facegreet analyze --no-overlay --video "$OUT/$id.mp4" --out "$OUT/$id" >/dev/null 2>&1
+  "$PY" bench/mediapipe_compare.py "$OUT/$id.mp4" "$OUT/$id/tracks.csv" 2>/dev/null
 done
 rm -rf "$OUT"
