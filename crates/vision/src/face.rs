@@ -43,7 +43,6 @@ impl FaceFinder {
         det.set_min_face_size(40);
         det.set_score_thresh(2.0);
         det.set_pyramid_scale_factor(0.8);
-        det.set_slide_window_step(4, 4);
         Ok(FaceFinder {
             det,
             small: Vec::new(),
@@ -65,6 +64,33 @@ impl FaceFinder {
         shrink: usize,
         min_face: u32,
     ) -> Option<FaceBox> {
+        self.search(f, region, shrink, min_face, 4)
+    }
+
+    /// [`FaceFinder::detect_in`] for a face already known to be in the region, the windows 8
+    /// pixels apart rather than 4. The cascade's later stages cost in proportion to the
+    /// windows the first stage passes, and they were a sixth of the video analysis at 4; its
+    /// bounding-box regression still places the box (d11 opening r 0.910 → 0.918, d20
+    /// 0.909 → 0.928; width 0.862 → 0.861, 0.884 → 0.878).
+    pub fn find_near(
+        &mut self,
+        f: &Frame,
+        region: (usize, usize, usize, usize),
+        shrink: usize,
+        min_face: u32,
+    ) -> Option<FaceBox> {
+        self.search(f, region, shrink, min_face, 8)
+    }
+
+    fn search(
+        &mut self,
+        f: &Frame,
+        region: (usize, usize, usize, usize),
+        shrink: usize,
+        min_face: u32,
+        step: u32,
+    ) -> Option<FaceBox> {
+        self.det.set_slide_window_step(step, step);
         self.det.set_min_face_size(min_face.max(20));
         let s = shrink.max(1);
         let (rx, ry) = (region.0.min(f.width), region.1.min(f.height));

@@ -150,31 +150,32 @@ pub fn lip_map(
     for it in 0..50 {
         iterations = it + 1;
         // Memberships (m = 2 with squared distances: u_lip = D_skin / (D_lip + D_skin)).
-        let mut delta = 0f32;
+        // Whether any membership moved by 1e-3 (a flag, not the largest move: the same test,
+        // and the loop vectorises).
+        let mut moved = false;
         let d2 = |f: [f32; 2], c: [f32; 2]| (f[0] - c[0]).powi(2) + (f[1] - c[1]).powi(2) + 1e-6;
+        // Computed for every cell and then masked, so the loop has no branch and runs four
+        // cells at a time (the same values: lip_map was a sixth of the analysis).
         for ((v, &f), &out) in fresh.iter_mut().zip(&feat).zip(&inside) {
-            *v = if out {
-                0.0
-            } else {
-                let (dl, ds) = (d2(f, centres.lip), d2(f, centres.skin));
-                ds / (dl + ds)
-            };
+            let (dl, ds) = (d2(f, centres.lip), d2(f, centres.skin));
+            let x = ds / (dl + ds);
+            *v = if out { 0.0 } else { x };
         }
         // Spatial step (Chuang et al.): weight by the 3×3 neighbourhood's memberships.
         box3(&fresh, grid.w, grid.h, &mut rows, &mut h);
         for k in 0..n {
-            let cnt = counts[k];
-            let (hl, hs) = (h[k], cnt - h[k]);
+            let (hl, hs) = (h[k], counts[k] - h[k]);
             let a = fresh[k] * hl;
             let b = (1.0 - fresh[k]) * hs;
+            let x = a / (a + b);
             let v = if inside[k] {
                 0.0
             } else if a + b > 0.0 {
-                a / (a + b)
+                x
             } else {
                 fresh[k]
             };
-            delta = delta.max((v - u[k]).abs());
+            moved |= (v - u[k]).abs() >= 1e-3;
             u[k] = v;
         }
         // Centres.
@@ -196,7 +197,7 @@ pub fn lip_map(
             centres.lip = [sl[0] / wl, sl[1] / wl];
             centres.skin = [ss[0] / ws, ss[1] / ws];
         }
-        if delta < 1e-3 {
+        if !moved {
             break;
         }
     }
@@ -295,47 +296,46 @@ fn seed(feat: &[[f32; 2]], hue: &[f32], inside: &[bool]) -> Centres {
 /// the cells by least squares, twice, the second time without the reddest quarter (the
 /// lips and what else stands out), evaluated everywhere.
 fn skin_plane(v: &[f32], skip: &[bool], w: usize, h: usize) -> Vec<f32> {
+    // The cells' coordinates in [-1, 1], once.
+    let xs: Vec<f64> = (0..w).map(|i| i as f64 / w as f64 * 2.0 - 1.0).collect();
+    let ys: Vec<f64> = (0..h).map(|j| j as f64 / h as f64 * 2.0 - 1.0).collect();
     let fit = |use_cell: &dyn Fn(usize) -> bool| {
-        // Normal equations for v ≈ a + b·x + c·y, x and y in [-1, 1].
-        let mut m = [[0f64; 3]; 3];
+        // Normal equations for v ≈ a + b·x + c·y (symmetric: six sums).
+        let (mut n, mut sx, mut sy, mut sxx, mut sxy, mut syy) = (0f64, 0., 0., 0., 0., 0.);
         let mut r = [0f64; 3];
-        for j in 0..h {
-            for i in 0..w {
+        for (j, &y) in ys.iter().enumerate() {
+            for (i, &x) in xs.iter().enumerate() {
                 let k = j * w + i;
                 if skip[k] || !use_cell(k) {
                     continue;
                 }
-                let q = [
-                    1.0,
-                    i as f64 / w as f64 * 2.0 - 1.0,
-                    j as f64 / h as f64 * 2.0 - 1.0,
-                ];
-                for a in 0..3 {
-                    r[a] += q[a] * v[k] as f64;
-                    for b in 0..3 {
-                        m[a][b] += q[a] * q[b];
-                    }
-                }
+                let vk = v[k] as f64;
+                r[0] += vk;
+                r[1] += x * vk;
+                r[2] += y * vk;
+                n += 1.0;
+                sx += x;
+                sy += y;
+                sxx += x * x;
+                sxy += x * y;
+                syy += y * y;
             }
         }
-        solve3(m, r)
+        solve3([[n, sx, sy], [sx, sxx, sxy], [sy, sxy, syy]], r)
     };
-    let eval = |p: [f64; 3], k: usize| {
-        let (i, j) = (k % w, k / w);
-        (p[0] + p[1] * (i as f64 / w as f64 * 2.0 - 1.0) + p[2] * (j as f64 / h as f64 * 2.0 - 1.0))
-            as f32
-    };
+    let eval = |p: [f64; 3], k: usize| (p[0] + p[1] * xs[k % w] + p[2] * ys[k / w]) as f32;
     let first = fit(&|_| true);
+    let resid: Vec<f32> = (0..v.len()).map(|k| v[k] - eval(first, k)).collect();
     let mut res: Vec<f32> = (0..v.len())
         .filter(|&k| !skip[k])
-        .map(|k| v[k] - eval(first, k))
+        .map(|k| resid[k])
         .collect();
     if res.is_empty() {
         return vec![0.0; v.len()];
     }
     let q = res.len() * 3 / 4;
     let cut = *res.select_nth_unstable_by(q, f32::total_cmp).1;
-    let second = fit(&|k| v[k] - eval(first, k) < cut);
+    let second = fit(&|k| resid[k] < cut);
     (0..v.len()).map(|k| eval(second, k)).collect()
 }
 
@@ -443,17 +443,30 @@ impl LipMap {
     /// edge. For a polygon traversed clockwise on screen (y down) this is Σ L inside.
     pub fn integral(&self, poly: &[(f64, f64)]) -> f64 {
         let mut j = 0.0;
-        for k in 0..poly.len() {
-            let (a, b) = (poly[k], poly[(k + 1) % poly.len()]);
-            // Split long edges so the row structure of F is followed.
-            let steps = ((b.1 - a.1).abs().ceil() as usize).clamp(1, 64);
-            for s in 0..steps {
-                let t0 = s as f64 / steps as f64;
-                let t1 = (s + 1) as f64 / steps as f64;
-                let tm = 0.5 * (t0 + t1);
-                let (x, y) = (a.0 + tm * (b.0 - a.0), a.1 + tm * (b.1 - a.1));
-                j += self.f(x, y) * (b.1 - a.1) * (t1 - t0);
+        let Some(&first) = poly.first() else {
+            return 0.0;
+        };
+        // Edges in order, the closing one last (the sum's order is kept: the tracks are
+        // sensitive to its rounding through the warm starts).
+        let mut a = first;
+        for &b in poly[1..].iter().chain(std::iter::once(&first)) {
+            let dy = b.1 - a.1;
+            // Split long edges so the row structure of F is followed. Most of a mouth's edges
+            // span less than a row: those take the midpoint at once (the same arithmetic as
+            // the split with one step, which was a fifth of this function's time in divisions).
+            if dy.abs() <= 1.0 {
+                j += self.f(a.0 + 0.5 * (b.0 - a.0), a.1 + 0.5 * dy) * dy;
+            } else {
+                let steps = (dy.abs().ceil() as usize).clamp(1, 64);
+                let mut t0 = 0.0;
+                for s in 0..steps {
+                    let t1 = (s + 1) as f64 / steps as f64;
+                    let tm = 0.5 * (t0 + t1);
+                    j += self.f(a.0 + tm * (b.0 - a.0), a.1 + tm * dy) * dy * (t1 - t0);
+                    t0 = t1;
+                }
             }
+            a = b;
         }
         j
     }

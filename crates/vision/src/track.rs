@@ -74,7 +74,7 @@ impl LipTracker {
                 let y = (b.y - m).max(0.0) as usize;
                 let r = (x, y, (b.w + 2.0 * m) as usize, (b.h + 2.0 * m) as usize);
                 self.finder
-                    .detect_in(f, r, shrink, 40)
+                    .find_near(f, r, shrink, 40)
                     .or_else(|| self.finder.detect(f))
             }
             None => self.finder.detect(f),

@@ -1,6 +1,6 @@
 //! The markerless lip track of both real clips against the MediaPipe reference beside them
 //! (issue 13's accuracy figure; `bash bench/vision.sh` reports the same numbers). The
-//! bounds sit under today's figures (d11 0.91 / 0.86, d20 0.91 / 0.88) with a margin for
+//! bounds sit under today's figures (d11 0.918 / 0.861, d20 0.928 / 0.878) with a margin for
 //! other machines' float rounding;
 //! the issue asks 0.9 for the opening and 0.8 for the width.
 
