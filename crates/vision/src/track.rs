@@ -121,11 +121,13 @@ impl LipTracker {
         if xs.len() < 12 {
             return None;
         }
-        xs.sort_by(f64::total_cmp);
-        ys.sort_by(f64::total_cmp);
-        let q = |v: &[f64], p: f64| v[((v.len() - 1) as f64 * p) as usize];
-        let (x0, x1) = (q(&xs, 0.05), q(&xs, 0.95));
-        let (cx, cy) = grid.to_image((0.5 * (x0 + x1), q(&ys, 0.5)));
+        // Quantiles by selection (the sorted array's values, without the sort).
+        let q = |v: &mut [f64], p: f64| {
+            let k = ((v.len() - 1) as f64 * p) as usize;
+            *v.select_nth_unstable_by(k, f64::total_cmp).1
+        };
+        let (x0, x1) = (q(&mut xs, 0.05), q(&mut xs, 0.95));
+        let (cx, cy) = grid.to_image((0.5 * (x0 + x1), q(&mut ys, 0.5)));
         let w = (0.5 * (x1 - x0) * grid.step).clamp(0.1 * fw, 0.25 * fw);
         Some(LipParams {
             xc: cx,
