@@ -6,6 +6,7 @@
 //! extensions), `scene` (accessors, nodes, skins at rest, parts by name), `guess` (up and
 //! front, the head of a full body, the landmarks from the surface).
 
+mod accessor;
 mod container;
 mod guess;
 mod height;
