@@ -35,6 +35,27 @@ pub(super) fn analyze(
     let r = report?;
     if let Some(n) = r.markers {
         println!("markers: {n} of 43 found in the first frame, tracked into the expression track");
+        let spans: Vec<String> = r
+            .expressions
+            .iter()
+            .map(|e| {
+                format!(
+                    "{} {:.2}–{:.2} s (P {:.2})",
+                    e.expression.name(),
+                    e.start,
+                    e.end,
+                    e.peak
+                )
+            })
+            .collect();
+        if spans.is_empty() {
+            println!(
+                "expressions: none held for {} frames",
+                studio::analysis::SPAN_FRAMES
+            );
+        } else {
+            println!("expressions: {}", spans.join(", "));
+        }
     }
     let t = r.times;
     let total = t.decode + t.track + t.voice + t.overlay + t.write;

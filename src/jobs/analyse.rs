@@ -65,6 +65,13 @@ pub(super) async fn run(q: &Arc<Jobs>, job: &JobRow) -> anyhow::Result<Outcome> 
         let key = s.put_media_file(out.join(file), mime).await?;
         keys.insert(name.into(), key.into());
     }
+    // Only a marker analysis recognises expressions.
+    if tokio::fs::try_exists(out.join("expressions.csv")).await? {
+        let key = s
+            .put_media_file(out.join("expressions.csv"), "text/csv")
+            .await?;
+        keys.insert("expressions_csv".into(), key.into());
+    }
     let _ = tokio::fs::remove_dir_all(&out).await;
     let mut result = serde_json::json!({
         "frames": report.info.frames,
@@ -74,6 +81,12 @@ pub(super) async fn run(q: &Arc<Jobs>, job: &JobRow) -> anyhow::Result<Outcome> 
         "duration": report.message.duration,
         "bridged": report.series.bridged(),
         "markers_found": report.markers,
+        "expressions": report.expressions.iter().map(|e| serde_json::json!({
+            "expression": e.expression.name(),
+            "start": e.start,
+            "end": e.end,
+            "peak": e.peak,
+        })).collect::<Vec<_>>(),
     });
     if let Some(m) = result.as_object_mut() {
         m.extend(keys);

@@ -76,6 +76,11 @@ pub fn recognise_against(
         .iter()
         .map(|e| mismatch(&table(*e), tracked, |_| true))
         .collect();
+    classify(d)
+}
+
+/// The seven classes' scores from their mismatches d(e) in [`Expression::ALL`] order (§6.2).
+fn classify(d: Vec<f64>) -> Recognition {
     let dmin = d.iter().copied().fold(f64::INFINITY, f64::min);
     let ex: Vec<f64> = d.iter().map(|x| (-(x - dmin) / TAU).exp()).collect();
     let z: f64 = ex.iter().sum();
@@ -95,6 +100,46 @@ pub fn recognise_against(
         .map(|s| s.expression)
         .unwrap_or(Expression::Neutral);
     Recognition { scores, label }
+}
+
+/// [`recognise`] for a performance seen through markers (spec §6.2 as written): only the
+/// control points `observed` says were tracked count, each muscle with at least one of them
+/// weighs once, averaged over its observed points. The tables' other entries (the eyelids,
+/// control points no marker stands for) are not compared: a face tracked by 43 markers would
+/// otherwise mismatch every table there and fall to neutral.
+pub fn recognise_observed(tracked: &MuscleWeights, observed: &[(MuscleId, usize)]) -> Recognition {
+    let d = |table: &MuscleWeights| {
+        let mut sum = 0.0;
+        let mut n = 0usize;
+        for m in MuscleId::ALL {
+            let points: Vec<usize> = observed
+                .iter()
+                .filter(|(k, _)| *k == m)
+                .map(|&(_, i)| i)
+                .collect();
+            if points.is_empty() {
+                continue;
+            }
+            let (c, t) = (table.get(m), tracked.get(m));
+            sum += points
+                .iter()
+                .map(|&i| ((c[i] - t[i]).abs() / W_MAX).min(1.0))
+                .sum::<f64>()
+                / points.len() as f64;
+            n += 1;
+        }
+        if n == 0 {
+            1.0
+        } else {
+            sum / n as f64
+        }
+    };
+    classify(
+        Expression::ALL
+            .iter()
+            .map(|e| d(&e.table().weights))
+            .collect(),
+    )
 }
 
 #[cfg(test)]
@@ -129,6 +174,40 @@ mod tests {
                 score.probability
             );
         }
+        assert_eq!(r.label, Expression::Happiness);
+    }
+
+    #[test]
+    fn a_face_seen_through_markers_is_judged_on_what_they_see() {
+        // The brows and the mouth corners only, as markers might see them.
+        let observed = [
+            (MuscleId::FrontalisInnerL, 0),
+            (MuscleId::FrontalisInnerR, 0),
+            (MuscleId::ZygomaticMajorL, 0),
+            (MuscleId::ZygomaticMajorR, 0),
+            (MuscleId::AngularDepressorL, 0),
+            (MuscleId::AngularDepressorR, 0),
+        ];
+        for e in Expression::ALL {
+            let full = e.table().weights;
+            let mut seen = MuscleWeights::ZERO;
+            for &(m, i) in &observed {
+                seen.get_mut(m)[i] = full.get(m)[i];
+            }
+            let r = recognise_observed(&seen, &observed);
+            // Tables that agree on every observed point cannot be told apart; the truth
+            // scores at least as well as any other.
+            let own = r.scores.iter().find(|s| s.expression == e).unwrap();
+            assert!(own.mismatch.abs() < 1e-12, "{e}: d {}", own.mismatch);
+            assert!(r.scores.iter().all(|s| s.mismatch >= own.mismatch));
+        }
+        // An unobserved control point does not count, however far off it is.
+        let mut smile = MuscleWeights::ZERO;
+        for &(m, i) in &observed {
+            smile.get_mut(m)[i] = Expression::Happiness.table().weights.get(m)[i];
+        }
+        smile.get_mut(MuscleId::FrontalisInnerL)[1] = 1.0;
+        let r = recognise_observed(&smile, &observed);
         assert_eq!(r.label, Expression::Happiness);
     }
 

@@ -1,11 +1,13 @@
 //! A performer's clip → a message directory (paper §8): `message.json` with the lip track,
 //! `voice.wav` from the clip's sound, `overlay.mp4` (what the analysis saw, on the frames),
-//! `tracks.png` and `tracks.csv`. Everything is written into a staging directory beside the
+//! `tracks.png` and `tracks.csv`; with markers, `expressions.csv` (spec §6: each frame's
+//! expression and the seven classes' probabilities). Everything is written into a staging directory beside the
 //! destination and renamed into place at the end, so a failure leaves nothing half-made.
 
 use crate::font::draw_text;
 use anyhow::Context;
-use facerig::MuscleWeights;
+use facerig::recognition::{recognise_observed, Recognition};
+use facerig::{Expression, MuscleWeights};
 use movie::{Mp4Writer, VideoProfile, Voice};
 use raster::Frame as Picture;
 use std::fs::File;
@@ -65,6 +67,80 @@ pub struct AnalyzeReport {
     pub message: Message,
     /// Markers found in the first frame (when asked for).
     pub markers: Option<usize>,
+    /// With markers: the stretches of the clip recognised as one expression (spec §6).
+    pub expressions: Vec<ExpressionSpan>,
+}
+
+/// A stretch of frames recognised as one of the six expressions.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ExpressionSpan {
+    /// The expression.
+    pub expression: Expression,
+    /// First frame, seconds.
+    pub start: f64,
+    /// Last frame, seconds.
+    pub end: f64,
+    /// Its highest probability over the stretch.
+    pub peak: f64,
+}
+
+/// Frames a stretch must last (0.12 s at 25 fps): a frame or two of a passing label is the
+/// blend between two expressions, not one of them.
+pub const SPAN_FRAMES: usize = 3;
+/// A frame counts towards a stretch when its label is this sure (spec §6.2's optional 0.5).
+const SPAN_P: f64 = 0.5;
+
+/// The stretches of one label (not neutral), each at least [`SPAN_FRAMES`] long.
+pub fn expression_spans(frames: &[Recognition], fps: f64) -> Vec<ExpressionSpan> {
+    let sure = |r: &Recognition| {
+        let p = r
+            .scores
+            .iter()
+            .find(|s| s.expression == r.label)
+            .map_or(0.0, |s| s.probability);
+        (r.label != Expression::Neutral && p >= SPAN_P).then_some((r.label, p))
+    };
+    let mut out = Vec::new();
+    let mut k = 0;
+    while k < frames.len() {
+        let Some((e, p)) = sure(&frames[k]) else {
+            k += 1;
+            continue;
+        };
+        let (start, mut peak) = (k, p);
+        while k + 1 < frames.len() && sure(&frames[k + 1]).is_some_and(|(x, _)| x == e) {
+            k += 1;
+            peak = peak.max(sure(&frames[k]).map_or(0.0, |s| s.1));
+        }
+        if k + 1 - start >= SPAN_FRAMES {
+            out.push(ExpressionSpan {
+                expression: e,
+                start: start as f64 / fps,
+                end: k as f64 / fps,
+                peak,
+            });
+        }
+        k += 1;
+    }
+    out
+}
+
+/// `expressions.csv`: per frame, the label and the seven probabilities in
+/// [`Expression::ALL`] order.
+fn expressions_csv(frames: &[Recognition], fps: f64) -> String {
+    let mut s = String::from("frame,t,label");
+    for e in Expression::ALL {
+        s.push_str(&format!(",p_{}", e.name()));
+    }
+    s.push('\n');
+    for (k, r) in frames.iter().enumerate() {
+        s.push_str(&format!("{k},{:.3},{}", k as f64 / fps, r.label.name()));
+        for c in &r.scores {
+            s.push_str(&format!(",{:.4}", c.probability));
+        }
+        s.push('\n');
+    }
+    s
 }
 
 /// Marker colour (BT.601 full-range Cb, Cr) and tolerance: saturated blue.
@@ -77,6 +153,8 @@ struct MarkerPass {
     /// The reference head as the first frame sees it.
     camera: Option<vision::markers::Camera>,
     weights: Vec<MuscleWeights>,
+    /// Each frame's expression (spec §6), judged on the control points the markers see.
+    recognised: Vec<Recognition>,
     found: usize,
 }
 
@@ -106,8 +184,10 @@ impl MarkerPass {
             Some(t) => t.track(frame),
         }
         if let (Some(t), Some(c)) = (&self.tracker, &self.camera) {
-            self.weights
-                .push(reference.model.solve(&t.displacements(), c));
+            let w = reference.model.solve(&t.displacements(), c);
+            self.recognised
+                .push(recognise_observed(&w, &reference.model.unknowns));
+            self.weights.push(w);
         }
         Ok(())
     }
@@ -172,6 +252,7 @@ pub fn analyze(
             tracker: None,
             camera: None,
             weights: Vec::new(),
+            recognised: Vec::new(),
             found: 0,
         });
         let mut face = None;
@@ -287,6 +368,16 @@ pub fn analyze(
             serde_json::to_string_pretty(&message)?,
         )?;
         std::fs::write(stage.join("tracks.csv"), series.csv())?;
+        let expressions = match &markers {
+            Some(m) => {
+                std::fs::write(
+                    stage.join("expressions.csv"),
+                    expressions_csv(&m.recognised, info.fps),
+                )?;
+                expression_spans(&m.recognised, info.fps)
+            }
+            None => Vec::new(),
+        };
         let plot = plot_tracks(&series, &voice);
         crate::png_io::write(&plot, &stage.join("tracks.png"))?;
         times.write = t.elapsed();
@@ -296,6 +387,7 @@ pub fn analyze(
             times,
             message,
             markers: markers.map(|m| m.found),
+            expressions,
         })
     })();
     match result {
@@ -445,4 +537,52 @@ pub fn plot_tracks(s: &LipSeries, voice: &Voice) -> Picture {
     );
     draw_text(&mut p, left, h - 18, "0 s", 2, [90, 90, 90]);
     p
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use facerig::recognition::recognise;
+
+    #[test]
+    fn a_stretch_is_one_sure_label_held_for_three_frames() {
+        let at = |e: Expression, k: f64| {
+            let mut w = MuscleWeights::ZERO;
+            w.add_scaled(&e.table().weights, k);
+            recognise(&w)
+        };
+        let n = Expression::Neutral;
+        let (h, a) = (Expression::Happiness, Expression::Anger);
+        // Neutral, four frames of a smile, two of anger (too short), neutral, three of anger.
+        let frames: Vec<Recognition> = [
+            (n, 0.0),
+            (h, 1.0),
+            (h, 1.0),
+            (h, 0.9),
+            (h, 1.0),
+            (a, 1.0),
+            (a, 1.0),
+            (n, 0.0),
+            (a, 1.0),
+            (a, 1.0),
+            (a, 1.0),
+        ]
+        .iter()
+        .map(|&(e, k)| at(e, k))
+        .collect();
+        let spans = expression_spans(&frames, 10.0);
+        assert_eq!(spans.len(), 2, "{spans:?}");
+        assert_eq!(spans[0].expression, h);
+        assert!((spans[0].start - 0.1).abs() < 1e-9 && (spans[0].end - 0.4).abs() < 1e-9);
+        assert_eq!(spans[1].expression, a);
+        assert!((spans[1].start - 0.8).abs() < 1e-9 && (spans[1].end - 1.0).abs() < 1e-9);
+        assert!(spans.iter().all(|s| s.peak >= SPAN_P && s.peak <= 1.0));
+        let csv = expressions_csv(&frames, 10.0);
+        assert!(csv.starts_with("frame,t,label,p_neutral,p_happiness,"));
+        assert_eq!(csv.lines().count(), frames.len() + 1);
+        assert!(csv
+            .lines()
+            .nth(2)
+            .is_some_and(|l| l.starts_with("1,0.100,happiness,")));
+    }
 }
