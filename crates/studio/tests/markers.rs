@@ -270,11 +270,12 @@ fn markers_on_a_rendered_face_give_back_its_muscle_weights() {
     for (u, r) in &per {
         eprintln!("  {}.w{} r = {r:.3}", u.0.abbr(), u.1);
     }
-    // Issue 13 asks 0.5 px and r ≥ 0.95. This build: 0.31 px, r 0.87 pooled, median 0.96
-    // per control point. On exact vertex displacements the solve gives r 0.98; what is left
-    // is the model's marker (its patch's mean) against the disc's centroid as drawn, 0.3-0.7
-    // px apart near the lips, which OO ω₂ and FI ω₁ are most sensitive to. The bounds hold
-    // today's level with margin so it cannot silently get worse; BENCHMARKS.md has the gap.
+    // Issue 13 asks 0.5 px and r ≥ 0.95. This build: 0.31 px, r 0.90 pooled, median 0.995
+    // per control point (the head's motion taken from the temples and the nose tip, not the
+    // nasion, which the frontalis moves). What is left are the control points that move no
+    // marker at rest (FI ω₁, FO ω₁, OO ω₂: their effect needs the muscle's other points
+    // contracted) and AD ω₁. The bounds hold today's level with margin so it cannot silently
+    // get worse; BENCHMARKS.md has the gap.
     assert!(rms <= 0.45, "marker positions {rms:.3} px RMS");
     // The product path: `analyze` with markers on the same clip writes the weights as the
     // message's expression track.
@@ -300,15 +301,17 @@ fn markers_on_a_rendered_face_give_back_its_muscle_weights() {
     let r_cli = pearson(&x, &y);
     eprintln!("analyze --markers: r = {r_cli:.3} over every control point");
     assert!(r_cli >= 0.8, "r = {r_cli:.3}");
-    // Spec §6 on the tracked weights: the expressions the truth holds are recognised where it
-    // holds them. Happiness peaks at 0.7 s and anger at 2.3 s. Surprise (1.5 s) is not
-    // recognised: the frontalis weights read 35-50 % low there (FI ω₀ 0.41 against 0.64, FO
-    // ω₀ 0.32 against 0.65) and OO ω₂ stays at 0 (its markers' motion is zero to first order
-    // at rest), so neutral scores closer; BENCHMARKS.md has it. Sadness, at 0.5 under anger's
-    // tail, is a blend and not asked for.
+    // Spec §6 on the tracked weights: each expression the truth holds is recognised where it
+    // peaks (happiness 0.7 s, surprise 1.5 s, anger 2.3 s, sadness 2.7 s at 0.5 under anger's
+    // tail).
     let spans = &report.expressions;
     eprintln!("expressions recognised: {spans:?}");
-    for (e, peak) in [(Expression::Happiness, 0.7), (Expression::Anger, 2.3)] {
+    for (e, peak) in [
+        (Expression::Happiness, 0.7),
+        (Expression::Surprise, 1.5),
+        (Expression::Anger, 2.3),
+        (Expression::Sadness, 2.7),
+    ] {
         assert!(
             spans
                 .iter()
@@ -337,7 +340,7 @@ fn markers_on_a_rendered_face_give_back_its_muscle_weights() {
         FRAMES + 1,
         "a header and one row per frame"
     );
-    assert!(pooled >= 0.8, "muscle weights r = {pooled:.3}");
+    assert!(pooled >= 0.86, "muscle weights r = {pooled:.3}");
     let median = rs[rs.len() / 2];
-    assert!(median >= 0.92, "median per-control-point r = {median:.3}");
+    assert!(median >= 0.97, "median per-control-point r = {median:.3}");
 }

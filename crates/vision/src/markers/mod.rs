@@ -119,6 +119,12 @@ pub fn read(w: &MuscleWeights, (m, i): (MuscleId, usize)) -> f64 {
 /// The rigid markers (temples, nasion, nose tip).
 const RIGID: [usize; 4] = [34, 35, 41, 42];
 
+/// The markers the head's motion is taken from: the rigid ones without the nasion. Spec §7.4
+/// fits all four, but on our rigs the frontalis moves the nasion's skin (9 px at the synthetic
+/// clip's surprise, where the brow heads move 12.6): fitted to it, the similarity dragged every
+/// marker 2–3 px down and the frontalis read 35–50 % low.
+const ALIGN: [usize; 3] = [34, 35, 42];
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -129,6 +135,7 @@ mod tests {
         for m in RIGID {
             assert!(matches!(LAYOUT[m].1, Role::Rigid(_)), "{}", LAYOUT[m].0);
         }
+        assert!(ALIGN.iter().all(|m| RIGID.contains(m)));
         assert_eq!(unknowns().len(), 39);
     }
 }

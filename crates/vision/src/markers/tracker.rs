@@ -2,7 +2,7 @@
 //! head motion removed (spec §7.5).
 
 use super::detect::{chroma, is_skin, raw_chroma, similarity};
-use super::{MARKERS, RIGID};
+use super::{ALIGN, MARKERS};
 use crate::video::Frame;
 
 /// Tracks the 43 markers through a clip (spec §7.3).
@@ -172,10 +172,11 @@ impl MarkerTracker {
     }
 
     /// Δp̂ per marker (spec §7.5): head motion removed by a similarity fit of the rigid
-    /// markers back onto frame 0, divided by s₀; `None` for markers not seen.
+    /// markers (temples and nose tip, see [`ALIGN`]) back onto frame 0, divided by s₀;
+    /// `None` for markers not seen.
     #[allow(clippy::needless_range_loop)] // several per-marker arrays in step
     pub fn displacements(&self) -> [Option<[f64; 2]>; MARKERS] {
-        let pairs: Vec<_> = RIGID
+        let pairs: Vec<_> = ALIGN
             .iter()
             .filter(|&&m| self.seen[m])
             .map(|&m| (self.p[m], self.p0[m]))
