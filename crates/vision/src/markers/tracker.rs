@@ -202,3 +202,59 @@ impl MarkerTracker {
         out
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::colour::Colour;
+
+    /// A tracker at rest on a blank picture, its markers on a grid (the picture is only read
+    /// for the markers' colours).
+    fn at_rest() -> MarkerTracker {
+        let (w, h) = (320usize, 320usize);
+        let f = Frame {
+            index: 0,
+            t: 0.0,
+            width: w,
+            height: h,
+            y: vec![128; w * h],
+            u: vec![128; w.div_ceil(2) * h.div_ceil(2)],
+            v: vec![128; w.div_ceil(2) * h.div_ceil(2)],
+            colour: Colour::from_code(None, true, h as u32),
+        };
+        let mut start = [(0.0, 0.0); MARKERS];
+        for (m, s) in start.iter_mut().enumerate() {
+            *s = (40.0 + 35.0 * (m % 7) as f64, 40.0 + 35.0 * (m / 7) as f64);
+        }
+        MarkerTracker::new(&f, &start)
+    }
+
+    #[test]
+    fn head_motion_is_taken_from_the_temples_and_nose_tip_not_from_a_moving_nasion() {
+        let mut t = at_rest();
+        // The head turns 3°, grows 4 % and moves (12, −7) px; on top of that the nasion
+        // rises 9 px, as the frontalis moves it on our rigs, and one brow marker 12 px.
+        let (s, th, d) = (1.04f64, 3f64.to_radians(), (12.0, -7.0));
+        let (sn, cs) = th.sin_cos();
+        for m in 0..MARKERS {
+            let (x, y) = t.p0[m];
+            t.p[m] = (d.0 + s * (cs * x - sn * y), d.1 + s * (sn * x + cs * y));
+            t.seen[m] = true;
+        }
+        let lift = |p: (f64, f64), dy: f64| (p.0 - s * sn * dy, p.1 + s * cs * dy);
+        t.p[41] = lift(t.p[41], -9.0);
+        t.p[0] = lift(t.p[0], -12.0);
+        for (m, d) in t.displacements().iter().enumerate() {
+            let [x, y] = d.unwrap();
+            let want = match m {
+                41 => -9.0,
+                0 => -12.0,
+                _ => 0.0,
+            } / t.s0;
+            assert!(
+                x.abs() < 1e-9 && (y - want).abs() < 1e-9,
+                "marker {m}: ({x:.4}, {y:.4}) against (0, {want:.4})"
+            );
+        }
+    }
+}
