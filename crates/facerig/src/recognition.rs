@@ -30,28 +30,28 @@ pub struct Recognition {
     pub label: Expression,
 }
 
-/// d(e) for one table against tracked increments; `tracked(k)` says whether muscle k is tracked.
+/// d(e) for one table against tracked increments (§6.2): `is_tracked(k, i)` says whether
+/// control point i of muscle k was tracked; each muscle with a tracked point counts once,
+/// its M_k averaged over its n_k tracked points.
 pub fn mismatch(
     table: &MuscleWeights,
     tracked: &MuscleWeights,
-    is_tracked: impl Fn(MuscleId) -> bool,
+    is_tracked: impl Fn(MuscleId, usize) -> bool,
 ) -> f64 {
     let mut sum_m = 0.0;
     let mut n = 0usize;
     for m in MuscleId::ALL {
-        if !is_tracked(m) {
+        let (c, t) = (table.get(m), tracked.get(m));
+        let (mut sum, mut n_k) = (0.0, 0usize);
+        for i in (0..c.len()).filter(|&i| is_tracked(m, i)) {
+            // Eq. 13, normalised by W_max and capped at 100 %.
+            sum += ((c[i] - t[i]).abs() / W_MAX).min(1.0);
+            n_k += 1;
+        }
+        if n_k == 0 {
             continue;
         }
-        let c = table.get(m);
-        let t = tracked.get(m);
-        // Eq. 13, normalised by W_max and capped at 100 %.
-        let mk = 100.0
-            * c.iter()
-                .zip(t)
-                .map(|(a, b)| ((a - b).abs() / W_MAX).min(1.0))
-                .sum::<f64>()
-            / c.len() as f64;
-        sum_m += mk;
+        sum_m += 100.0 * sum / n_k as f64;
         n += 1;
     }
     if n == 0 {
@@ -74,7 +74,7 @@ pub fn recognise_against(
 ) -> Recognition {
     let d: Vec<f64> = Expression::ALL
         .iter()
-        .map(|e| mismatch(&table(*e), tracked, |_| true))
+        .map(|e| mismatch(&table(*e), tracked, |_, _| true))
         .collect();
     classify(d)
 }
@@ -102,42 +102,16 @@ fn classify(d: Vec<f64>) -> Recognition {
     Recognition { scores, label }
 }
 
-/// [`recognise`] for a performance seen through markers (spec §6.2 as written): only the
-/// control points `observed` says were tracked count, each muscle with at least one of them
-/// weighs once, averaged over its observed points. The tables' other entries (the eyelids,
-/// control points no marker stands for) are not compared: a face tracked by 43 markers would
-/// otherwise mismatch every table there and fall to neutral.
+/// [`recognise`] for a performance seen through markers: only the control points in
+/// `observed` count. The tables' other entries (the eyelids, control points no marker stands
+/// for) are not compared: a face tracked by 43 markers would otherwise mismatch every table
+/// there and fall to neutral.
 pub fn recognise_observed(tracked: &MuscleWeights, observed: &[(MuscleId, usize)]) -> Recognition {
-    let d = |table: &MuscleWeights| {
-        let mut sum = 0.0;
-        let mut n = 0usize;
-        for m in MuscleId::ALL {
-            let points: Vec<usize> = observed
-                .iter()
-                .filter(|(k, _)| *k == m)
-                .map(|&(_, i)| i)
-                .collect();
-            if points.is_empty() {
-                continue;
-            }
-            let (c, t) = (table.get(m), tracked.get(m));
-            sum += points
-                .iter()
-                .map(|&i| ((c[i] - t[i]).abs() / W_MAX).min(1.0))
-                .sum::<f64>()
-                / points.len() as f64;
-            n += 1;
-        }
-        if n == 0 {
-            1.0
-        } else {
-            sum / n as f64
-        }
-    };
+    let seen = |m: MuscleId, i: usize| observed.contains(&(m, i));
     classify(
         Expression::ALL
             .iter()
-            .map(|e| d(&e.table().weights))
+            .map(|e| mismatch(&e.table().weights, tracked, seen))
             .collect(),
     )
 }

@@ -92,25 +92,32 @@ const SPAN_P: f64 = 0.5;
 
 /// The stretches of one label (not neutral), each at least [`SPAN_FRAMES`] long.
 pub fn expression_spans(frames: &[Recognition], fps: f64) -> Vec<ExpressionSpan> {
-    let sure = |r: &Recognition| {
-        let p = r
-            .scores
-            .iter()
-            .find(|s| s.expression == r.label)
-            .map_or(0.0, |s| s.probability);
-        (r.label != Expression::Neutral && p >= SPAN_P).then_some((r.label, p))
-    };
+    // Each frame's label when it is sure and not neutral.
+    let sure: Vec<Option<(Expression, f64)>> = frames
+        .iter()
+        .map(|r| {
+            let p = r
+                .scores
+                .iter()
+                .find(|s| s.expression == r.label)
+                .map_or(0.0, |s| s.probability);
+            (r.label != Expression::Neutral && p >= SPAN_P).then_some((r.label, p))
+        })
+        .collect();
     let mut out = Vec::new();
     let mut k = 0;
-    while k < frames.len() {
-        let Some((e, p)) = sure(&frames[k]) else {
+    while k < sure.len() {
+        let Some((e, mut peak)) = sure[k] else {
             k += 1;
             continue;
         };
-        let (start, mut peak) = (k, p);
-        while k + 1 < frames.len() && sure(&frames[k + 1]).is_some_and(|(x, _)| x == e) {
+        let start = k;
+        while let Some(&Some((x, p))) = sure.get(k + 1) {
+            if x != e {
+                break;
+            }
+            peak = peak.max(p);
             k += 1;
-            peak = peak.max(sure(&frames[k]).map_or(0.0, |s| s.1));
         }
         if k + 1 - start >= SPAN_FRAMES {
             out.push(ExpressionSpan {

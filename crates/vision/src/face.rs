@@ -52,37 +52,13 @@ impl FaceFinder {
     /// The largest face in the frame, if any (the whole frame at half size).
     pub fn detect(&mut self, f: &Frame) -> Option<FaceBox> {
         let s = if f.width.min(f.height) >= 360 { 2 } else { 1 };
-        self.detect_in(f, (0, 0, f.width, f.height), s, 40)
+        self.detect_in(f, (0, 0, f.width, f.height), s, 40, 4)
     }
 
     /// The largest face inside `region` (x, y, w, h), `shrink` pixels to a detector pixel,
-    /// no smaller than `min_face` detector pixels (fewer pyramid levels: faster).
+    /// no smaller than `min_face` detector pixels (fewer pyramid levels: faster), the
+    /// detector's windows `step` pixels apart.
     pub fn detect_in(
-        &mut self,
-        f: &Frame,
-        region: (usize, usize, usize, usize),
-        shrink: usize,
-        min_face: u32,
-    ) -> Option<FaceBox> {
-        self.search(f, region, shrink, min_face, 4)
-    }
-
-    /// [`FaceFinder::detect_in`] for a face already known to be in the region, the windows 8
-    /// pixels apart rather than 4. The cascade's later stages cost in proportion to the
-    /// windows the first stage passes, and they were a sixth of the video analysis at 4; its
-    /// bounding-box regression still places the box (d11 opening r 0.910 → 0.918, d20
-    /// 0.909 → 0.928; width 0.862 → 0.861, 0.884 → 0.878).
-    pub fn find_near(
-        &mut self,
-        f: &Frame,
-        region: (usize, usize, usize, usize),
-        shrink: usize,
-        min_face: u32,
-    ) -> Option<FaceBox> {
-        self.search(f, region, shrink, min_face, 8)
-    }
-
-    fn search(
         &mut self,
         f: &Frame,
         region: (usize, usize, usize, usize),

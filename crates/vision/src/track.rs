@@ -73,8 +73,12 @@ impl LipTracker {
                 let x = (b.x - m).max(0.0) as usize;
                 let y = (b.y - m).max(0.0) as usize;
                 let r = (x, y, (b.w + 2.0 * m) as usize, (b.h + 2.0 * m) as usize);
+                // Windows 8 pixels apart, not 4: the cascade's later stages cost in
+                // proportion to the windows its first stage passes (a sixth of the analysis
+                // at 4), and its box regression still places the box (d11 opening r 0.910 →
+                // 0.918, d20 0.909 → 0.928; width 0.862 → 0.861, 0.884 → 0.878).
                 self.finder
-                    .find_near(f, r, shrink, 40)
+                    .detect_in(f, r, shrink, 40, 8)
                     .or_else(|| self.finder.detect(f))
             }
             None => self.finder.detect(f),

@@ -112,12 +112,7 @@ pub(in crate::web) async fn speech_page(
     Extension(signed): Extension<Signed>,
     Path(id): Path<i64>,
 ) -> Result<Response, AppError> {
-    let r = s
-        .ctx
-        .store
-        .tts_request(id)
-        .await?
-        .ok_or_else(|| AppError::not_found(format!("There is no speech request {id}.")))?;
+    let r = tts_request(&s, id).await?;
     if let Some(m) = r.message_id {
         return Ok(Redirect::to(&format!("/admin/messages/{m}")).into_response());
     }
@@ -161,12 +156,7 @@ pub(in crate::web) async fn speech_api(
     State(s): State<AppState>,
     Path(id): Path<i64>,
 ) -> Result<Json<serde_json::Value>, AppError> {
-    let r = s
-        .ctx
-        .store
-        .tts_request(id)
-        .await?
-        .ok_or_else(|| AppError::not_found(format!("There is no speech request {id}.")))?;
+    let r = tts_request(&s, id).await?;
     let job = s.ctx.store.job(r.job_id).await?;
     Ok(Json(serde_json::json!({
         "speech": id,
@@ -190,4 +180,13 @@ pub(in crate::web) async fn message_api(
         "overlay": m.overlay_key.as_ref().map(|k| format!("{}/media/{k}", s.ctx.public_url)),
         "plot": m.plot_key.as_ref().map(|k| format!("{}/media/{k}", s.ctx.public_url)),
     })))
+}
+
+/// A speech request, or a 404 that names it.
+async fn tts_request(s: &AppState, id: i64) -> Result<crate::store::editorial::TtsRow, AppError> {
+    s.ctx
+        .store
+        .tts_request(id)
+        .await?
+        .ok_or_else(|| AppError::not_found(format!("There is no speech request {id}.")))
 }

@@ -106,7 +106,7 @@ pub(super) fn face_on(
         v: Vec::new(),
         colour: vision::colour::Colour::from_code(Some(1), true, h as u32),
     };
-    let b = finder.detect_in(&frame, (0, 0, w, h), 1, 24)?;
+    let b = finder.detect_in(&frame, (0, 0, w, h), 1, 24, 4)?;
     // Picture rows count down from the top; field rows up from the bottom.
     let to_row = |py: f64| f.h as f32 - (py as f32) / scale as f32;
     Some((
