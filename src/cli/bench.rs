@@ -53,6 +53,7 @@ pub(super) fn bench_render(
             blink: 0.0,
             lower_lid: 0.0,
             seal: 0.0,
+            tuck: 0.0,
             gaze: [0.0, 0.0],
         };
         deform += st.pose(&pose);

@@ -79,11 +79,12 @@ pub(super) async fn run(q: &Arc<Jobs>, job: &JobRow) -> anyhow::Result<Outcome> 
                     lod_seconds,
                     pictures,
                     movie,
+                    studio::fitting::rig_warnings(&head),
                 ))
             },
         )
         .await;
-    let (triangles, lod, lod_seconds, pictures, movie) = match result {
+    let (triangles, lod, lod_seconds, pictures, movie, warnings) = match result {
         Ok(r) => r,
         Err(_) if lost => return Ok(Outcome::LostLease),
         Err(e) if e.downcast_ref::<Cancelled>().is_some() && q.is_stopping() => {
@@ -100,6 +101,7 @@ pub(super) async fn run(q: &Arc<Jobs>, job: &JobRow) -> anyhow::Result<Outcome> 
         "triangles": triangles,
         "lod_triangles": [lod.0, lod.1],
         "seconds": {"rig": rig_seconds, "lod": lod_seconds, "pictures": pictures, "movie": movie},
+        "warnings": warnings,
     });
     let mut poster = String::new();
     for (name, file, mime) in FILES {

@@ -6,6 +6,12 @@
 
 use glam::DVec3;
 
+/// The smooth ramp from 0 at `e0` to 1 at `e1` (cubic Hermite), for the rig's fall-offs.
+pub(crate) fn smoothstep(e0: f64, e1: f64, x: f64) -> f64 {
+    let t = ((x - e0) / (e1 - e0)).clamp(0.0, 1.0);
+    t * t * (3.0 - 2.0 * t)
+}
+
 /// Smallest weight a control point may take (§0); 0 would make an end undefined.
 pub const W_MIN: f64 = 0.05;
 /// Largest weight a control point may take (§0).

@@ -277,6 +277,25 @@ pub enum ActionUnit {
     Au26,
 }
 
+impl ActionUnit {
+    /// Every modelled AU.
+    pub const ALL: [ActionUnit; 13] = [
+        ActionUnit::Au1,
+        ActionUnit::Au2,
+        ActionUnit::Au4,
+        ActionUnit::Au6,
+        ActionUnit::Au9,
+        ActionUnit::Au10,
+        ActionUnit::Au12,
+        ActionUnit::Au15,
+        ActionUnit::Au16,
+        ActionUnit::Au17,
+        ActionUnit::Au20,
+        ActionUnit::Au23,
+        ActionUnit::Au26,
+    ];
+}
+
 /// An AU at full intensity as increments (§5.2). AU24 = AU23; AU5/AU7 are not modelled.
 pub fn action_unit(au: ActionUnit) -> ExpressionTable {
     let mut w = MuscleWeights::ZERO;

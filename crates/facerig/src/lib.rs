@@ -19,6 +19,7 @@ pub mod optim;
 mod place;
 pub mod recognition;
 pub mod rig;
+mod slit;
 pub mod sphincter;
 pub mod surface;
 pub mod viseme;

@@ -2,7 +2,7 @@
 //! the deformed lip loop, gain S = 0.5/Δp̂. Separate from `lipmap` (the routing, which knows
 //! nothing of rigs) so that the modules form no cycle: place → lipgain → rig → lipmap.
 
-use crate::lipmap::{lip_delta, LipGains};
+use crate::lipmap::{lip_delta, LipGains, NARROW};
 use crate::lips::{fit_points, LipShape};
 use crate::muscles::MuscleId::*;
 use crate::muscles::MuscleWeights;
@@ -26,7 +26,10 @@ pub fn measure(rig: &Rig, positions: &[Vec3]) -> LipShape {
 
 /// §8.6 calibration: each routed group at +0.5, measure Δp̂, S = 0.5/Δp̂.
 pub fn calibrate(rig: &Rig) -> LipGains {
-    let mut gains = LipGains::default();
+    let mut gains = LipGains {
+        ring_share: if rig.jaw_limit < 1.0 { 0.4 } else { 0.0 },
+        ..LipGains::default()
+    };
     if rig.lip_loop.0.len() < 5 || rig.lip_loop.1.len() < 5 {
         gains.uncalibrated.push("all (no lip loop)".into());
         return gains;
@@ -42,9 +45,9 @@ pub fn calibrate(rig: &Rig) -> LipGains {
     };
     type Slot = fn(&mut LipGains) -> &mut f64;
     type Row = (&'static str, Slot, usize, f64);
-    // Each calibration pose is deformed and fitted once; a pose may feed several rows
-    // (OO ω₁ = ω₃ drives both h₂ and x_off). Row: (name, gain, Δp̂ index, expected sign).
-    let groups: Vec<(FacePose, Vec<Row>)> = vec![
+    // Each calibration pose is deformed and fitted once. Row: (name, gain, Δp̂ index, expected
+    // sign).
+    let mut groups: Vec<(FacePose, Vec<Row>)> = vec![
         (
             pose(|w| {
                 for m in [
@@ -60,10 +63,9 @@ pub fn calibrate(rig: &Rig) -> LipGains {
         ),
         (
             pose(|w| {
-                let o = w.get_mut(OrbicularisOris);
-                o[0] = 0.5;
-                o[4] = 0.5;
-                o[2] = 0.5;
+                for (o, n) in w.get_mut(OrbicularisOris).iter_mut().zip(NARROW) {
+                    *o = 0.5 * n;
+                }
             }),
             vec![("w_narrow", |g| &mut g.w_narrow, 0, -1.0)],
         ),
@@ -80,14 +82,7 @@ pub fn calibrate(rig: &Rig) -> LipGains {
                 o[1] = 0.5;
                 o[3] = 0.5;
             }),
-            vec![
-                ("h2_oo", |g| &mut g.h2_oo, 2, 1.0),
-                ("x", |g| &mut g.x, 3, 1.0),
-            ],
-        ),
-        (
-            pose(|w| w.get_mut(OrbicularisOris)[2] = 0.5),
-            vec![("h1", |g| &mut g.h1, 1, 1.0)],
+            vec![("x", |g| &mut g.x, 3, 1.0)],
         ),
         (
             FacePose {
@@ -109,6 +104,13 @@ pub fn calibrate(rig: &Rig) -> LipGains {
             vec![("delta", |g| &mut g.delta, 4, 1.0)],
         ),
     ];
+    // The ring's share of an opening is calibrated only where it has one (a sealed scan).
+    if gains.ring_share > 0.0 {
+        groups.push((
+            pose(|w| w.get_mut(OrbicularisOris)[2] = 0.5),
+            vec![("h1_ring", |g| &mut g.h1_ring, 1, 1.0)],
+        ));
+    }
     let (mut disp, mut pos) = (Vec::new(), Vec::new());
     for (p, rows) in groups {
         rig.deform(&p, &mut disp, &mut pos);

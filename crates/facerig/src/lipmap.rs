@@ -94,12 +94,13 @@ pub struct LipGains {
     pub w_narrow: f64,
     /// Upper lip: LL.ω₀.
     pub h2: f64,
-    /// Upper lip: OO.ω₁ = ω₃.
-    pub h2_oo: f64,
-    /// Mouth opening: OO.ω₂.
-    pub h1: f64,
     /// Mouth opening: jaw.
     pub h1_jaw: f64,
+    /// Mouth opening: OO.ω₂, on a head whose jaw cannot open its mouth (see `ring_share`).
+    pub h1_ring: f64,
+    /// The share of an opening the ring takes: 0 where the jaw opens the mouth, 0.4 on a
+    /// sealed scan (no inside; its jaw only stretches the lips' seam, a quarter as far).
+    pub ring_share: f64,
     /// Lower lip raised: Mentalis.ω₄.
     pub h1_mentalis: f64,
     /// Cupid's bow: OO.ω₁ = ω₃.
@@ -110,15 +111,21 @@ pub struct LipGains {
     pub uncalibrated: Vec<String>,
 }
 
+impl LipGains {
+    /// The rows speech rests on: each must calibrate on a head (the Cupid's bow and δ are
+    /// weakly identifiable on our meshes and may keep their defaults).
+    pub const SPEECH_ROWS: [&'static str; 5] = ["w", "w_narrow", "h2", "h1_jaw", "h1_mentalis"];
+}
+
 impl Default for LipGains {
     fn default() -> Self {
         Self {
             w: 4.0,
             w_narrow: 4.0,
             h2: 3.0,
-            h2_oo: 3.0,
-            h1: 4.0,
             h1_jaw: 1.5,
+            h1_ring: 4.0,
+            ring_share: 0.0,
             h1_mentalis: 4.0,
             x: 3.0,
             delta: 1.0,
@@ -155,9 +162,26 @@ pub fn target_delta(t: &LipTarget, mouth: &MouthFrame) -> LipDelta {
     ]
 }
 
-/// Eq. 16 with the routing table of §8.6. Two groups drive h₂ (LL and OO) and two drive an
-/// opening h₁ (OO and the jaw); each was calibrated to give the whole change alone, so they
-/// share it (½ + ½ and 0.4 + 0.6). Returns increments and the jaw value.
+/// The orbicularis oris increments of a narrowing, per unit: §8.6's ω₂, ω₀ = ω₄ at half of
+/// it, and ω₁ = ω₃ lowered as much as ω₂ rises. The spec's row alone (ω₀ = ω₄ = ω₂) drew the
+/// lips to a diamond and gathered the upper lip into a peak under P₀; ω₁ = ω₃ alone narrowed
+/// no further than 0.92 of the width (their weights reach ω_min). Together: "ou" at 0.73–0.80
+/// of the rest width on the human cast, where the ring inside the head left Kwame at 0.94.
+pub const NARROW: [f64; 5] = [0.25, -0.5, 0.5, -0.5, 0.25];
+
+/// Eq. 16 with the routing table of §8.6, and three departures from it. Returns increments
+/// and the jaw value.
+///
+/// The ring of §3.4 pulls its knots toward one control point at a time, so its rows shape
+/// the mouth by points: an opening by OO.ω₂ drops the lower lip in a V under its middle, an
+/// upper lip raised by OO.ω₁ = ω₃ (toward points 8w0/3 out, with P₀ fixed) bends into a V
+/// over it, and a narrowing by OO.ω₀ = ω₄ and ω₂ alone draws the lips to a diamond. So:
+/// * the opening h₁ is the jaw's alone (the jaw is what opens a mouth in speech), except on a
+///   sealed scan, whose jaw opens it a quarter as far: there the ring takes 0.4 of it, V and all;
+/// * h₂ is the levator labii's alone (OO.ω₁ = ω₃ at +0.5 moved h₂ by less than 1e-3 on every
+///   head we have: its gain was never more than a default);
+/// * a narrowing also lowers OO.ω₁ = ω₃, which pushes the ring off the lateral points toward
+///   the midline along its whole length (see `NARROW` and the calibration in `lipgain`).
 pub fn lip_weights(d: &LipDelta, g: &LipGains) -> (MuscleWeights, f64) {
     let mut w = MuscleWeights::ZERO;
     let mut jaw = 0.0;
@@ -173,21 +197,21 @@ pub fn lip_weights(d: &LipDelta, g: &LipGains) -> (MuscleWeights, f64) {
         }
     } else if dw < 0.0 {
         let oo = w.get_mut(OrbicularisOris);
-        oo[0] += g.w_narrow * -dw;
-        oo[4] += g.w_narrow * -dw;
-        oo[2] += g.w_narrow * -dw;
+        for (o, n) in oo.iter_mut().zip(NARROW) {
+            *o += n * g.w_narrow * -dw;
+        }
     }
     for m in [LevatorLabiiL, LevatorLabiiR] {
-        w.get_mut(m)[0] += 0.5 * g.h2 * dh2;
+        w.get_mut(m)[0] += g.h2 * dh2;
     }
     {
         let oo = w.get_mut(OrbicularisOris);
-        oo[1] += 0.5 * g.h2_oo * dh2 + g.x * dx;
-        oo[3] += 0.5 * g.h2_oo * dh2 + g.x * dx;
+        oo[1] += g.x * dx;
+        oo[3] += g.x * dx;
     }
     if dh1 > 0.0 {
-        w.get_mut(OrbicularisOris)[2] += 0.4 * g.h1 * dh1;
-        jaw = 0.6 * g.h1_jaw * dh1;
+        w.get_mut(OrbicularisOris)[2] += g.ring_share * g.h1_ring * dh1;
+        jaw = (1.0 - g.ring_share) * g.h1_jaw * dh1;
     } else if dh1 < 0.0 {
         w.get_mut(Mentalis)[4] += g.h1_mentalis * -dh1;
     }

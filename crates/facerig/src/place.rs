@@ -2,13 +2,14 @@
 //! snapped to the skin, zones and masks, per-muscle calibration, jaw and eyes; then the lip
 //! gains (§8.6, `lipgain.rs`). The result is a [`Rig`] whose `deform` needs nothing else.
 
-use crate::curve::RationalBezier;
+use crate::curve::{smoothstep, RationalBezier};
 use crate::landmarks::Landmarks;
 use crate::linear::LinearMuscle;
 use crate::lipmap::{LipGains, MouthFrame};
 use crate::mesh::{LipTag, Mesh, Part};
 use crate::muscles::MuscleId;
 use crate::rig::{kappa, EyeRig, Rig, RigError, TAU_FAT};
+use crate::slit::{seal_setup, tuck_setup, LipEdges};
 use crate::sphincter::{ring_layout, RingHalf, Sphincter};
 use crate::surface::Surface;
 use glam::{DVec3, Vec3};
@@ -237,18 +238,13 @@ impl Rig {
             linear.push((m, muscle));
         }
 
-        // §3.4: the orbicularis oris ring in the mouth frame, lifted onto the skin along −z.
-        let ring = ring_layout(mouth.w0, 0.5 * mouth.h2, 0.5 * mouth.h1);
-        let cps: Vec<DVec3> = ring
-            .iter()
-            .map(|&(x, y)| {
-                let p = mouth.to_model(x, y);
-                surface.snap_front(p).0
-            })
-            .collect();
-        let mut cps = cps;
-        cps[4] = cps[0];
-        let mut sph = Sphincter::new(RationalBezier::new(cps), 0.6 * mouth.w0, 2.0 * mouth.w0);
+        // §3.4: the orbicularis oris ring in the mouth frame, on the skin.
+        let (a, b) = (0.5 * mouth.h2, 0.5 * mouth.h1);
+        let skin = |x: f64, y: f64| surface.snap_front(mouth.to_model(x, y)).0;
+        let (cps, centres) = ring_on_skin(&mouth, a, b, |x, y| mouth.to_frame(skin(x, y)).2);
+        let mut sph = Sphincter::new(RationalBezier::new(cps), 0.6 * mouth.w0, 2.0 * mouth.w0)
+            .with_centres(centres)
+            .in_plane(mouth.z);
         sph.build(&rest, |i| {
             if !is_skin(i) {
                 return None;
@@ -259,11 +255,14 @@ impl Rig {
                 LipTag::None => RingHalf::Any,
             })
         });
-        calibrate_sphincter(&mut sph, &rest, &mouth, &lip_tags);
+        calibrate_sphincter(&mut sph, &mouth);
 
         let (jaw_pivot, jaw_weights) = jaw_setup(mesh, lm, &mouth, &lip_tags);
         let lip_loop = crate::lipmap::lip_loop(mesh, &mouth, &lip_tags);
-        let seal = seal_setup(mesh, lm, &mouth);
+        // The lips' edges as the front sees them, for the seal and the tuck.
+        let edges = LipEdges::new(mesh, lm, &mouth);
+        let seal = seal_setup(&edges, mesh, &mouth);
+        let tuck = tuck_setup(&edges, mesh, &mouth);
         let mut rig = Rig {
             rest,
             linear,
@@ -286,10 +285,51 @@ impl Rig {
             lip_gains: LipGains::default(),
             lip_loop,
             seal,
+            tuck,
         };
         rig.lip_gains = crate::lipgain::calibrate(&rig);
         Ok(rig)
     }
+}
+
+/// The ring's control points in the model, each at its in-plane place (§3.4) and at a depth
+/// (along the mouth frame's z; `depth(x, y)` is the skin's there) that puts the rest ring on
+/// the skin at the top (u = 0), the corners (u = ¼, ¾) and the lower lip's middle (u = ½).
+///
+/// A departure from §3.4, which lifts every control point onto the skin along −z. Only P₀ is on
+/// the curve; P₁ and P₃ lie 8w0/3 out, past the mouth, where the skin is the side of the cheek
+/// 3–7 cm behind the lips. Lifted there, the ring ran inside the head, its lower half farther
+/// than d₁ from the lower lip, and the calibration vertex did not move at all on 8 of our 10
+/// heads (K_s left at 1, OO ω₂ moving the lip by 0.1 mm).
+///
+/// Also returns where Eq. (10)'s b is measured from for each group: the control point's
+/// in-plane place at the depth of the lip it governs (P₀ the upper lip's middle, P₁ and P₃ the
+/// corners, P₂ the lower lip's middle). The off-curve points themselves are up to 9 cm in
+/// front of the lips or behind them, and P₂ lifted onto the skin lands on the chin or the
+/// neck, beyond d₂ of the lower lip on some heads.
+fn ring_on_skin(
+    mouth: &MouthFrame,
+    a: f64,
+    b: f64,
+    depth: impl Fn(f64, f64) -> f64,
+) -> (Vec<DVec3>, [DVec3; crate::sphincter::GROUPS]) {
+    let ring = ring_layout(mouth.w0, a, b);
+    let z0 = depth(0.0, a);
+    let zc = 0.5 * (depth(mouth.w0, 0.0) + depth(-mouth.w0, 0.0));
+    let zb = depth(0.0, -b);
+    // With unit weights z(u) = Σ Bᵢ,₄(u) zᵢ, z₀ = z₄ and z₁ = z₃ (the layout is symmetric):
+    // z(¼) = (82 z₀ + 120 z₁ + 54 z₂)/256 = zc and z(½) = (2 z₀ + 8 z₁ + 6 z₂)/16 = zb.
+    let (r1, r2) = (256.0 * zc - 82.0 * z0, 16.0 * zb - 2.0 * z0);
+    let z1 = (6.0 * r1 - 54.0 * r2) / 288.0;
+    let z2 = (120.0 * r2 - 8.0 * r1) / 288.0;
+    let cps = ring
+        .iter()
+        .zip([z0, z1, z2, z1, z0])
+        .map(|(&(x, y), z)| mouth.to_model(x, y) + mouth.z * z)
+        .collect();
+    let lips = [z0, zc, zb, zc];
+    let centres = std::array::from_fn(|g| mouth.to_model(ring[g].0, ring[g].1) + mouth.z * lips[g]);
+    (cps, centres)
 }
 
 /// §2.5 gain calibration for a linear muscle.
@@ -318,26 +358,18 @@ fn calibrate_linear(m: MuscleId, muscle: &mut LinearMuscle, rest: &[Vec3]) {
 }
 
 /// §3.3: Δω = +1 on P₂ moves the lower-lip midline vertex by 0.25·h1₀.
-fn calibrate_sphincter(s: &mut Sphincter, rest: &[Vec3], mouth: &MouthFrame, tags: &[LipTag]) {
-    let target = mouth.to_model(0.0, -mouth.h1);
-    let c = rest
-        .iter()
-        .enumerate()
-        .filter(|(i, _)| tags[*i] == LipTag::Lower)
-        .min_by(|a, b| {
-            (a.1.as_dvec3() - target)
-                .length()
-                .total_cmp(&(b.1.as_dvec3() - target).length())
-        })
-        .map(|(_, p)| p.as_dvec3());
+fn calibrate_sphincter(s: &mut Sphincter, mouth: &MouthFrame) {
+    // At the ring's bottom itself (u = ½, on the lower lip's middle), where §3.3 names the
+    // lower-lip midline vertex: which vertex lies nearest is the mesh's accident, and off the
+    // ring D₂ falls (the lip's lower edge, which this once was, is at the band's edge on some
+    // heads, and the gain blew up ×4).
+    let bottom = s.rest_samples()[crate::sphincter::RING_SAMPLES / 2];
     s.gain = 1.0;
-    if let Some(c) = c {
-        let d = s
-            .point_displacement(c, &[0.0, 0.0, 1.0, 0.0, 0.0], RingHalf::Lower)
-            .length();
-        if d > 1e-12 {
-            s.gain = 0.25 * mouth.h1 / d;
-        }
+    let d = s
+        .point_displacement(bottom, &[0.0, 0.0, 1.0, 0.0, 0.0], RingHalf::Lower)
+        .length();
+    if d > 1e-12 {
+        s.gain = 0.25 * mouth.h1 / d;
     }
 }
 
@@ -367,11 +399,6 @@ fn infer_lip_tags(mesh: &Mesh, mouth: &MouthFrame) -> Vec<LipTag> {
             }
         })
         .collect()
-}
-
-fn smoothstep(e0: f64, e1: f64, x: f64) -> f64 {
-    let t = ((x - e0) / (e1 - e0)).clamp(0.0, 1.0);
-    t * t * (3.0 - 2.0 * t)
 }
 
 /// Jaw pivot (temporomandibular axis) and per-vertex jaw weights.
@@ -423,129 +450,6 @@ fn jaw_setup(
         }
     }
     (pivot.as_vec3(), weights)
-}
-
-/// The lip seal (p, b, m): how far each lip vertex moves to close the gap the lips have at
-/// rest. MakeHuman's mouths rest slightly open (the teeth show through the slit), and no
-/// muscle of the 22 brings the lips' free edges together: the Mentalis and the ring move the
-/// lips' outer contour. Across the mouth in bins, the upper lip's lowest front-facing vertex and the
-/// lower lip's highest give the gap; each lip moves 0.7 of it, fully at its edge and fading
-/// over 0.8 of its height, and not at all at the corners where the lips join.
-fn seal_setup(mesh: &Mesh, lm: &Landmarks, mouth: &MouthFrame) -> Vec<crate::rig::SealVertex> {
-    const BINS: usize = 16;
-    let tags = &lip_sides(mesh, lm, mouth);
-    let w0 = mouth.w0;
-    // Bins over ±1.1·w₀: the slit runs a little past the landmarked corners.
-    let bin = |x: f64| {
-        (((x / (1.1 * w0) + 1.0) * 0.5 * BINS as f64).floor() as isize).clamp(0, BINS as isize - 1)
-            as usize
-    };
-    let mut up = [f64::INFINITY; BINS];
-    let mut lo = [f64::NEG_INFINITY; BINS];
-    let frame: Vec<(f64, f64, f64)> = mesh
-        .positions
-        .iter()
-        .map(|p| mouth.to_frame(p.as_dvec3()))
-        .collect();
-    let facing = |i: usize| {
-        mesh.normals
-            .get(i)
-            .is_some_and(|n| n.as_dvec3().dot(mouth.z) > 0.25)
-    };
-    for (i, &(x, y, z)) in frame.iter().enumerate() {
-        // The edges as seen from the front: the lips' inner faces curl back under each other.
-        if mesh.parts[i] != Part::Skin || x.abs() >= 1.1 * w0 || z < -0.5 * w0 || !facing(i) {
-            continue;
-        }
-        match tags[i] {
-            LipTag::Upper => up[bin(x)] = up[bin(x)].min(y),
-            LipTag::Lower => lo[bin(x)] = lo[bin(x)].max(y),
-            LipTag::None => {}
-        }
-    }
-    let mut out = Vec::new();
-    for (i, &(x, y, _)) in frame.iter().enumerate() {
-        if mesh.parts[i] != Part::Skin || x.abs() >= 1.1 * w0 || tags[i] == LipTag::None {
-            continue;
-        }
-        let b = bin(x);
-        if !up[b].is_finite() || !lo[b].is_finite() {
-            continue;
-        }
-        let gap = (up[b] - lo[b]).max(0.0);
-        let corner = 1.0 - smoothstep(0.9 * w0, 1.1 * w0, x.abs());
-        let (edge, h, dir) = match tags[i] {
-            LipTag::Upper => (up[b], mouth.h2, -1.0),
-            _ => (lo[b], mouth.h1, 1.0),
-        };
-        let fall = 1.0 - smoothstep(0.0, 0.8 * h.max(1e-9), (y - edge).abs());
-        // Each lip goes a little past the middle: for p, b and m the lips press together, and
-        // edges that only just meet still let a pixel of the teeth through between them.
-        let d = 0.7 * gap * fall * corner;
-        if d > 1e-6 * w0 {
-            out.push(crate::rig::SealVertex {
-                index: i as u32,
-                seal: (mouth.y * (dir * d)).as_vec3(),
-            });
-        }
-    }
-    out
-}
-
-/// Which lip each vertex round the mouth's slit belongs to, by the surface: a breadth-first walk
-/// over the lip region's triangles from the upper lip's top and the lower lip's bottom at
-/// once, each vertex taking the side that reaches it first. Where the lips rest apart the two
-/// walks meet only round the corners and deep inside, so the free edges get the right side;
-/// the mouth frame's y = 0 cuts through them on heads whose slit is not straight (the
-/// MakeHuman cast), and the seal then measured no gap where a pixel of teeth showed.
-fn lip_sides(mesh: &Mesh, lm: &Landmarks, mouth: &MouthFrame) -> Vec<LipTag> {
-    let n = mesh.positions.len();
-    let w0 = mouth.w0;
-    let h = mouth.h1.max(mouth.h2);
-    let inside: Vec<bool> = (0..n)
-        .map(|i| {
-            let (x, y, z) = mouth.to_frame(mesh.positions[i].as_dvec3());
-            mesh.parts[i] == Part::Skin && x.abs() < 1.1 * w0 && y.abs() < 2.0 * h && z > -w0
-        })
-        .collect();
-    let mut adj: Vec<Vec<u32>> = vec![Vec::new(); n];
-    for t in mesh.indices.chunks_exact(3) {
-        for k in 0..3 {
-            let (a, b) = (t[k] as usize, t[(k + 1) % 3] as usize);
-            if inside[a] && inside[b] {
-                adj[a].push(b as u32);
-                adj[b].push(a as u32);
-            }
-        }
-    }
-    let nearest = |p: DVec3| {
-        (0..n).filter(|&i| inside[i]).min_by(|&a, &b| {
-            (mesh.positions[a].as_dvec3() - p)
-                .length_squared()
-                .total_cmp(&(mesh.positions[b].as_dvec3() - p).length_squared())
-        })
-    };
-    let mut side = vec![LipTag::None; n];
-    let mut queue = std::collections::VecDeque::new();
-    for (name, tag) in [
-        ("upper_lip_top", LipTag::Upper),
-        ("lower_lip_bottom", LipTag::Lower),
-    ] {
-        if let Some(i) = nearest(lm.get(name)) {
-            side[i] = tag;
-            queue.push_back(i);
-        }
-    }
-    while let Some(i) = queue.pop_front() {
-        for &j in &adj[i] {
-            let j = j as usize;
-            if side[j] == LipTag::None {
-                side[j] = side[i];
-                queue.push_back(j);
-            }
-        }
-    }
-    side
 }
 
 fn eye_setup(mesh: &Mesh) -> Vec<EyeRig> {

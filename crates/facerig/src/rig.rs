@@ -58,6 +58,9 @@ pub struct FacePose {
     /// Lip seal 0..1 (outside the 22, like the jaw): closes the gap the head's lips have at
     /// rest, for p, b and m.
     pub seal: f64,
+    /// Lower lip to the upper teeth 0..1 (outside the 22, like the seal), for f and v: the
+    /// upper lip lifts off the incisors and the lower lip rises to them.
+    pub tuck: f64,
     /// Gaze (yaw, pitch) in radians.
     pub gaze: [f64; 2],
 }
@@ -112,12 +115,12 @@ pub(crate) struct EyeRig {
     pub(crate) curve: f32,
 }
 
-/// A lip vertex of the seal (p, b, m; f, v).
+/// A lip vertex moved by one of the slit's motions (the seal for p, b, m; the tuck for f, v).
 #[derive(Debug, Clone, Copy)]
-pub(crate) struct SealVertex {
+pub(crate) struct LipMove {
     pub(crate) index: u32,
-    /// Displacement at seal = 1: the lips' free edges meet, pressed a little.
-    pub(crate) seal: Vec3,
+    /// Displacement at the motion's full strength (1).
+    pub(crate) full: Vec3,
 }
 
 /// A placed, calibrated rig.
@@ -140,7 +143,9 @@ pub struct Rig {
     /// Vertex loop of the outer lip contour (upper then lower) used for lip measurements.
     pub lip_loop: crate::lipmap::LipLoop,
     /// The lip vertices the seal moves.
-    pub(crate) seal: Vec<SealVertex>,
+    pub(crate) seal: Vec<LipMove>,
+    /// The lip vertices the tuck (f, v) moves.
+    pub(crate) tuck: Vec<LipMove>,
 }
 
 impl Rig {
@@ -157,6 +162,38 @@ impl Rig {
     /// The sphincter.
     pub fn sphincter(&self) -> &Sphincter {
         &self.sphincter
+    }
+
+    /// Spec §3.3's calibration as it came out: how far the lower lip's vertex nearest the
+    /// ring's bottom is from the ring, and how far OO ω₂ = +1 moves it down in the mouth's plane.
+    fn sphincter_check(&self) -> Option<(f64, f64)> {
+        let bottom = self.sphincter.rest_samples()[crate::sphincter::RING_SAMPLES / 2];
+        let d = |i: usize| (self.rest[i].as_dvec3() - bottom).length();
+        let lip = (0..self.rest.len())
+            .filter(|&i| self.lip_tags[i] == LipTag::Lower)
+            .min_by(|&a, &b| d(a).total_cmp(&d(b)))?;
+        let mut w = MuscleWeights::ZERO;
+        w.get_mut(OrbicularisOris)[2] = 1.0;
+        let mut disp = vec![Vec3::ZERO; self.rest.len()];
+        self.muscle_displacements(&w, &mut disp);
+        Some((d(lip), -disp[lip].as_dvec3().dot(self.mouth.y)))
+    }
+
+    /// Whether the mouth ring is on the lips and calibrated (spec §3.3): within 0.2·h₁ of the
+    /// lower lip's vertex nearest its bottom, which OO ω₂ = 1 lowers by 0.25·h₁ ± 0.05·h₁.
+    pub fn sphincter_verdict(&self) -> Result<(), String> {
+        let h1 = self.mouth.h1;
+        let (gap, down) = self.sphincter_check().ok_or("no lower lip")?;
+        if gap >= 0.2 * h1 {
+            return Err(format!("the ring passes {gap:.3} from the lower lip"));
+        }
+        if (down - 0.25 * h1).abs() >= 0.05 * h1 {
+            return Err(format!(
+                "OO ω₂ = 1 lowers the lower lip {down:.4}, not 0.25·h₁ = {:.4}",
+                0.25 * h1
+            ));
+        }
+        Ok(())
     }
 
     /// Lip side of each vertex.
@@ -226,6 +263,7 @@ impl Rig {
             eyes: Vec::new(),
             lip_tags: Vec::new(),
             seal: Vec::new(),
+            tuck: Vec::new(),
             ..self.clone()
         }
     }
@@ -253,10 +291,12 @@ impl Rig {
                 *o += *d;
             }
         }
-        if pose.seal > 0.0 {
-            let s = pose.seal.min(1.0) as f32;
-            for v in &self.seal {
-                out[v.index as usize] += v.seal * s;
+        for (moves, amount) in [(&self.seal, pose.seal), (&self.tuck, pose.tuck)] {
+            if amount > 0.0 {
+                let a = amount.min(1.0) as f32;
+                for v in moves {
+                    out[v.index as usize] += v.full * a;
+                }
             }
         }
         if pose.jaw != 0.0 {

@@ -65,6 +65,11 @@ pub struct Sphincter {
     pub d2: f64,
     /// Gain K_s.
     pub gain: f64,
+    /// Where each control-point group is on the face, for b of Eq. (10): the control point
+    /// itself unless [`Sphincter::with_centres`] said otherwise.
+    centres: [DVec3; GROUPS],
+    /// If set, the knots' motion is kept in the plane with this unit normal.
+    plane: Option<DVec3>,
     rest_samples: Vec<DVec3>,
     verts: Vec<RingVertex>,
 }
@@ -75,7 +80,10 @@ impl Sphincter {
         let rest_samples = (0..RING_SAMPLES)
             .map(|j| curve.eval_rest(j as f64 / RING_SAMPLES as f64))
             .collect();
+        let centres = std::array::from_fn(|g| curve.cps[g]);
         Self {
+            centres,
+            plane: None,
             curve,
             d1,
             d2,
@@ -91,7 +99,28 @@ impl Sphincter {
     }
 
     fn group_point(&self, g: usize) -> DVec3 {
-        self.curve.cps[g]
+        self.centres[g]
+    }
+
+    /// Keep the knots' motion in the plane with unit normal `n` (the mouth's): what the ring
+    /// does across the face, not toward or away from it.
+    pub fn in_plane(mut self, n: DVec3) -> Self {
+        self.plane = Some(n);
+        self
+    }
+
+    fn flatten(&self, d: DVec3) -> DVec3 {
+        match self.plane {
+            Some(n) => d - n * n.dot(d),
+            None => d,
+        }
+    }
+
+    /// Measure Eq. (10)'s b from these points (one per group) rather than from the control
+    /// points. Call before [`Sphincter::build`].
+    pub fn with_centres(mut self, centres: [DVec3; GROUPS]) -> Self {
+        self.centres = centres;
+        self
     }
 
     fn nearest_knot(&self, c: DVec3, half: RingHalf) -> (usize, f64) {
@@ -171,7 +200,8 @@ impl Sphincter {
             .iter()
             .enumerate()
             .map(|(j, e0)| {
-                (self.curve.eval_with(&w, j as f64 / RING_SAMPLES as f64) - *e0).as_vec3()
+                self.flatten(self.curve.eval_with(&w, j as f64 / RING_SAMPLES as f64) - *e0)
+                    .as_vec3()
             })
             .collect()
     }
@@ -222,8 +252,9 @@ impl Sphincter {
             let b = (c - self.group_point(g)).length();
             let f = sphincter_factor(a, b, self.d1, self.d2);
             let w = self.curve.applied_weights(&one);
-            let de =
-                self.curve.eval_with(&w, j as f64 / RING_SAMPLES as f64) - self.rest_samples[j];
+            let de = self.flatten(
+                self.curve.eval_with(&w, j as f64 / RING_SAMPLES as f64) - self.rest_samples[j],
+            );
             sum += de * f;
         }
         sum * self.gain

@@ -105,15 +105,24 @@ fn the_rig_places_itself_on_every_built_in_character() {
             assert!(muscle.gain.is_finite() && muscle.gain > 0.0);
         }
         assert!(rig.sphincter().vertex_count() > 50, "{}", sp.id);
-        // The rows that carry speech must calibrate; the sphincter's lateral rows and δ are
-        // weakly identifiable on these meshes and fall back to defaults (see the issue note).
-        for row in ["w", "h2", "h1_jaw", "h1_mentalis"] {
+        sphincter_is_on_the_lips_and_calibrated(sp.id, &rig);
+        // The rows that carry speech must calibrate.
+        for row in facerig::lipmap::LipGains::SPEECH_ROWS {
             assert!(
                 !rig.lip_gains.uncalibrated.iter().any(|r| r == row),
                 "{}: {row} uncalibrated",
                 sp.id
             );
         }
+    }
+}
+
+/// Spec §3.3's calibration holds: OO ω₂ = +1 moves the lower lip's middle down by 0.25·h₁
+/// (in the mouth's plane). It did not on most heads while the ring ran inside the head: the
+/// lower lip lay beyond d₁ of it and the lip moved 0.1 mm.
+fn sphincter_is_on_the_lips_and_calibrated(id: &str, rig: &Rig) {
+    if let Err(e) = rig.sphincter_verdict() {
+        panic!("{id}: {e}");
     }
 }
 

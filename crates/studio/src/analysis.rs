@@ -385,7 +385,7 @@ pub fn analyze(
             }
             None => Vec::new(),
         };
-        let plot = plot_tracks(&series, &voice);
+        let plot = plot_tracks(&series, &voice, &expressions);
         crate::png_io::write(&plot, &stage.join("tracks.png"))?;
         times.write = t.elapsed();
         Ok(AnalyzeReport {
@@ -442,8 +442,10 @@ fn publish(stage: &Path, out: &Path) -> anyhow::Result<()> {
 
 /// `tracks.png`: mouth width and opening over time, each on its own scale, above the voice's
 /// loudness, with the frames the analysis was unsure of shaded.
-pub fn plot_tracks(s: &LipSeries, voice: &Voice) -> Picture {
-    let (w, h) = (960usize, 360usize);
+pub fn plot_tracks(s: &LipSeries, voice: &Voice, spans: &[ExpressionSpan]) -> Picture {
+    // A band for the recognised expressions below the voice when there are any (markers).
+    let strip = if spans.is_empty() { 0 } else { 44usize };
+    let (w, h) = (960usize, 360usize + strip);
     let mut p = Picture {
         width: w,
         height: h,
@@ -543,13 +545,100 @@ pub fn plot_tracks(s: &LipSeries, voice: &Voice) -> Picture {
         [90, 90, 90],
     );
     draw_text(&mut p, left, h - 18, "0 s", 2, [90, 90, 90]);
+    if !spans.is_empty() {
+        let y0 = env_top + env_h + 22;
+        draw_text(
+            &mut p,
+            left,
+            y0 - 12,
+            "expressions recognised from the markers (spec 6)",
+            1,
+            [90, 90, 90],
+        );
+        for sp in spans {
+            let c = expression_colour(sp.expression);
+            let (i0, i1) = (
+                (sp.start * s.fps).round() as usize,
+                (sp.end * s.fps).round() as usize,
+            );
+            let (x0, x1) = (x_of(i0) as i64, x_of(i1 + 1).min((w - right) as f64) as i64);
+            for x in x0..x1.max(x0 + 1) {
+                for y in y0..y0 + 18 {
+                    set(&mut p, x, y as i64, c);
+                }
+            }
+            let name = sp.expression.to_string();
+            // The name inside its stretch when it fits, else its initial.
+            let fits = (x1 - x0) as usize > 6 * name.len() + 4;
+            let text = if fits { name } else { name[..1].to_string() };
+            draw_text(&mut p, x0 as usize + 2, y0 + 5, &text, 1, [255, 255, 255]);
+        }
+    }
     p
+}
+
+/// A colour per expression for the plots.
+fn expression_colour(e: Expression) -> [u8; 3] {
+    match e {
+        Expression::Neutral => [150, 150, 150],
+        Expression::Happiness => [230, 160, 30],
+        Expression::Sadness => [70, 100, 170],
+        Expression::Surprise => [150, 80, 180],
+        Expression::Fear => [60, 140, 120],
+        Expression::Anger => [200, 50, 40],
+        Expression::Disgust => [110, 130, 40],
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use facerig::recognition::recognise;
+
+    #[test]
+    fn the_plot_shows_each_recognised_stretch_in_its_colour_where_it_is() {
+        let rows = (0..50)
+            .map(|k| vision::series::Row {
+                frame: k,
+                t: k as f64 / 25.0,
+                opening: 0.05,
+                width: 0.3,
+                jaw: 0.0,
+                confidence: 1.0,
+                bridged: false,
+                shape: None,
+            })
+            .collect();
+        let s = LipSeries {
+            rows,
+            fps: 25.0,
+            rest: None,
+            rest_opening: 0.0,
+        };
+        let voice = Voice {
+            samples: vec![0.0; 88_200],
+            rate: 44_100,
+        };
+        let plain = plot_tracks(&s, &voice, &[]);
+        let spans = [ExpressionSpan {
+            expression: Expression::Anger,
+            start: 1.0,
+            end: 1.6,
+            peak: 0.9,
+        }];
+        let p = plot_tracks(&s, &voice, &spans);
+        assert!(p.height > plain.height, "a band is added");
+        // The band's middle row: anger's colour from 1.0 s to 1.6 s, nothing before 0.9 s.
+        let y = plain.height + 11;
+        let px = |t: f64| {
+            let x = (56.0 + t / (49.0 / 25.0) * (960.0 - 72.0)) as usize;
+            let o = (y * p.width + x) * 4;
+            [p.rgba[o], p.rgba[o + 1], p.rgba[o + 2]]
+        };
+        assert_eq!(px(1.3), expression_colour(Expression::Anger));
+        assert_ne!(px(0.8), expression_colour(Expression::Anger));
+        assert_ne!(px(1.8), expression_colour(Expression::Anger));
+    }
 
     #[test]
     fn a_stretch_is_one_sure_label_held_for_three_frames() {

@@ -53,6 +53,28 @@ pub fn place(id: &str, name: &str, mesh: Mesh, lm: Landmarks) -> anyhow::Result<
     Ok((head, report))
 }
 
+/// What the placed rig says is off, for the approval page: the mouth ring off the lips (the
+/// lip muscles would barely move them), and the speech rows whose calibration fell back to a
+/// default. Each says what to look at.
+pub fn rig_warnings(head: &Head) -> Vec<String> {
+    let mut out = Vec::new();
+    if let Err(e) = head.rig.sphincter_verdict() {
+        out.push(format!(
+            "The mouth ring is not on the lips ({e}): speech and the lip expressions will \
+             barely move them. Check the mouth corners and the lip landmarks."
+        ));
+    }
+    for row in facerig::lipmap::LipGains::SPEECH_ROWS {
+        if head.rig.lip_gains.uncalibrated.iter().any(|r| r == row) {
+            out.push(format!(
+                "The lips' `{row}` row did not calibrate and uses a default: the mouth may \
+                 move too little or too much in speech. Check the lip landmarks."
+            ));
+        }
+    }
+    out
+}
+
 /// The landmarks as dots (placed ones marked).
 pub fn dots(lm: &Landmarks, confidence: &dyn Fn(&str) -> f32, placed: &[String]) -> Vec<Dot> {
     lm.points()
@@ -102,4 +124,17 @@ pub fn test_movie(
         progress,
     )?;
     Ok(t.elapsed().as_secs_f64())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_built_in_heads_fit_without_rig_warnings() {
+        for (id, _) in cast::list() {
+            let head = cast::load(&id).unwrap();
+            assert_eq!(rig_warnings(&head), Vec::<String>::new(), "{id}");
+        }
+    }
 }

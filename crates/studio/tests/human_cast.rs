@@ -72,3 +72,18 @@ fn every_human_is_rigged_and_blinks_its_lids_of_skin_over_the_iris() {
         }
     }
 }
+
+/// The orbicularis oris is on the lips of every human and of the scan, and spec §3.3's
+/// calibration holds on each: OO ω₂ = +1 lowers the lower lip's middle by 0.25·h₁. On 8 of our
+/// 10 heads the ring once ran 1–3 cm inside the head and the lip moved by 0.1 mm.
+#[test]
+fn the_mouth_ring_lies_on_the_lips_and_moves_the_lower_lip_as_calibrated() {
+    let ids = studio::cast::HUMANS.iter().map(|h| h.0);
+    let ids: Vec<&str> = ids.chain([studio::cast::SCAN_ID]).collect();
+    for id in ids {
+        let head = studio::cast::load(id).unwrap();
+        if let Err(e) = head.rig.sphincter_verdict() {
+            panic!("{id}: {e}");
+        }
+    }
+}

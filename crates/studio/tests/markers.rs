@@ -242,6 +242,43 @@ fn markers_on_a_rendered_face_give_back_its_muscle_weights() {
         }
     }
     let pooled = pearson(&a, &b);
+    // The lip parameters (spec §8.3) the markers give: the lip model fitted to the reference
+    // head's outer-lip loop as the solved weights deform it, against the same for the truth.
+    let rig = &base.rig;
+    let lips = |w: &MuscleWeights| {
+        let pose = FacePose {
+            muscles: *w,
+            ..Default::default()
+        };
+        let (mut d, mut pos) = (Vec::new(), Vec::new());
+        rig.deform(&pose, &mut d, &mut pos);
+        let l = facerig::lipgain::measure(rig, &pos);
+        [l.w, l.h1, l.h2, l.x_off]
+    };
+    let lt: Vec<[f64; 4]> = truth_w.iter().map(lips).collect();
+    let lg: Vec<[f64; 4]> = got_w.iter().map(lips).collect();
+    let mut lip_r = Vec::new();
+    for (k, name) in ["w", "h1", "h2", "x_off"].iter().enumerate() {
+        // The Cupid's bow has no offset where the upper lip is flattened (h₂ near 0 in the
+        // broad smile: the fit's x_off is then anything, 0 or 1.3, on truth and estimate
+        // alike); it is compared where the bow is there.
+        let frames: Vec<usize> = (0..FRAMES)
+            .filter(|&f| k != 3 || lt[f][2].min(lg[f][2]) > 0.25 * lt[0][2])
+            .collect();
+        let x: Vec<f64> = frames.iter().map(|&f| lt[f][k]).collect();
+        let y: Vec<f64> = frames.iter().map(|&f| lg[f][k]).collect();
+        let spread = x.iter().cloned().fold(f64::NEG_INFINITY, f64::max)
+            - x.iter().cloned().fold(f64::INFINITY, f64::min);
+        // Only the parameters the performance moves (by more than 2 % of the rest width).
+        if spread > 0.02 * lt[0][0] {
+            let r = pearson(&x, &y);
+            eprintln!(
+                "lip {name}: r = {r:.3} over {} frames (spread {spread:.3})",
+                frames.len()
+            );
+            lip_r.push((*name, r));
+        }
+    }
     // The paper's own Eq. (11), one marker per control point, for the record: the stacked
     // solve is what the analysis uses because this is far worse.
     let (mut sa, mut sb) = (Vec::new(), Vec::new());
@@ -270,12 +307,11 @@ fn markers_on_a_rendered_face_give_back_its_muscle_weights() {
     for (u, r) in &per {
         eprintln!("  {}.w{} r = {r:.3}", u.0.abbr(), u.1);
     }
-    // Issue 13 asks 0.5 px and r ≥ 0.95. This build: 0.31 px, r 0.90 pooled, median 0.995
-    // per control point (the head's motion taken from the temples and the nose tip, not the
-    // nasion, which the frontalis moves). What is left are the control points that move no
-    // marker at rest (FI ω₁, FO ω₁, OO ω₂: their effect needs the muscle's other points
-    // contracted) and AD ω₁. The bounds hold today's level with margin so it cannot silently
-    // get worse; BENCHMARKS.md has the gap.
+    // Issue 13 asks 0.5 px and r ≥ 0.95. This build: 0.32 px, r 0.982 pooled, median 0.994,
+    // worst 0.63 (FO_L ω₁). Two fixes got it there from 0.90: the mouth ring on the lips (OO
+    // ω₂, which carries the speech, moved no marker while the ring ran inside the head), and
+    // the fat points tied to their contraction by the AU basis (FI ω₁ and FO ω₁ move the skin
+    // toward the camera; untied they read r −0.7 to 0 and the pooled r was 0.953).
     assert!(rms <= 0.45, "marker positions {rms:.3} px RMS");
     // The product path: `analyze` with markers on the same clip writes the weights as the
     // message's expression track.
@@ -300,7 +336,7 @@ fn markers_on_a_rendered_face_give_back_its_muscle_weights() {
     }
     let r_cli = pearson(&x, &y);
     eprintln!("analyze --markers: r = {r_cli:.3} over every control point");
-    assert!(r_cli >= 0.8, "r = {r_cli:.3}");
+    assert!(r_cli >= 0.95, "r = {r_cli:.3}");
     // Spec §6 on the tracked weights: each expression the truth holds is recognised where it
     // peaks (happiness 0.7 s, surprise 1.5 s, anger 2.3 s, sadness 2.7 s at 0.5 under anger's
     // tail).
@@ -340,7 +376,19 @@ fn markers_on_a_rendered_face_give_back_its_muscle_weights() {
         FRAMES + 1,
         "a header and one row per frame"
     );
-    assert!(pooled >= 0.86, "muscle weights r = {pooled:.3}");
+    assert!(pooled >= 0.95, "muscle weights r = {pooled:.3}");
     let median = rs[rs.len() / 2];
-    assert!(median >= 0.97, "median per-control-point r = {median:.3}");
+    assert!(median >= 0.98, "median per-control-point r = {median:.3}");
+    // The lips the performance moves, as the markers give them (issue 13: r ≥ 0.95).
+    assert!(
+        lip_r.len() >= 2,
+        "the performance moves the lips: {lip_r:?}"
+    );
+    for (name, r) in &lip_r {
+        assert!(*r >= 0.95, "lip {name}: r = {r:.3}");
+    }
+    // Every control point that moves follows its truth, the weakest seen ones included. The
+    // weakest is FO_L (ω₀ and ω₁), and it is fragile: a 0.1 % change of the mouth ring's gain
+    // moved it from 0.90 / 0.82 to 0.74 / 0.63 while FO_R stayed at 0.99.
+    assert!(rs[0] >= 0.5, "worst per-control-point r = {:.3}", rs[0]);
 }

@@ -9,12 +9,11 @@
 //! * p, b and m show none of it: the lips meet (at most 4 pixels of it in the mouth, at the
 //!   corners where the lips' surfaces fold into each other).
 //! * o and u round the lips: the lip model's width at `ou` at most 95 % of rest (the mouth is
-//!   35-40 px wide there, so 2 px narrower; most heads reach 70-86 %, Kwame only 94 %: his
-//!   ring's narrowing calibrates weak), `oh` at most 97 %.
-//! * f and v press the lower lip up: at most 4 pixels of the tongue or the cavity show. The
-//!   teeth may show above it (the generated heads bare 20-30 px of them); on the MakeHuman
-//!   cast they do not, as their incisors sit behind the upper lip, and lifting the lip far
-//!   enough to bare them opened a dark slit instead (issue 12's note).
+//!   35-40 px wide there, so 2 px narrower; the humans reach 73-80 % since the mouth ring lies
+//!   on the lips), `oh` at most 97 %.
+//! * f and v put the upper teeth on the lower lip: at least 10 pixels of the teeth show and at
+//!   most 4 of the tongue or the cavity (the rig's tuck lifts the upper lip off the incisors,
+//!   which sit behind it on the MakeHuman cast, and raises the lower lip to them).
 //!
 //! A sealed scan (Lee: no teeth, tongue or cavity; its lips are one surface) has no inside to
 //! show. Its vowels are held to the lip model's outer height instead: `aa` opens it by at
@@ -208,10 +207,22 @@ fn visemes_open_close_and_round_the_mouth_visibly_at_320x240() {
             ));
         }
         let ff = shoot(&head, &lod, Viseme::FF);
+        eprintln!(
+            "{id} FF: {} px of teeth, {} of the inside",
+            ff.teeth, ff.other
+        );
         if ff.other > 4 {
             failures.push(format!(
                 "{id} FF: {} px of the tongue or cavity show ({} of teeth)",
                 ff.other, ff.teeth
+            ));
+        }
+        // f and v: the upper teeth on the lower lip, a band of them between the lips (19–57 px
+        // on our heads; 0–4 before the tuck, 32 on kofi whose lips rest apart).
+        if ff.teeth < 10 {
+            failures.push(format!(
+                "{id} FF: {} px of the upper teeth show, below 10",
+                ff.teeth
             ));
         }
     }

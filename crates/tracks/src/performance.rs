@@ -212,8 +212,20 @@ impl Performance {
 pub fn compose(d: &Drive, mouth: &MouthFrame, gains: &LipGains) -> FacePose {
     let mut w = d.expression;
     let mut jaw = d.jaw;
+    let closing = if d.speaking {
+        ((0.95 - d.lips.0[1]) / 0.15).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    let tuck = closing * ((d.lips.0[2] - 1.0) / 0.08).clamp(0.0, 1.0);
     if d.speaking {
-        let (lw, lj) = lip_weights(&target_delta(&d.lips, mouth), gains);
+        let mut delta = target_delta(&d.lips, mouth);
+        // The tuck raises the lower lip to the teeth itself: the Mentalis would lift it over
+        // them (h₁ < 1 is its row).
+        if delta[1] < 0.0 {
+            delta[1] *= 1.0 - tuck;
+        }
+        let (lw, lj) = lip_weights(&delta, gains);
         for (row, lrow) in w.0.iter_mut().zip(lw.0.iter()) {
             for (x, &l) in row.iter_mut().zip(lrow.iter()) {
                 if l.abs() > 1e-9 {
@@ -228,13 +240,12 @@ pub fn compose(d: &Drive, mouth: &MouthFrame, gains: &LipGains) -> FacePose {
         jaw: jaw.clamp(0.0, 1.0),
         blink: d.blink,
         lower_lid: d.lower_lid,
-        // The lip seal, outside the 22, read off p̂ like the jaw (§9.2 table): p, b, m, f and v
-        // (h₁ ≤ 0.8) close the lips' resting gap; no other viseme reaches it.
-        seal: if d.speaking {
-            ((0.95 - d.lips.0[1]) / 0.15).clamp(0.0, 1.0)
-        } else {
-            0.0
-        },
+        // The lip seal and the tuck, outside the 22, read off p̂ like the jaw (§9.2 table): p,
+        // b, m, f and v (h₁ ≤ 0.8) close the lips' resting gap, and of them f and v, whose
+        // upper lip rises (h₂ > 1; p, b and m press it, 0.9), take the lower lip to the upper
+        // teeth instead. No other viseme reaches either.
+        seal: closing * (1.0 - tuck),
+        tuck,
         gaze: d.gaze,
     }
 }

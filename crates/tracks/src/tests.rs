@@ -131,6 +131,21 @@ fn life_blinks_every_two_to_six_seconds_and_is_reproducible() {
     assert_ne!(Performance::new(&m, None).unwrap().blinks, p.blinks);
 }
 
+/// A mouth frame on the axes, one unit wide.
+fn unit_mouth() -> MouthFrame {
+    MouthFrame {
+        origin: glam::DVec3::ZERO,
+        x: glam::DVec3::X,
+        y: glam::DVec3::Y,
+        z: glam::DVec3::Z,
+        w0: 1.0,
+        h1: 0.2,
+        h2: 0.2,
+        x_off: 0.1,
+        head_centre: glam::DVec3::new(0.0, 0.0, -1.0),
+    }
+}
+
 #[test]
 fn speech_wins_on_shared_mouth_control_points() {
     let mouth_gains = LipGains::default();
@@ -144,17 +159,7 @@ fn speech_wins_on_shared_mouth_control_points() {
         gaze: [0.0; 2],
         head: [0.0; 3],
     };
-    let mouth = MouthFrame {
-        origin: glam::DVec3::ZERO,
-        x: glam::DVec3::X,
-        y: glam::DVec3::Y,
-        z: glam::DVec3::Z,
-        w0: 1.0,
-        h1: 0.2,
-        h2: 0.2,
-        x_off: 0.1,
-        head_centre: glam::DVec3::new(0.0, 0.0, -1.0),
-    };
+    let mouth = unit_mouth();
     let pose = compose(&d, &mouth, &mouth_gains);
     let zm = facerig::MuscleId::ZygomaticMajorL;
     let (lw, _) = lip_weights(&target_delta(&d.lips, &mouth), &mouth_gains);
@@ -177,4 +182,22 @@ fn a_message_longer_than_a_minute_is_refused_before_anything_is_allocated() {
     let mut long = m.clone();
     long.duration = f64::INFINITY;
     assert!(Performance::new(&long, None).is_err());
+}
+
+#[test]
+fn p_b_m_seal_the_lips_and_f_v_take_the_lower_lip_to_the_teeth() {
+    let mouth = unit_mouth();
+    let gains = LipGains::default();
+    let pose = |v: Viseme| compose(&Drive::holding(v.target(), true), &mouth, &gains);
+    let (pp, ff, aa) = (pose(Viseme::PP), pose(Viseme::FF), pose(Viseme::Aa));
+    assert!(pp.seal > 0.999 && pp.tuck == 0.0, "{} {}", pp.seal, pp.tuck);
+    assert!(ff.seal < 1e-9 && ff.tuck > 0.999, "{} {}", ff.seal, ff.tuck);
+    assert_eq!((aa.seal, aa.tuck), (0.0, 0.0));
+    // The tuck lifts the lower lip itself; the Mentalis (h₁ < 1's row) is left out for f.
+    let me = facerig::MuscleId::Mentalis;
+    assert!(pp.muscles.get(me)[4] > 0.0);
+    assert_eq!(ff.muscles.get(me)[4], 0.0);
+    // Not speaking, neither.
+    let rest = compose(&Drive::holding(Viseme::FF.target(), false), &mouth, &gains);
+    assert_eq!((rest.seal, rest.tuck), (0.0, 0.0));
 }

@@ -128,13 +128,10 @@ impl Lab {
 
     /// (L*, a*, b*) of an 8-bit sRGB colour.
     pub fn lab(&self, rgb: [u8; 3]) -> [f32; 3] {
-        let [r, g, b] = rgb.map(|c| self.lin[c as usize]);
-        let x = (0.412_456_4 * r + 0.357_576_1 * g + 0.180_437_5 * b) / 0.950_47;
-        let y = 0.212_672_9 * r + 0.715_152_2 * g + 0.072_175 * b;
-        let z = (0.019_333_9 * r + 0.119_192 * g + 0.950_304_1 * b) / 1.088_83;
+        let [x, y, z] = self.xyz(rgb);
         let f = |t: f32| {
             if t > 0.008_856 {
-                t.cbrt()
+                cbrt(t)
             } else {
                 7.787 * t + 16.0 / 116.0
             }
@@ -142,11 +139,58 @@ impl Lab {
         let (fx, fy, fz) = (f(x), f(y), f(z));
         [116.0 * fy - 16.0, 500.0 * (fx - fy), 200.0 * (fy - fz)]
     }
+
+    /// CIE XYZ over the D65 white of an 8-bit sRGB colour.
+    #[inline]
+    fn xyz(&self, rgb: [u8; 3]) -> [f32; 3] {
+        let [r, g, b] = rgb.map(|c| self.lin[c as usize]);
+        [
+            (0.412_456_4 * r + 0.357_576_1 * g + 0.180_437_5 * b) / 0.950_47,
+            0.212_672_9 * r + 0.715_152_2 * g + 0.072_175 * b,
+            (0.019_333_9 * r + 0.119_192 * g + 0.950_304_1 * b) / 1.088_83,
+        ]
+    }
+}
+
+/// The cube root of t ∈ (0.008856, 1.1] by two Halley steps in f64 from a bit-level guess:
+/// bit for bit `f32::cbrt` on every input an 8-bit colour gives (the test below tries them all),
+/// at half the cost (the cube roots were 4 % of the analysis).
+#[inline]
+fn cbrt(t: f32) -> f32 {
+    let x = t as f64;
+    let mut y = f64::from_bits(0x2A9F_7893_782D_A1CE + x.to_bits() / 3);
+    for _ in 0..2 {
+        let y3 = y * y * y;
+        y = y * (y3 + 2.0 * x) / (2.0 * y3 + x);
+    }
+    y as f32
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn lab_takes_the_cube_root_of_every_8_bit_colour_exactly() {
+        let lab = Lab::new();
+        // All 2^24 colours in an optimised build, every third level of each channel in a
+        // debug one (where all of them take half a minute).
+        let step = if cfg!(debug_assertions) { 3 } else { 1 };
+        let mut tried = 0usize;
+        for r in (0..=255u8).step_by(step) {
+            for g in (0..=255u8).step_by(step) {
+                for b in (0..=255u8).step_by(step) {
+                    for t in lab.xyz([r, g, b]) {
+                        if t > 0.008_856 {
+                            assert_eq!(cbrt(t).to_bits(), t.cbrt().to_bits(), "∛{t}");
+                            tried += 1;
+                        }
+                    }
+                }
+            }
+        }
+        assert!(tried > 1000);
+    }
 
     #[test]
     fn limited_range_bt709_white_black_and_red() {

@@ -211,11 +211,19 @@ pub fn lip_map(
         }
     }
     if let Some(((cx, cy), (rx, ry))) = prior {
+        // exp(−½(dx² + dy²)) as a column factor times a row factor: one exp per column and
+        // per row instead of per cell.
+        let col: Vec<f64> = (0..grid.w)
+            .map(|i| {
+                let x = grid.to_image((i as f64, 0.0)).0;
+                (-0.5 * ((x - cx) / rx).powi(2)).exp()
+            })
+            .collect();
         for j in 0..grid.h {
-            for i in 0..grid.w {
-                let (x, y) = grid.to_image((i as f64, j as f64));
-                let d = ((x - cx) / rx).powi(2) + ((y - cy) / ry).powi(2);
-                u[j * grid.w + i] *= (-0.5 * d).exp() as f32;
+            let y = grid.to_image((0.0, j as f64)).1;
+            let row = (-0.5 * ((y - cy) / ry).powi(2)).exp();
+            for (v, c) in u[j * grid.w..(j + 1) * grid.w].iter_mut().zip(&col) {
+                *v *= (c * row) as f32;
             }
         }
     }

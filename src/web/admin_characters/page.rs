@@ -299,7 +299,11 @@ pub(in crate::web) async fn character_page(
         who: signed.admin.email.clone(),
         csrf: signed.csrf(&s),
         changes: string_list(&report, "changes"),
-        warnings: string_list(&report, "warnings"),
+        // The upload's, then the fitted rig's.
+        warnings: string_list(&report, "warnings")
+            .into_iter()
+            .chain(string_list(&fit, "warnings"))
+            .collect(),
         state: c.state.as_str(),
         c,
         facts,

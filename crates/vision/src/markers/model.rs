@@ -22,6 +22,8 @@ pub struct MarkerModel {
     /// solve: marker m is the mean of its vertices `spans[m]` there.
     rig: Rig,
     spans: Vec<std::ops::Range<usize>>,
+    /// Soft ties of the solve (see [`fat_ties`]): (main unknown, fat unknown, share).
+    ties: Vec<(usize, usize, f64)>,
     /// Each marker's rest position: its patch's mean.
     rest: Vec<Vec3>,
 }
@@ -135,6 +137,7 @@ impl MarkerModel {
                 g[m][k] = [v.x as f64 / 0.5 / temple, -v.y as f64 / 0.5 / temple];
             }
         }
+        let ties = fat_ties(&unknowns);
         MarkerModel {
             vertices,
             unknowns,
@@ -142,6 +145,7 @@ impl MarkerModel {
             rig,
             spans,
             rest,
+            ties,
         }
     }
 
@@ -274,6 +278,8 @@ impl MarkerModel {
                 // noise through (pooled r 0.63), 1e-2 to 3e-2 gave 0.87.
                 row[a] += 1e-2 * scale;
             }
+            let now: Vec<f64> = self.unknowns.iter().map(|&u| read(&w, u)).collect();
+            self.tie(&mut ata, &mut atb, Some(&now), TIE * scale);
             let dx = solve_spd(ata, atb);
             let mut step = 0.0f64;
             for (k, &u) in self.unknowns.iter().enumerate() {
@@ -316,6 +322,7 @@ impl MarkerModel {
         for (a, row) in ata.iter_mut().enumerate() {
             row[a] += 1e-2 * scale;
         }
+        self.tie(&mut ata, &mut atb, None, TIE * scale);
         let x = solve_spd(ata, atb);
         let mut w = MuscleWeights::ZERO;
         for (k, &u) in self.unknowns.iter().enumerate() {
@@ -369,6 +376,68 @@ impl MarkerModel {
             apply(&mut w, (mu, i), v.clamp(-1.0, 1.5));
         }
         w
+    }
+}
+
+/// Weight of the fat ties against the data, as a share of the normal matrix's largest
+/// diagonal (the commissure's): about a fat point's own data term where the markers see it
+/// least (FI ω₁), a few per cent of a contraction point's.
+const TIE: f64 = 1e-2;
+
+/// The fat points a frontal camera can hardly see, tied to their muscle's contraction by the
+/// share the AU basis gives them (spec §5.2): for each unknown (m, i) that is not m's main
+/// point (ω₀; the Mentalis' ω₄), where the main point is also an unknown and no AU moves (m, i)
+/// without it, the tie (main, fat, c) with c = Σ ω_main·ω_i / Σ ω_main² over the AUs.
+///
+/// A departure from spec §7.5. A fat point moves its skin outward, toward the camera: FI ω₁ at
+/// 0.5 moves the markers by a twelfth of what FI ω₀ does, and the solve, free to set it, traded
+/// it against the perspective and the curve's coupling (FI ω₁ and FO ω₁ r from −0.7 to 0
+/// against the truth). An AU that moves a fat point alone (AU6 on ZM ω₁) leaves it untied.
+fn fat_ties(unknowns: &[(MuscleId, usize)]) -> Vec<(usize, usize, f64)> {
+    use facerig::expression::{action_unit, ActionUnit};
+    let tables: Vec<MuscleWeights> = ActionUnit::ALL
+        .iter()
+        .map(|&a| action_unit(a).weights)
+        .collect();
+    let mut ties = Vec::new();
+    for (kf, &(m, i)) in unknowns.iter().enumerate() {
+        if m == OrbicularisOris {
+            continue;
+        }
+        let main = if m == Mentalis { 4 } else { 0 };
+        if i == main {
+            continue;
+        }
+        let Some(km) = unknowns.iter().position(|&u| u == (m, main)) else {
+            continue;
+        };
+        let (mut num, mut den, mut alone) = (0.0, 0.0, false);
+        for t in &tables {
+            let (wm, wi) = (t.get(m)[main], t.get(m)[i]);
+            num += wm * wi;
+            den += wm * wm;
+            alone |= wi != 0.0 && wm == 0.0;
+        }
+        if !alone && den > 0.0 && num > 0.0 {
+            ties.push((km, kf, num / den));
+        }
+    }
+    ties
+}
+
+impl MarkerModel {
+    /// Add the ties' penalty λ·(x_fat − c·x_main)² to the normal equations; with `at` the
+    /// current estimate (the unknowns are then the step from it).
+    fn tie(&self, ata: &mut [Vec<f64>], atb: &mut [f64], at: Option<&[f64]>, lambda: f64) {
+        for &(km, kf, c) in &self.ties {
+            let r = at.map_or(0.0, |x| x[kf] - c * x[km]);
+            ata[kf][kf] += lambda;
+            ata[km][km] += lambda * c * c;
+            ata[kf][km] -= lambda * c;
+            ata[km][kf] -= lambda * c;
+            atb[kf] -= lambda * r;
+            atb[km] += lambda * c * r;
+        }
     }
 }
 
@@ -514,6 +583,30 @@ impl Camera {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn fat_points_are_tied_by_the_au_basis_unless_an_au_moves_them_alone() {
+        let u = unknowns();
+        let ties = fat_ties(&u);
+        let tie = |m: MuscleId, i: usize| {
+            let k = u.iter().position(|&x| x == (m, i)).unwrap();
+            ties.iter().find(|t| t.1 == k).map(|t| (u[t.0], t.2))
+        };
+        // AU1: FI [0.8, 0.3, 0]; AU2: FO [0.8, 0.3, 0].
+        let (main, c) = tie(FrontalisInnerL, 1).unwrap();
+        assert_eq!(main, (FrontalisInnerL, 0));
+        assert!((c - 0.375).abs() < 1e-12);
+        assert!((tie(FrontalisOuterR, 1).unwrap().1 - 0.375).abs() < 1e-12);
+        // AU15 [1.0, 0.2, 0] and AU20 [0.5, 0, 0]: 0.2 / 1.25.
+        assert!((tie(AngularDepressorL, 1).unwrap().1 - 0.16).abs() < 1e-12);
+        // AU6 raises ZM ω₁ alone, and the ring has no main point: neither is tied.
+        assert_eq!(tie(ZygomaticMajorL, 1), None);
+        assert_eq!(tie(OrbicularisOris, 2), None);
+        // The Mentalis' main point is ω₄ (AU17 [0, 0.2, 0.2, 0.2, 0.8]).
+        let (main, c) = tie(Mentalis, 1).unwrap();
+        assert_eq!(main, (Mentalis, 4));
+        assert!((c - 0.25).abs() < 1e-12);
+    }
 
     #[test]
     fn the_camera_is_recovered_from_a_neutral_frame() {
