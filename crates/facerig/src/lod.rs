@@ -79,6 +79,9 @@ pub fn simplify(
         Part::LidUpperL | Part::LidUpperR | Part::LidLowerL | Part::LidLowerR => {
             Some((share * LID_BOOST).min(1.0))
         }
+        Part::TeethUpper | Part::TeethLower | Part::Tongue | Part::Mouth => {
+            Some((share * MOUTH_BOOST).min(1.0))
+        }
         _ => None,
     };
     let fixed: usize = groups
@@ -109,6 +112,9 @@ pub fn simplify(
 const EYE_BOOST: f32 = 2.5;
 /// How much more of the lids.
 const LID_BOOST: f32 = 1.5;
+/// How much more of the mouth's inside: its shading falls off with depth (`Mesh::
+/// shade_mouth_cavity`), which a coarse tongue draws as blotches in an open mouth.
+const MOUTH_BOOST: f32 = 2.0;
 
 /// Positions and weighted attributes in meshoptimizer's layout.
 struct Attributes {

@@ -128,6 +128,47 @@ impl Mesh {
         (lo, hi)
     }
 
+    /// Darken the inside of the mouth by how deep it sits behind the lips: the light of the
+    /// studio does not reach down a mouth, so a lit tongue read as a red ball held between the
+    /// lips (issue 12's "aa"). Teeth, tongue and the mouth's lining take
+    /// 1 − 0.75·smoothstep(0.3·w₀, 1.2·w₀, d), d the depth behind the mouth corners along the
+    /// face's normal `out`; the tongue a further 0.6, the teeth toward the corners down to
+    /// 0.3; the front teeth keep their colour.
+    pub fn shade_mouth_cavity(&mut self, corners_mid: Vec3, out: Vec3, across: Vec3, w0: f32) {
+        let w0 = w0.max(1e-6);
+        let up = out.cross(across).normalize_or_zero();
+        for (i, p) in self.positions.iter().enumerate() {
+            let q = *p - corners_mid;
+            let d = -q.dot(out);
+            let inside = match self.parts[i] {
+                Part::TeethUpper | Part::TeethLower | Part::Tongue | Part::Mouth => true,
+                // The lining of a mouth modelled as skin (the MakeHuman cast, scans): well
+                // behind the lips, between the corners, from under the tongue to the palate.
+                Part::Skin => {
+                    let y = q.dot(up);
+                    d > 0.5 * w0 && q.dot(across).abs() < 0.9 * w0 && (-w0..1.5 * w0).contains(&y)
+                }
+                _ => false,
+            };
+            if inside {
+                let t = ((d - 0.3 * w0) / (0.9 * w0)).clamp(0.0, 1.0);
+                // The tongue also lies under the palate: only its tip sees the light. Teeth
+                // toward the corners stand in the cheeks' shadow (the buccal corridor); lit,
+                // the canines alone showed at the corners of an open mouth, like fangs.
+                let x = q.dot(across).abs() / w0;
+                let under = match self.parts[i] {
+                    Part::Tongue => 0.6,
+                    Part::TeethUpper | Part::TeethLower => {
+                        let s = ((x - 0.4) / 0.5).clamp(0.0, 1.0);
+                        1.0 - 0.7 * s * s * (3.0 - 2.0 * s)
+                    }
+                    _ => 1.0,
+                };
+                self.colors[i] *= (1.0 - 0.75 * t * t * (3.0 - 2.0 * t)) * under;
+            }
+        }
+    }
+
     /// Check that buffers agree and indices are in range.
     pub fn validate(&self) -> Result<(), String> {
         let n = self.positions.len();

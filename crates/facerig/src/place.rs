@@ -18,6 +18,10 @@ use MuscleId::*;
 /// How far toward the outer eye corner the Zygomatic Major's fat point sits, per unit length.
 const MALAR_LIFT: f64 = 0.38;
 
+/// How far the tongue sinks as the jaw opens, beyond turning with it, as a share of the
+/// lower incisors' drop.
+const TONGUE_DROP: f32 = 0.5;
+
 /// α and d₁/L per muscle (§2.7).
 fn zone_params(m: MuscleId) -> (f64, f64) {
     match m {
@@ -258,6 +262,7 @@ impl Rig {
         calibrate_sphincter(&mut sph, &mouth);
 
         let (jaw_pivot, jaw_weights) = jaw_setup(mesh, lm, &mouth, &lip_tags);
+        let (tongue, tongue_drop) = tongue_setup(mesh, jaw_pivot);
         let lip_loop = crate::lipmap::lip_loop(mesh, &mouth, &lip_tags);
         // The lips' edges as the front sees them, for the seal and the tuck.
         let edges = LipEdges::new(mesh, lm, &mouth);
@@ -269,6 +274,8 @@ impl Rig {
             sphincter: sph,
             jaw_pivot,
             jaw_weights,
+            tongue,
+            tongue_drop,
             // A head with an inside to its mouth (a cavity part, or teeth behind the lips, as
             // the MakeHuman cast has) opens fully; a sealed scan only a little, or it tears.
             jaw_limit: if mesh.parts.contains(&Part::Mouth)
@@ -450,6 +457,28 @@ fn jaw_setup(
         }
     }
     (pivot.as_vec3(), weights)
+}
+
+/// The tongue sinks as the jaw opens: at rest it fills the mouth up to the palate, and a
+/// tongue that only turned with the teeth kept its back, which turns least, in the opening
+/// ("aa" showed a red ball between the lips). Its vertices and their drop per radian.
+fn tongue_setup(mesh: &Mesh, pivot: Vec3) -> (Vec<u32>, Vec3) {
+    let tongue: Vec<u32> = (0..mesh.parts.len() as u32)
+        .filter(|&i| mesh.parts[i as usize] == Part::Tongue)
+        .collect();
+    let incisor = mesh
+        .positions
+        .iter()
+        .zip(&mesh.parts)
+        .filter(|(_, p)| **p == Part::TeethLower)
+        .map(|(q, _)| *q)
+        .max_by(|a, b| a.z.total_cmp(&b.z));
+    match incisor {
+        Some(q) if !tongue.is_empty() => {
+            (tongue, Vec3::NEG_Y * (TONGUE_DROP * (q - pivot).length()))
+        }
+        _ => (Vec::new(), Vec3::ZERO),
+    }
 }
 
 fn eye_setup(mesh: &Mesh) -> Vec<EyeRig> {

@@ -131,6 +131,9 @@ pub struct Rig {
     pub(crate) sphincter: Sphincter,
     pub(crate) jaw_pivot: Vec3,
     pub(crate) jaw_weights: Vec<(u32, f32)>,
+    /// The tongue's vertices and how far they sink per radian of the jaw's opening.
+    pub(crate) tongue: Vec<u32>,
+    pub(crate) tongue_drop: Vec3,
     /// Largest useful jaw opening: 1 with a mouth interior; a sealed scan (no cavity, lips
     /// joined) only stretches its lip seam when the jaw drops, so it opens a quarter as far.
     pub(crate) jaw_limit: f64,
@@ -260,6 +263,7 @@ impl Rig {
             linear,
             sphincter: self.sphincter.restricted(&map),
             jaw_weights: Vec::new(),
+            tongue: Vec::new(),
             eyes: Vec::new(),
             lip_tags: Vec::new(),
             seal: Vec::new(),
@@ -306,6 +310,11 @@ impl Rig {
                 let p = out[i as usize];
                 let rot = Mat3::from_rotation_x(ang * wj);
                 out[i as usize] = self.jaw_pivot + rot * (p - self.jaw_pivot);
+            }
+            if ang > 0.0 {
+                for &i in &self.tongue {
+                    out[i as usize] += self.tongue_drop * ang;
+                }
             }
         }
         if pose.gaze != [0.0, 0.0] {

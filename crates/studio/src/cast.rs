@@ -325,7 +325,14 @@ pub fn from_mesh(id: &str, name: &str, mesh: Mesh, landmarks: Landmarks) -> anyh
     place(id, name.to_string(), mesh, landmarks)
 }
 
-fn place(id: &str, name: String, mesh: Mesh, landmarks: Landmarks) -> anyhow::Result<Head> {
+fn place(id: &str, name: String, mut mesh: Mesh, landmarks: Landmarks) -> anyhow::Result<Head> {
+    let mf = facerig::lipmap::MouthFrame::from_landmarks(&landmarks);
+    mesh.shade_mouth_cavity(
+        mf.origin.as_vec3(),
+        mf.z.as_vec3(),
+        mf.x.as_vec3(),
+        mf.w0 as f32,
+    );
     let rig =
         Rig::build(&mesh, &landmarks).with_context(|| format!("placing the rig on `{id}`"))?;
     Ok(Head {
