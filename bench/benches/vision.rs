@@ -34,7 +34,15 @@ fn main() {
         .ok()
         .and_then(|s| s.parse().ok())
         .unwrap_or(5);
+    // CLIPS=d20 runs one clip only (bench/vision.sh interleaves runs with the peer's).
+    let only = std::env::var("CLIPS").ok();
     for clip in ["d11", "d20"] {
+        if only
+            .as_deref()
+            .is_some_and(|o| !o.split(',').any(|c| c == clip))
+        {
+            continue;
+        }
         let video = testdata().join(format!("video/{clip}.mp4"));
         if !video.exists() {
             eprintln!("SKIPPED: {} is missing", video.display());
