@@ -205,3 +205,50 @@ pub fn compute_normals(positions: &[Vec3], indices: &[u32], out: &mut Vec<Vec3>)
         *n = if l > 0.0 { *n / l } else { Vec3::Z };
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// One vertex per case, mouth corners' midpoint at the origin, the face looking down +z,
+    /// w₀ = 2.
+    fn shaded(part: Part, p: Vec3) -> f32 {
+        let mut m = Mesh {
+            positions: vec![p],
+            normals: vec![Vec3::Z],
+            colors: vec![Vec3::ONE],
+            gloss: vec![0.0],
+            indices: vec![],
+            parts: vec![part],
+            ..Mesh::default()
+        };
+        m.shade_mouth_cavity(Vec3::ZERO, Vec3::Z, Vec3::X, 2.0);
+        m.colors[0].x
+    }
+
+    #[test]
+    fn the_inside_of_the_mouth_darkens_with_depth_and_toward_the_corners() {
+        // The front teeth, just behind the corners' plane, keep their colour.
+        assert_eq!(shaded(Part::TeethUpper, Vec3::new(0.0, 0.3, -0.4)), 1.0);
+        // Deep in the mouth: down to a quarter.
+        let deep = shaded(Part::TeethLower, Vec3::new(0.0, -0.3, -3.0));
+        assert!((deep - 0.25).abs() < 1e-6, "{deep}");
+        // Teeth at the corners stand in the cheeks' shadow even at the front.
+        let side = shaded(Part::TeethUpper, Vec3::new(1.9, 0.3, -0.4));
+        assert!((side - 0.3).abs() < 1e-6, "{side}");
+        // The tongue lies under the palate: its tip, at the front, already at 0.6.
+        assert!((shaded(Part::Tongue, Vec3::new(0.0, 0.0, -0.5)) - 0.6).abs() < 1e-6);
+        // The mouth's lining when it is skin: deep and between the corners only.
+        assert!(shaded(Part::Skin, Vec3::new(0.0, 0.5, -2.4)) < 0.5);
+        // The face itself is never touched: lips in front, cheeks beside, the chin below.
+        for p in [
+            Vec3::new(0.0, 0.5, 0.6),
+            Vec3::new(2.5, 0.0, -1.5),
+            Vec3::new(0.0, -2.5, -1.5),
+        ] {
+            assert_eq!(shaded(Part::Skin, p), 1.0, "{p}");
+        }
+        // Nor are the eyes.
+        assert_eq!(shaded(Part::EyeL, Vec3::new(0.0, 0.0, -3.0)), 1.0);
+    }
+}
