@@ -1,5 +1,6 @@
 //! Lip parameters ↔ muscle weights (paper Eq. 16, spec §8.6), and measuring lips on a mesh.
 
+use crate::curve::smoothstep;
 use crate::landmarks::Landmarks;
 use crate::lips::{sample_ts, LipShape};
 use crate::mesh::{LipTag, Mesh, Part};
@@ -70,6 +71,32 @@ impl MouthFrame {
     pub fn to_frame(&self, p: DVec3) -> (f64, f64, f64) {
         let d = p - self.origin;
         (d.dot(self.x), d.dot(self.y), d.dot(self.z))
+    }
+
+    /// Darken the inside of the mouth by how deep it sits behind the lips: the studio's light
+    /// does not reach down a mouth, and a lit tongue read as a red ball held between the lips
+    /// (issue 12's "aa"). Teeth, tongue and the mouth's lining take
+    /// 1 − 0.75·smoothstep(0.3·w₀, 1.2·w₀, d), d the depth behind the corners; the tongue a
+    /// further 0.6, the teeth toward the corners down to 0.3; the front teeth keep their colour.
+    pub fn shade_cavity(&self, mesh: &mut Mesh) {
+        let w0 = self.w0.max(1e-9);
+        for (i, p) in mesh.positions.iter().enumerate() {
+            let (x, y, z) = self.to_frame(p.as_dvec3());
+            let (d, x) = (-z / w0, x.abs() / w0);
+            let under = match mesh.parts[i] {
+                // The tongue also lies under the palate: only its tip sees the light.
+                Part::Tongue => 0.6,
+                // Teeth toward the corners stand in the cheeks' shadow (the buccal corridor);
+                // lit, the canines alone showed at an open mouth's corners, like fangs.
+                Part::TeethUpper | Part::TeethLower => 1.0 - 0.7 * smoothstep(0.4, 0.9, x),
+                Part::Mouth => 1.0,
+                // The lining of a mouth modelled as skin (the MakeHuman cast, scans): well
+                // behind the lips, between the corners, from under the tongue to the palate.
+                Part::Skin if d > 0.5 && x < 0.9 && (-w0..1.5 * w0).contains(&y) => 1.0,
+                _ => continue,
+            };
+            mesh.colors[i] *= ((1.0 - 0.75 * smoothstep(0.3, 1.2, d)) * under) as f32;
+        }
     }
 
     /// The neutral lip shape the landmarks imply (δ unknown → 0.3).
@@ -257,4 +284,62 @@ pub fn lip_loop(mesh: &Mesh, mouth: &MouthFrame, tags: &[LipTag]) -> LipLoop {
             .collect()
     };
     (pick(true), pick(false))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::Vec3;
+
+    /// One vertex per case; the mouth corners' midpoint at the origin, the face looking down
+    /// +z, w₀ = 2.
+    fn shaded(part: Part, p: Vec3) -> f32 {
+        let frame = MouthFrame {
+            origin: DVec3::ZERO,
+            x: DVec3::X,
+            y: DVec3::Y,
+            z: DVec3::Z,
+            w0: 2.0,
+            h1: 0.5,
+            h2: 0.5,
+            x_off: 0.5,
+            head_centre: DVec3::new(0.0, 0.0, -8.0),
+        };
+        let mut m = Mesh {
+            positions: vec![p],
+            normals: vec![Vec3::Z],
+            colors: vec![Vec3::ONE],
+            gloss: vec![0.0],
+            parts: vec![part],
+            ..Mesh::default()
+        };
+        frame.shade_cavity(&mut m);
+        m.colors[0].x
+    }
+
+    #[test]
+    fn the_inside_of_the_mouth_darkens_with_depth_and_toward_the_corners() {
+        // The front teeth, just behind the corners' plane, keep their colour.
+        assert_eq!(shaded(Part::TeethUpper, Vec3::new(0.0, 0.3, -0.4)), 1.0);
+        // Deep in the mouth: down to a quarter.
+        let deep = shaded(Part::TeethLower, Vec3::new(0.0, -0.3, -3.0));
+        assert!((deep - 0.25).abs() < 1e-6, "{deep}");
+        // Teeth at the corners stand in the cheeks' shadow even at the front.
+        let side = shaded(Part::TeethUpper, Vec3::new(1.9, 0.3, -0.4));
+        assert!((side - 0.3).abs() < 1e-6, "{side}");
+        // The tongue lies under the palate: its tip, at the front, already at 0.6.
+        assert!((shaded(Part::Tongue, Vec3::new(0.0, 0.0, -0.5)) - 0.6).abs() < 1e-6);
+        // The mouth's lining when it is skin: deep and between the corners only.
+        assert!(shaded(Part::Skin, Vec3::new(0.0, 0.5, -2.4)) < 0.5);
+        // The face itself is never touched: lips in front, cheeks beside, the chin below.
+        for p in [
+            Vec3::new(0.0, 0.5, 0.6),
+            Vec3::new(2.5, 0.0, -1.5),
+            Vec3::new(0.0, -2.5, -1.5),
+        ] {
+            assert_eq!(shaded(Part::Skin, p), 1.0, "{p}");
+        }
+        // Nor are the eyes.
+        assert_eq!(shaded(Part::EyeL, Vec3::new(0.0, 0.0, -3.0)), 1.0);
+    }
 }

@@ -112,8 +112,8 @@ pub fn simplify(
 const EYE_BOOST: f32 = 2.5;
 /// How much more of the lids.
 const LID_BOOST: f32 = 1.5;
-/// How much more of the mouth's inside: its shading falls off with depth (`Mesh::
-/// shade_mouth_cavity`), which a coarse tongue draws as blotches in an open mouth.
+/// How much more of the mouth's inside: its shading falls off with depth
+/// (`MouthFrame::shade_cavity`), which a coarse tongue draws as blotches in an open mouth.
 const MOUTH_BOOST: f32 = 2.0;
 
 /// Positions and weighted attributes in meshoptimizer's layout.

@@ -128,47 +128,6 @@ impl Mesh {
         (lo, hi)
     }
 
-    /// Darken the inside of the mouth by how deep it sits behind the lips: the light of the
-    /// studio does not reach down a mouth, so a lit tongue read as a red ball held between the
-    /// lips (issue 12's "aa"). Teeth, tongue and the mouth's lining take
-    /// 1 − 0.75·smoothstep(0.3·w₀, 1.2·w₀, d), d the depth behind the mouth corners along the
-    /// face's normal `out`; the tongue a further 0.6, the teeth toward the corners down to
-    /// 0.3; the front teeth keep their colour.
-    pub fn shade_mouth_cavity(&mut self, corners_mid: Vec3, out: Vec3, across: Vec3, w0: f32) {
-        let w0 = w0.max(1e-6);
-        let up = out.cross(across).normalize_or_zero();
-        for (i, p) in self.positions.iter().enumerate() {
-            let q = *p - corners_mid;
-            let d = -q.dot(out);
-            let inside = match self.parts[i] {
-                Part::TeethUpper | Part::TeethLower | Part::Tongue | Part::Mouth => true,
-                // The lining of a mouth modelled as skin (the MakeHuman cast, scans): well
-                // behind the lips, between the corners, from under the tongue to the palate.
-                Part::Skin => {
-                    let y = q.dot(up);
-                    d > 0.5 * w0 && q.dot(across).abs() < 0.9 * w0 && (-w0..1.5 * w0).contains(&y)
-                }
-                _ => false,
-            };
-            if inside {
-                let t = ((d - 0.3 * w0) / (0.9 * w0)).clamp(0.0, 1.0);
-                // The tongue also lies under the palate: only its tip sees the light. Teeth
-                // toward the corners stand in the cheeks' shadow (the buccal corridor); lit,
-                // the canines alone showed at the corners of an open mouth, like fangs.
-                let x = q.dot(across).abs() / w0;
-                let under = match self.parts[i] {
-                    Part::Tongue => 0.6,
-                    Part::TeethUpper | Part::TeethLower => {
-                        let s = ((x - 0.4) / 0.5).clamp(0.0, 1.0);
-                        1.0 - 0.7 * s * s * (3.0 - 2.0 * s)
-                    }
-                    _ => 1.0,
-                };
-                self.colors[i] *= (1.0 - 0.75 * t * t * (3.0 - 2.0 * t)) * under;
-            }
-        }
-    }
-
     /// Check that buffers agree and indices are in range.
     pub fn validate(&self) -> Result<(), String> {
         let n = self.positions.len();
@@ -203,52 +162,5 @@ pub fn compute_normals(positions: &[Vec3], indices: &[u32], out: &mut Vec<Vec3>)
     for n in out.iter_mut() {
         let l = n.length();
         *n = if l > 0.0 { *n / l } else { Vec3::Z };
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// One vertex per case, mouth corners' midpoint at the origin, the face looking down +z,
-    /// w₀ = 2.
-    fn shaded(part: Part, p: Vec3) -> f32 {
-        let mut m = Mesh {
-            positions: vec![p],
-            normals: vec![Vec3::Z],
-            colors: vec![Vec3::ONE],
-            gloss: vec![0.0],
-            indices: vec![],
-            parts: vec![part],
-            ..Mesh::default()
-        };
-        m.shade_mouth_cavity(Vec3::ZERO, Vec3::Z, Vec3::X, 2.0);
-        m.colors[0].x
-    }
-
-    #[test]
-    fn the_inside_of_the_mouth_darkens_with_depth_and_toward_the_corners() {
-        // The front teeth, just behind the corners' plane, keep their colour.
-        assert_eq!(shaded(Part::TeethUpper, Vec3::new(0.0, 0.3, -0.4)), 1.0);
-        // Deep in the mouth: down to a quarter.
-        let deep = shaded(Part::TeethLower, Vec3::new(0.0, -0.3, -3.0));
-        assert!((deep - 0.25).abs() < 1e-6, "{deep}");
-        // Teeth at the corners stand in the cheeks' shadow even at the front.
-        let side = shaded(Part::TeethUpper, Vec3::new(1.9, 0.3, -0.4));
-        assert!((side - 0.3).abs() < 1e-6, "{side}");
-        // The tongue lies under the palate: its tip, at the front, already at 0.6.
-        assert!((shaded(Part::Tongue, Vec3::new(0.0, 0.0, -0.5)) - 0.6).abs() < 1e-6);
-        // The mouth's lining when it is skin: deep and between the corners only.
-        assert!(shaded(Part::Skin, Vec3::new(0.0, 0.5, -2.4)) < 0.5);
-        // The face itself is never touched: lips in front, cheeks beside, the chin below.
-        for p in [
-            Vec3::new(0.0, 0.5, 0.6),
-            Vec3::new(2.5, 0.0, -1.5),
-            Vec3::new(0.0, -2.5, -1.5),
-        ] {
-            assert_eq!(shaded(Part::Skin, p), 1.0, "{p}");
-        }
-        // Nor are the eyes.
-        assert_eq!(shaded(Part::EyeL, Vec3::new(0.0, 0.0, -3.0)), 1.0);
     }
 }

@@ -326,15 +326,10 @@ pub fn from_mesh(id: &str, name: &str, mesh: Mesh, landmarks: Landmarks) -> anyh
 }
 
 fn place(id: &str, name: String, mut mesh: Mesh, landmarks: Landmarks) -> anyhow::Result<Head> {
-    let mf = facerig::lipmap::MouthFrame::from_landmarks(&landmarks);
-    mesh.shade_mouth_cavity(
-        mf.origin.as_vec3(),
-        mf.z.as_vec3(),
-        mf.x.as_vec3(),
-        mf.w0 as f32,
-    );
     let rig =
         Rig::build(&mesh, &landmarks).with_context(|| format!("placing the rig on `{id}`"))?;
+    // Colour only: the rig reads none of it.
+    rig.mouth.shade_cavity(&mut mesh);
     Ok(Head {
         id: id.to_string(),
         name,
