@@ -122,7 +122,8 @@ impl Expression {
     /// The table the face shows at full intensity: §5.3 with the departures issue 12 needed so
     /// that a stranger names each one on the human cast (every change is measured by
     /// `crates/studio/tests/expression_aus.rs`):
-    /// * happiness: lids 0.25 (the paper's Table 1 muscles unchanged);
+    /// * happiness: lids 0.25 and lower lids 0.5, the lower lid pushed up with the cheek (AU6;
+    ///   the paper's Table 1 muscles unchanged);
     /// * sadness: AU4 at D (LC 0.8) instead of C, so the inner brows visibly draw together;
     /// * surprise: jaw 1.2 (of the heads with a mouth inside) and OO P₂ 0.6 for AU26/27;
     /// * fear: AU20 as ZM 0.3 + AD 0.7, not equal pulls, which left the corners raised (fear
@@ -140,7 +141,7 @@ impl Expression {
             Expression::Neutral => {}
             Expression::Happiness => {
                 t.lids = 0.25;
-                t.lower_lids = 0.4;
+                t.lower_lids = 0.5;
             }
             Expression::Sadness => w.set_pair(LateralCorrigatorL, &[0.8, 0.24, 0.0]),
             Expression::Surprise => {

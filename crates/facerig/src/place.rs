@@ -530,39 +530,53 @@ fn eye_setup(mesh: &Mesh) -> Vec<EyeRig> {
             lower_lid: lower.into_iter().map(|i| (i, 1.0)).collect(),
             close_upper: crate::rig::LID_CLOSE_DEG.to_radians(),
             close_lower: crate::rig::LOWER_LID_CLOSE_DEG.to_radians(),
-            curve: 1.0,
+            open_upper: crate::rig::LID_CLOSE_DEG.to_radians(),
         }));
     }
     out
 }
 
-/// Lids of skin, from the file's lid weights ([`Mesh::lid_hint`]): the upper lid swings down
-/// about the eye's centre to meet the lower (which rises a quarter of the way), each vertex by
-/// its weight (1 at the margin, fading to the crease and the cheek), so nothing tears. The
-/// closing angles come from where the two margins (weight > 0.9) sit. `None` without weights
-/// near this eye.
+/// The lower lid of skin: its margin lies within `.0` eye radii of the centre, and its
+/// weight falls to 0 at `.1` rad of elevation below the margin (about 1 cm on an adult,
+/// where the lid meets the cheek).
+const LOWER_LID: (f32, f64) = (1.25, 0.7);
+
+/// How far past the lower margin a shut upper lid of skin turns (rad).
+const LID_TUCK: f32 = 0.12;
+
+/// The share of the opening the lower lid of skin closes in a blink; AU7 (`lower_lid` 1)
+/// raises it as far. A quarter left the faceunits' cheekSquint and eyeSquint ahead on the
+/// lower lid on three heads.
+const LOWER_SHARE: f32 = 1.0 / 3.0;
+
+/// An upper lid of skin opens by this share of the opening at blink = −1 (AU5 at −0.4).
+const LID_OPEN: f32 = 1.35;
+
+/// Lids of skin, from the file's lid weights ([`Mesh::lid_hint`]) for the upper lid and from
+/// the eye's opening for the lower: the upper lid swings down about the eye's centre to meet
+/// the lower (which rises a third of the way), each vertex by its weight (1 at the margin,
+/// fading to the crease and the cheek), so nothing tears. The closing angles come from where
+/// the two margins sit. `None` without upper weights near this eye.
+///
+/// Why the lower lid is not the file's: MakeHuman's eyeBlink, which the importer reads the
+/// weights from, barely moves the visible lower lid (under 5 % of the upper margin's travel,
+/// so it was left still) and moves the socket's lining behind the eye most. Taken from the
+/// file, the "lower lid" was that lining: AU6 and AU7 moved nothing a viewer sees, and its
+/// margin at −2.1 rad of elevation made the upper lid's closing turn 1.8 rad instead of 0.5.
 fn skin_lids(mesh: &Mesh, c: Vec3, r: f32, radius: f32, eye: Vec<u32>) -> Option<EyeRig> {
     if mesh.lid_hint.len() != mesh.positions.len() {
         return None;
     }
     let near = |i: usize| (mesh.positions[i] - c).length() < 3.0 * r;
-    let mut upper_lid = Vec::new();
-    let mut lower_lid = Vec::new();
-    for (i, &h) in mesh.lid_hint.iter().enumerate() {
-        if h == 0.0 || !near(i) {
-            continue;
-        }
-        if h > 0.0 {
-            upper_lid.push((i as u32, h));
-        } else {
-            lower_lid.push((i as u32, -h));
-        }
-    }
+    let upper_lid: Vec<(u32, f32)> = mesh
+        .lid_hint
+        .iter()
+        .enumerate()
+        .filter(|&(i, &h)| h > 0.0 && near(i))
+        .map(|(i, &h)| (i as u32, h))
+        .collect();
     // Elevation about the x axis through the centre: 0 straight ahead, up positive.
-    let elev = |i: u32| {
-        let p = mesh.positions[i as usize];
-        (p.y - c.y).atan2(p.z - c.z)
-    };
+    let elev = |q: Vec3| q.y.atan2(q.z);
     let margin = |lid: &[(u32, f32)]| -> Option<f32> {
         let m: Vec<u32> = lid
             .iter()
@@ -579,21 +593,61 @@ fn skin_lids(mesh: &Mesh, c: Vec3, r: f32, radius: f32, eye: Vec<u32>) -> Option
                 let x = mesh.positions[i as usize].x;
                 x >= x0 + (x1 - x0) / 3.0 && x <= x1 - (x1 - x0) / 3.0
             })
-            .map(|&i| elev(i))
+            .map(|&i| elev(mesh.positions[i as usize] - c))
             .collect();
         (!mid.is_empty()).then(|| mid.iter().sum::<f32>() / mid.len() as f32)
     };
     let up_a = margin(&upper_lid)?;
-    let lo_a = margin(&lower_lid).unwrap_or(up_a - 0.6);
-    let meet = lo_a + 0.25 * (up_a - lo_a);
+    // The lower margin: the highest skin below the centre and not of the upper lid, in front of the eyeball and near
+    // its vertical, within the lid's thickness of the eyeball (the opening's bottom edge).
+    let lower_skin = |i: usize| {
+        let q = mesh.positions[i] - c;
+        mesh.parts[i] == Part::Skin
+            && mesh.lid_hint[i] <= 0.0
+            && q.z > 0.0
+            && q.y < 0.0
+            && q.length() < LOWER_LID.0 * r
+    };
+    let lo_a = (0..mesh.positions.len())
+        .filter(|&i| lower_skin(i) && (mesh.positions[i].x - c.x).abs() < 0.35 * r)
+        .map(|i| elev(mesh.positions[i] - c))
+        .fold(f32::NEG_INFINITY, f32::max);
+    let lo_a = if lo_a.is_finite() && lo_a < up_a {
+        lo_a
+    } else {
+        up_a - 0.6
+    };
+    // Its weights: 1 at the margin, fading down the lid to the cheek, out from the eyeball
+    // and toward the corners (where the lids join and barely move). The lower lashes ride on
+    // it (they poked through the cheek when only the skin moved).
+    let lower_lid: Vec<(u32, f32)> = (0..mesh.positions.len())
+        .filter_map(|i| {
+            let q = mesh.positions[i] - c;
+            let lid = matches!(mesh.parts[i], Part::Skin | Part::Accessory);
+            if !lid || q.z <= 0.0 || q.y >= 0.0 || mesh.lid_hint[i] > 0.0 {
+                return None;
+            }
+            let (d, x) = ((q.length() / r) as f64, (q.x.abs() / r) as f64);
+            let down = (lo_a - elev(q)).max(0.0) as f64;
+            let w = (1.0 - smoothstep(0.05, LOWER_LID.1, down))
+                * (1.0 - smoothstep(LOWER_LID.0 as f64 - 0.1, LOWER_LID.0 as f64 + 0.35, d))
+                * (1.0 - smoothstep(0.5, 1.15, x));
+            (w > 1e-3).then_some((i as u32, w as f32))
+        })
+        .collect();
+    let gap = up_a - lo_a;
     Some(EyeRig {
         centre: c,
         radius,
         eye,
         upper_lid,
         lower_lid,
-        close_upper: up_a - meet,
-        close_lower: meet - lo_a,
-        curve: 1.6,
+        // A little past the meeting line: it tucks behind the lower lid, and the corners'
+        // sclera, where the margins part, is covered too.
+        close_upper: (1.0 - LOWER_SHARE) * gap + LID_TUCK,
+        close_lower: LOWER_SHARE * gap,
+        // A turn about the eye's centre undersells a lid that opens: the real one folds up
+        // into its crease. At the closing turn AU5 reached 60-80 % of the faceunits' eyeWide.
+        open_upper: LID_OPEN * gap,
     })
 }

@@ -40,7 +40,7 @@ pub const TAU_FAT: f64 = 0.05;
 /// Upper-lid rotation at blink = 1 (degrees); the generated lids close at this angle.
 pub const LID_CLOSE_DEG: f32 = 50.0;
 /// Lower-lid rotation at blink = 1 (degrees).
-pub const LOWER_LID_CLOSE_DEG: f32 = 6.0;
+pub const LOWER_LID_CLOSE_DEG: f32 = 22.0;
 /// Jaw rotation at jaw = 1 (degrees).
 pub const JAW_MAX_DEG: f32 = 16.0;
 
@@ -109,10 +109,8 @@ pub(crate) struct EyeRig {
     pub(crate) close_upper: f32,
     /// The lower lid's rotation at blink = 1 (radians, upward).
     pub(crate) close_lower: f32,
-    /// Closing follows blink^this (1: linear). Lids of skin on real proportions have a
-    /// narrower opening than the generated heads the §5.3 `lids` channel was tuned on, so a
-    /// narrowing of 0.2–0.3 shut them; 1.6 keeps a full blink and narrows like the tuned heads.
-    pub(crate) curve: f32,
+    /// The upper lid's turn at blink = −1 (radians, upward; AU5 uses down to −0.4 of it).
+    pub(crate) open_upper: f32,
 }
 
 /// A lip vertex moved by one of the slit's motions (the seal for p, b, m; the tuck for f, v).
@@ -334,10 +332,10 @@ impl Rig {
             let b = pose.blink.clamp(-0.4, 1.0) as f32;
             let tense = pose.lower_lid.clamp(0.0, 1.0) as f32;
             for e in &self.eyes {
-                let b = if b > 0.0 { b.powf(e.curve) } else { b };
                 let bl = (b + tense).min(1.0);
+                let turn = if b > 0.0 { e.close_upper } else { e.open_upper };
                 for &(i, w) in &e.upper_lid {
-                    let up = Mat3::from_rotation_x(b * w * e.close_upper);
+                    let up = Mat3::from_rotation_x(b * w * turn);
                     out[i as usize] = e.centre + up * (out[i as usize] - e.centre);
                 }
                 for &(i, w) in &e.lower_lid {

@@ -19,7 +19,7 @@ fn main() -> anyhow::Result<()> {
             head.rig.deform(&pose, &mut disp, &mut out);
             let m = probe.measure(&head.rig, &rest, &out);
             println!(
-                "{id}\t{e}\t{:+.3}\t{:+.3}\t{:+.3}\t{:+.3}\t{:+.3}\t{:+.3}\t{:+.3}\t{:+.3}\t{:+.3}\t{:+.3}\t{:+.3}\t{:+.3}\t{:+.3}\t{:+.3}",
+                "{id}\t{e}\t{:+.4}\t{:+.4}\t{:+.4}\t{:+.4}\t{:+.4}\t{:+.4}\t{:+.4}\t{:+.4}\t{:+.4}\t{:+.4}\t{:+.4}\t{:+.4}\t{:+.4}\t{:+.4}",
                 m.inner_brow_raise,
                 m.outer_brow_raise,
                 m.brow_gap,

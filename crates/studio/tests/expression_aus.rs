@@ -53,6 +53,7 @@ fn prototype(e: Expression) -> Vec<Au> {
         Expression::Neutral => vec![],
         Expression::Happiness => vec![
             au!("AU6 cheeks raised", cheek_raise, 1.0),
+            au!("AU6 lower lids pushed up", lower_lid_raise, 1.0, lid),
             au!("AU12 corners up", corner_raise, 1.0),
             au!("AU12 corners out", mouth_widen, 1.0),
         ],
@@ -80,6 +81,7 @@ fn prototype(e: Expression) -> Vec<Au> {
             au!("AU4 brows lowered", inner_brow_raise, -1.0),
             au!("AU4 brows drawn together", brow_gap, -1.0),
             au!("AU5 upper lids raised", upper_lid_raise, 1.0, lid),
+            au!("AU7 lower lids tense", lower_lid_raise, 1.0, lid),
             au!("AU23/24 red lip height reduced", lip_height, -1.0),
         ],
         Expression::Disgust => vec![
@@ -90,10 +92,6 @@ fn prototype(e: Expression) -> Vec<Au> {
         ],
     }
 }
-
-/// Why fear's AU5 falls short on two faces.
-const HOODED: &str = "at the lids' widest (-0.4 of the closing turn) a skin lid turned further \
-    shows its underside; on the hooded and aged lids (Kenji, Walter) that reaches 70-90 % of eyeWide";
 
 /// (character or "*", expression, AU, why) where the muscle rig knowingly does less than the
 /// faceunits. The visible bar still holds for each of them.
@@ -120,18 +118,6 @@ const SHORT: &[(&str, &str, &str, &str)] = &[
         "AU4 brows drawn together",
         "AU1's frontalis and AU4's corrugator share the inner brow; drawing it in as far as the \
          faceunit's browDown (which also lowers it) would cancel the raise that makes fear fear",
-    ),
-    (
-        "kenji",
-        "fear",
-        "AU5 upper lids raised",
-        HOODED,
-    ),
-    (
-        "walter",
-        "fear",
-        "AU5 upper lids raised",
-        HOODED,
     ),
     (
         "lin",
