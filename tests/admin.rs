@@ -87,6 +87,7 @@ fn with_cookie(c: &reqwest::Client, url: &str, cookie: &str) -> reqwest::Request
 async fn the_admin_area_is_shut_without_a_session_and_signing_in_is_guarded() {
     let dir = tempfile::tempdir().unwrap();
     let cfg = config(dir.path());
+    common::trace();
     let srv = start(cfg.clone()).await.unwrap();
     let base = format!("http://{}", srv.addr);
     let c = client();
@@ -403,6 +404,7 @@ async fn a_third_party_head_goes_from_file_to_greeting_through_the_api() {
     let dir = tempfile::tempdir().unwrap();
     let mut cfg = config(dir.path());
     cfg.max_character_bytes = 4 << 20;
+    common::trace();
     let srv = start(cfg.clone()).await.unwrap();
     let base = format!("http://{}", srv.addr);
     let c = authed(&common::admin_token(&cfg, "ops@example.com").await);

@@ -22,6 +22,7 @@ async fn server(dir: &std::path::Path) -> (facegreet::serve::Running, String, Co
         trusted_proxies: vec!["127.0.0.1/32".parse().unwrap()],
         ..Config::default()
     };
+    common::trace();
     let r = start(cfg.clone()).await.unwrap();
     let base = format!("http://{}", r.addr);
     (r, base, cfg)

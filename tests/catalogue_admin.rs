@@ -82,6 +82,7 @@ async fn post_form(
 async fn categories_are_made_renamed_with_redirects_and_hidden() {
     let dir = tempfile::tempdir().unwrap();
     let cfg = config(dir.path());
+    common::trace();
     let srv = start(cfg.clone()).await.unwrap();
     let base = format!("http://{}", srv.addr);
     let (c, cookie) = session(&base, &cfg).await;
@@ -335,6 +336,7 @@ async fn a_cantonese_text_becomes_a_message_with_key_frames_and_versions_keep_ol
     }
     let dir = tempfile::tempdir().unwrap();
     let cfg = config(dir.path());
+    common::trace();
     let srv = start(cfg.clone()).await.unwrap();
     let base = format!("http://{}", srv.addr);
     let c = authed(&common::admin_token(&cfg, "ed@example.com").await);

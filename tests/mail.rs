@@ -84,6 +84,7 @@ async fn server(dir: &Path, mail: MailConfig) -> (Running, String) {
         mail: Some(mail),
         ..Config::default()
     };
+    common::trace();
     let r = start(cfg).await.unwrap();
     let base = format!("http://{}", r.addr);
     (r, base)

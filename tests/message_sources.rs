@@ -133,6 +133,7 @@ async fn recorded_voices_are_aligned_refusals_leave_nothing_and_visitors_can_sen
     }
     let dir = tempfile::tempdir().unwrap();
     let cfg = config(dir.path());
+    common::trace();
     let srv = start(cfg.clone()).await.unwrap();
     let base = format!("http://{}", srv.addr);
     let c = authed(&common::admin_token(&cfg, "ed@example.com").await);
@@ -295,6 +296,7 @@ async fn a_performer_video_becomes_a_message_with_its_overlay_and_plot() {
     }
     let dir = tempfile::tempdir().unwrap();
     let cfg = config(dir.path());
+    common::trace();
     let srv = start(cfg.clone()).await.unwrap();
     let base = format!("http://{}", srv.addr);
     let c = authed(&common::admin_token(&cfg, "ed@example.com").await);
@@ -332,6 +334,7 @@ async fn a_performer_video_becomes_a_message_with_its_overlay_and_plot() {
 async fn an_uploaded_picture_becomes_a_categorys_thumbnail_and_bad_ones_are_explained() {
     let dir = tempfile::tempdir().unwrap();
     let cfg = config(dir.path());
+    common::trace();
     let srv = start(cfg.clone()).await.unwrap();
     let base = format!("http://{}", srv.addr);
     let c = authed(&common::admin_token(&cfg, "ed@example.com").await);

@@ -21,6 +21,7 @@ async fn server(dir: &std::path::Path, workers: usize, per_minute: u32) -> (Runn
         mail: None,
         ..Config::default()
     };
+    common::trace();
     let r = start(cfg).await.expect("server starts");
     let base = format!("http://{}", r.addr);
     (r, base)

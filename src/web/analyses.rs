@@ -9,8 +9,6 @@ use axum::body::Body;
 use axum::extract::{Path, Query, State};
 use axum::http::StatusCode;
 use axum::Json;
-use futures_util::StreamExt;
-use tokio::io::AsyncWriteExt;
 
 pub(super) async fn create(
     State(s): State<AppState>,
@@ -45,36 +43,16 @@ pub(super) async fn create(
     ))
 }
 
-/// Write the body to `path`, at most [`MAX_VIDEO_BYTES`].
+/// Write the body to `path`, at most [`MAX_VIDEO_BYTES`] (the shared upload stream, which
+/// reads a refused body on a while so the client sees the 413).
 async fn stream_to(path: &std::path::Path, body: Body) -> Result<(), AppError> {
-    let mut f = tokio::fs::File::create(path)
-        .await
-        .map_err(|e| anyhow::anyhow!("temp file: {e}"))?;
-    let mut n = 0u64;
-    let mut stream = body.into_data_stream();
-    while let Some(chunk) = stream.next().await {
-        let chunk = chunk.map_err(|e| Error::BadRequest(format!("The upload broke off: {e}.")))?;
-        n += chunk.len() as u64;
-        if n > MAX_VIDEO_BYTES {
-            return Err(Error::TooLarge(format!(
-                "The clip is over the limit of {} MB.",
-                MAX_VIDEO_BYTES >> 20
-            ))
-            .into());
-        }
-        f.write_all(&chunk)
-            .await
-            .map_err(|e| anyhow::anyhow!("writing the upload: {e}"))?;
-    }
+    let n = super::upload::stream_to(path, body.into_data_stream(), MAX_VIDEO_BYTES).await?;
     if n == 0 {
         return Err(Error::BadRequest(
             "The request has no body: send the MP4 itself (Content-Type: video/mp4).".into(),
         )
         .into());
     }
-    f.sync_all()
-        .await
-        .map_err(|e| anyhow::anyhow!("writing the upload: {e}"))?;
     Ok(())
 }
 

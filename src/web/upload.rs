@@ -26,6 +26,7 @@ where
         let chunk = chunk.map_err(|e| Error::BadRequest(format!("The upload broke off: {e}.")))?;
         n += chunk.len() as u64;
         if n > cap {
+            drain(&mut stream).await;
             return Err(Error::TooLarge(format!(
                 "The file is over the limit of {} MB.",
                 cap >> 20
@@ -40,6 +41,30 @@ where
         .await
         .map_err(|e| anyhow::anyhow!("writing the upload: {e}"))?;
     Ok(n)
+}
+
+/// How much of a refused upload is still read (and thrown away) before the 413 goes out, and
+/// for how long at most.
+const DRAIN: (u64, std::time::Duration) = (16 << 20, std::time::Duration::from_secs(5));
+
+/// Read on past the cap for a while. A server that stops reading and closes leaves the
+/// client's unsent bytes to be answered by a reset, so the client reports a broken pipe and
+/// never reads the 413 (one test run in about twenty did, on a 33 MB file against 32 MB).
+/// A body far over the cap still gets cut off, after [`DRAIN`].
+async fn drain<S, E>(stream: &mut S)
+where
+    S: futures_util::Stream<Item = Result<axum::body::Bytes, E>> + Unpin,
+{
+    let _ = tokio::time::timeout(DRAIN.1, async {
+        let mut n = 0u64;
+        while let Some(Ok(chunk)) = stream.next().await {
+            n += chunk.len() as u64;
+            if n > DRAIN.0 {
+                break;
+            }
+        }
+    })
+    .await;
 }
 
 /// A fresh temp path in the jobs' temp directory, ending in `suffix`.

@@ -4,6 +4,15 @@
 use serde_json::Value;
 use std::time::{Duration, Instant};
 
+/// The server's log in the test's captured output, shown when a test fails: a 5xx logs its
+/// cause there and nowhere else (a 500 on an upload once failed a run with no trace of why).
+pub(crate) fn trace() {
+    let _ = tracing_subscriber::fmt()
+        .with_test_writer()
+        .with_env_filter(tracing_subscriber::EnvFilter::new("warn,facegreet=info"))
+        .try_init();
+}
+
 /// A port nothing listens on right now.
 pub(crate) fn free_port() -> u16 {
     std::net::TcpListener::bind("127.0.0.1:0")
