@@ -48,7 +48,10 @@ fn zone_params(m: MuscleId) -> (f64, f64) {
 /// Angular Depressor never reached the corner and sadness and disgust could not pull it down
 /// (AU15 measured 0.000). It now fades in over the upper lip's outer part, 0 medial of 0.55·w₀
 /// to 1 at 0.9·w₀: the modiolus moves as one and the upper lip's middle stays put. On the
-/// lower lip it fades out toward the middle likewise (0 inside 0.15·w₀, whole from 0.7·w₀).
+/// lower lip it fades in nearly alike (0 inside 0.45·w₀, whole at 0.9·w₀). Fading in from
+/// 0.15·w₀ it dropped the lower lip's outer half away from the upper, and sadness showed the
+/// lower teeth in the gap at both sides (Kenji, Rosa, Walter); an upper mask widened to
+/// 0.3–0.8 instead changed nothing visible, the zone's fall-off keeps the upper lip still.
 fn allowed(m: MuscleId, tag: LipTag, xf: f64) -> f64 {
     let whole = |ok: bool| if ok { 1.0 } else { 0.0 };
     match m {
@@ -57,8 +60,8 @@ fn allowed(m: MuscleId, tag: LipTag, xf: f64) -> f64 {
         }
         AngularDepressorL | AngularDepressorR if tag == LipTag::Upper => smoothstep(0.55, 0.9, xf),
         // Depressor anguli oris inserts at the modiolus: the lower lip's middle is the depressor
-        // labii's (AU16). Whole, it dropped the lower lip and bared the teeth in sadness.
-        AngularDepressorL | AngularDepressorR if tag == LipTag::Lower => smoothstep(0.15, 0.7, xf),
+        // labii's (AU16). Whole, or from 0.15·w₀, it bared the lower teeth in sadness.
+        AngularDepressorL | AngularDepressorR if tag == LipTag::Lower => smoothstep(0.45, 0.9, xf),
         Mentalis | AngularDepressorL | AngularDepressorR => whole(tag != LipTag::Upper),
         // The zygomaticus inserts at the modiolus too: whole on the lips' middle and the nose
         // it dragged the upper lip and the alae into a bulge at a full smile.
