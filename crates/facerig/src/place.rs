@@ -462,13 +462,23 @@ fn jaw_setup(
     (pivot.as_vec3(), weights)
 }
 
-/// The tongue sinks as the jaw opens: at rest it fills the mouth up to the palate, and a
+/// The tongue sinks as the jaw opens: MakeHuman's fills the mouth up to the palate, and a
 /// tongue that only turned with the teeth kept its back, which turns least, in the opening
-/// ("aa" showed a red ball between the lips). Its vertices and their drop per radian.
+/// ("aa" showed a red ball between the lips). Its vertices and their drop per radian. A tongue
+/// whose top is below the lower teeth's edge at rest (the generated heads') already clears
+/// the opening and stays: dropped, it came out through the chin in surprise.
 fn tongue_setup(mesh: &Mesh, pivot: Vec3) -> (Vec<u32>, Vec3) {
     let tongue: Vec<u32> = (0..mesh.parts.len() as u32)
         .filter(|&i| mesh.parts[i as usize] == Part::Tongue)
         .collect();
+    let top = |part: Part| {
+        mesh.positions
+            .iter()
+            .zip(&mesh.parts)
+            .filter(|(_, p)| **p == part)
+            .map(|(q, _)| q.y)
+            .fold(f32::NEG_INFINITY, f32::max)
+    };
     let incisor = mesh
         .positions
         .iter()
@@ -477,7 +487,7 @@ fn tongue_setup(mesh: &Mesh, pivot: Vec3) -> (Vec<u32>, Vec3) {
         .map(|(q, _)| *q)
         .max_by(|a, b| a.z.total_cmp(&b.z));
     match incisor {
-        Some(q) if !tongue.is_empty() => {
+        Some(q) if !tongue.is_empty() && top(Part::Tongue) > top(Part::TeethLower) => {
             (tongue, Vec3::NEG_Y * (TONGUE_DROP * (q - pivot).length()))
         }
         _ => (Vec::new(), Vec3::ZERO),

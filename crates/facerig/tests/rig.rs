@@ -242,11 +242,12 @@ fn a_restricted_rig_moves_its_vertices_as_the_whole_rig_does() {
     }
 }
 
-/// The tongue sinks as the jaw opens, further than the lower teeth it turns with: turned only
-/// with them, its back (which turns least) stayed in the opening and filled it, and it drops
-/// less than the teeth on average (it sits nearer the hinge).
+/// A tongue that sits below the lower teeth's edge at rest (the generated heads') only turns
+/// with the jaw, and less than the teeth in front of it (it sits nearer the hinge): sunk as
+/// MakeHuman's is (`crates/studio/tests/human_cast.rs`), it came out through ada's, kofi's
+/// and mei's chins in surprise.
 #[test]
-fn the_tongue_sinks_below_the_lower_teeth_as_the_jaw_opens() {
+fn a_tongue_below_the_lower_teeth_only_turns_with_the_jaw() {
     let (c, rig) = ada();
     let rest = deform(rig, &FacePose::default());
     let mean_dy = |out: &[Vec3], part: facerig::Part| {
@@ -256,37 +257,21 @@ fn the_tongue_sinks_below_the_lower_teeth_as_the_jaw_opens() {
         assert!(!ix.is_empty(), "ada has a {part:?}");
         ix.iter().map(|&i| out[i].y - rest[i].y).sum::<f32>() / ix.len() as f32
     };
-    let open = deform(
-        rig,
-        &FacePose {
-            jaw: 1.0,
-            ..FacePose::default()
-        },
-    );
-    let (tongue, teeth) = (
-        mean_dy(&open, facerig::Part::Tongue),
-        mean_dy(&open, facerig::Part::TeethLower),
-    );
-    assert!(teeth < 0.0, "the lower teeth drop ({teeth})");
-    assert!(
-        tongue < 1.2 * teeth,
-        "the tongue drops {tongue}, the lower teeth {teeth}"
-    );
-    let closing = deform(
-        rig,
-        &FacePose {
-            jaw: -0.2,
-            ..FacePose::default()
-        },
-    );
-    let (tongue, teeth) = (
-        mean_dy(&closing, facerig::Part::Tongue),
-        mean_dy(&closing, facerig::Part::TeethLower),
-    );
-    // Clenched it only turns with the jaw: it rises, and less than the teeth in front of it
-    // (it sits nearer the hinge).
-    assert!(
-        tongue > 0.0 && tongue < teeth,
-        "clenched, the tongue rises {tongue}, the lower teeth {teeth}"
-    );
+    for (jaw, what) in [(1.0, "open"), (-0.2, "clenched")] {
+        let out = deform(
+            rig,
+            &FacePose {
+                jaw,
+                ..FacePose::default()
+            },
+        );
+        let (tongue, teeth) = (
+            mean_dy(&out, facerig::Part::Tongue),
+            mean_dy(&out, facerig::Part::TeethLower),
+        );
+        assert!(
+            tongue * teeth > 0.0 && tongue.abs() < teeth.abs(),
+            "{what}, the tongue moves {tongue}, the lower teeth {teeth}"
+        );
+    }
 }

@@ -73,6 +73,45 @@ fn every_human_is_rigged_and_blinks_its_lids_of_skin_over_the_iris() {
     }
 }
 
+/// MakeHuman's tongue fills the mouth up to the palate: as the jaw opens it sinks further than
+/// the lower teeth it turns with. Turned only with them, its back (which turns least) stayed
+/// in the opening and filled it ("aa" showed a red ball between the lips). Clenched, it only
+/// turns with the jaw.
+#[test]
+fn the_tongue_sinks_below_the_lower_teeth_as_the_jaw_opens() {
+    for (id, ..) in studio::cast::HUMANS {
+        let head = studio::cast::load(id).unwrap();
+        let m = &head.mesh;
+        let (mut disp, mut rest, mut out) = (Vec::new(), Vec::new(), Vec::new());
+        head.rig.deform(&FacePose::default(), &mut disp, &mut rest);
+        let mean_dy = |out: &[Vec3], part: Part| {
+            let ix: Vec<usize> = (0..m.parts.len()).filter(|&i| m.parts[i] == part).collect();
+            assert!(!ix.is_empty(), "{id} has a {part:?}");
+            ix.iter().map(|&i| out[i].y - rest[i].y).sum::<f32>() / ix.len() as f32
+        };
+        let open = FacePose {
+            jaw: 1.0,
+            ..Default::default()
+        };
+        head.rig.deform(&open, &mut disp, &mut out);
+        let (tongue, teeth) = (mean_dy(&out, Part::Tongue), mean_dy(&out, Part::TeethLower));
+        assert!(
+            teeth < 0.0 && tongue < 1.2 * teeth,
+            "{id}: the tongue drops {tongue}, the lower teeth {teeth}"
+        );
+        let clenched = FacePose {
+            jaw: -0.2,
+            ..Default::default()
+        };
+        head.rig.deform(&clenched, &mut disp, &mut out);
+        let (tongue, teeth) = (mean_dy(&out, Part::Tongue), mean_dy(&out, Part::TeethLower));
+        assert!(
+            tongue > 0.0 && tongue < teeth,
+            "{id}: clenched, the tongue rises {tongue}, the lower teeth {teeth}"
+        );
+    }
+}
+
 /// The orbicularis oris is on the lips of every human and of the scan, and spec §3.3's
 /// calibration holds on each: OO ω₂ = +1 lowers the lower lip's middle by 0.25·h₁. On 8 of our
 /// 10 heads the ring once ran 1–3 cm inside the head and the lip moved by 0.1 mm.
