@@ -3,7 +3,6 @@
 
 use super::AppState;
 use crate::app::analyses::{self, Said, MAX_VIDEO_BYTES};
-use crate::app::Error;
 use crate::web::error::AppError;
 use axum::body::Body;
 use axum::extract::{Path, Query, State};
@@ -16,21 +15,14 @@ pub(super) async fn create(
     Query(said): Query<Said>,
     body: Body,
 ) -> Result<(StatusCode, Json<serde_json::Value>), AppError> {
-    let tmp = s
-        .ctx
-        .jobs
-        .tmp_dir()
-        .join(crate::tempfiles::temp_name("upload.mp4"));
-    if let Some(dir) = tmp.parent() {
-        tokio::fs::create_dir_all(dir)
-            .await
-            .map_err(|e| anyhow::anyhow!("temp dir: {e}"))?;
-    }
-    let written = stream_to(&tmp, body).await;
-    if let Err(e) = written {
-        let _ = tokio::fs::remove_file(&tmp).await;
-        return Err(e);
-    }
+    let tmp = super::upload::body_to_temp(
+        &s,
+        body,
+        "The request has no body: send the MP4 itself (Content-Type: video/mp4).",
+        MAX_VIDEO_BYTES,
+        "upload.mp4",
+    )
+    .await?;
     let id = analyses::create(&s.ctx, &who.admin.email, tmp, said).await?;
     let base = &s.ctx.public_url;
     Ok((
@@ -41,19 +33,6 @@ pub(super) async fn create(
             "status_url": format!("{base}/api/v1/analyses/{id}"),
         })),
     ))
-}
-
-/// Write the body to `path`, at most [`MAX_VIDEO_BYTES`] (the shared upload stream, which
-/// reads a refused body on a while so the client sees the 413).
-async fn stream_to(path: &std::path::Path, body: Body) -> Result<(), AppError> {
-    let n = super::upload::stream_to(path, body.into_data_stream(), MAX_VIDEO_BYTES).await?;
-    if n == 0 {
-        return Err(Error::BadRequest(
-            "The request has no body: send the MP4 itself (Content-Type: video/mp4).".into(),
-        )
-        .into());
-    }
-    Ok(())
 }
 
 pub(super) async fn get(

@@ -549,10 +549,12 @@ fn eye_setup(mesh: &Mesh) -> Vec<EyeRig> {
     out
 }
 
-/// The lower lid of skin: its margin lies within `.0` eye radii of the centre, and its
-/// weight falls to 0 at `.1` rad of elevation below the margin (about 1 cm on an adult,
+/// The lower lid of skin: its margin lies within this many eye radii of the centre.
+const LOWER_LID_REACH: f32 = 1.25;
+
+/// Its weight falls to 0 this far below the margin (rad of elevation; about 1 cm on an adult,
 /// where the lid meets the cheek).
-const LOWER_LID: (f32, f64) = (1.25, 0.7);
+const LOWER_LID_SPAN: f64 = 0.7;
 
 /// How far past the lower margin a shut upper lid of skin turns (rad).
 const LID_TUCK: f32 = 0.12;
@@ -611,41 +613,43 @@ fn skin_lids(mesh: &Mesh, c: Vec3, r: f32, radius: f32, eye: Vec<u32>) -> Option
         (!mid.is_empty()).then(|| mid.iter().sum::<f32>() / mid.len() as f32)
     };
     let up_a = margin(&upper_lid)?;
-    // The lower margin: the highest skin below the centre and not of the upper lid, in front of the eyeball and near
-    // its vertical, within the lid's thickness of the eyeball (the opening's bottom edge).
-    let lower_skin = |i: usize| {
-        let q = mesh.positions[i] - c;
-        mesh.parts[i] == Part::Skin
-            && mesh.lid_hint[i] <= 0.0
-            && q.z > 0.0
-            && q.y < 0.0
-            && q.length() < LOWER_LID.0 * r
-    };
-    let lo_a = (0..mesh.positions.len())
-        .filter(|&i| lower_skin(i) && (mesh.positions[i].x - c.x).abs() < 0.35 * r)
-        .map(|i| elev(mesh.positions[i] - c))
+    // Below the centre, in front of the eyeball, not of the upper lid: the lower lid's skin
+    // and its lashes (which poked through the cheek when only the skin moved).
+    let below: Vec<(u32, Vec3)> = (0..mesh.positions.len())
+        .filter(|&i| {
+            matches!(mesh.parts[i], Part::Skin | Part::Accessory) && mesh.lid_hint[i] <= 0.0
+        })
+        .map(|i| (i as u32, mesh.positions[i] - c))
+        .filter(|(_, q)| q.z > 0.0 && q.y < 0.0)
+        .collect();
+    // The margin: the highest of that skin near the eye's vertical, within the lid's thickness
+    // of the eyeball (the opening's bottom edge).
+    let lo_a = below
+        .iter()
+        .filter(|(i, q)| {
+            mesh.parts[*i as usize] == Part::Skin
+                && q.x.abs() < 0.35 * r
+                && q.length() < LOWER_LID_REACH * r
+        })
+        .map(|(_, q)| elev(*q))
         .fold(f32::NEG_INFINITY, f32::max);
     let lo_a = if lo_a.is_finite() && lo_a < up_a {
         lo_a
     } else {
         up_a - 0.6
     };
-    // Its weights: 1 at the margin, fading down the lid to the cheek, out from the eyeball
-    // and toward the corners (where the lids join and barely move). The lower lashes ride on
-    // it (they poked through the cheek when only the skin moved).
-    let lower_lid: Vec<(u32, f32)> = (0..mesh.positions.len())
-        .filter_map(|i| {
-            let q = mesh.positions[i] - c;
-            let lid = matches!(mesh.parts[i], Part::Skin | Part::Accessory);
-            if !lid || q.z <= 0.0 || q.y >= 0.0 || mesh.lid_hint[i] > 0.0 {
-                return None;
-            }
-            let (d, x) = ((q.length() / r) as f64, (q.x.abs() / r) as f64);
-            let down = (lo_a - elev(q)).max(0.0) as f64;
-            let w = (1.0 - smoothstep(0.05, LOWER_LID.1, down))
-                * (1.0 - smoothstep(LOWER_LID.0 as f64 - 0.1, LOWER_LID.0 as f64 + 0.35, d))
+    // Weights: 1 at the margin, fading down the lid to the cheek, out from the eyeball and
+    // toward the corners (where the lids join and barely move).
+    let reach = f64::from(LOWER_LID_REACH);
+    let lower_lid: Vec<(u32, f32)> = below
+        .iter()
+        .filter_map(|&(i, q)| {
+            let (d, x) = (f64::from(q.length() / r), f64::from(q.x.abs() / r));
+            let down = f64::from((lo_a - elev(q)).max(0.0));
+            let w = (1.0 - smoothstep(0.05, LOWER_LID_SPAN, down))
+                * (1.0 - smoothstep(reach - 0.1, reach + 0.35, d))
                 * (1.0 - smoothstep(0.5, 1.15, x));
-            (w > 1e-3).then_some((i as u32, w as f32))
+            (w > 1e-3).then_some((i, w as f32))
         })
         .collect();
     let gap = up_a - lo_a;
