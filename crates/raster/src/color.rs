@@ -36,16 +36,20 @@ impl SrgbLut {
         SrgbLut(t)
     }
 
-    /// Three channels at once (the clamp and scale in SIMD lanes).
+    /// Three channels at once: the clamp, scale and truncation in SIMD lanes (a scalar
+    /// `f32 as usize` is a saturating conversion of several instructions per channel, and this
+    /// ran once per pixel: 13 % of a 640x480 frame).
     #[inline]
     pub(crate) fn get3(&self, c: glam::Vec3A) -> [u8; 3] {
-        let q = c.clamp(glam::Vec3A::ZERO, glam::Vec3A::ONE) * 4095.0 + 0.5;
-        // In 0.5..=4095.5 after the clamp (NaN clamps to 0 in `as`): always in range.
-        [
-            self.0[(q.x as usize).min(4095)],
-            self.0[(q.y as usize).min(4095)],
-            self.0[(q.z as usize).min(4095)],
-        ]
+        use wide::f32x4;
+        let v = f32x4::new([c.x, c.y, c.z, 0.0]);
+        // maxps gives its second operand for a NaN lane: NaN → 0, as `as` did.
+        let q =
+            v.fast_max(f32x4::ZERO).fast_min(f32x4::ONE) * f32x4::splat(4095.0) + f32x4::splat(0.5);
+        // In 0.5..=4095.5 after the clamp, so the truncation is in range.
+        let i = q.fast_trunc_int().to_array();
+        let at = |k: usize| self.0[(i[k] as u32).min(4095) as usize];
+        [at(0), at(1), at(2)]
     }
 
     #[inline]
@@ -69,6 +73,22 @@ mod tests {
         for v in 0..=255u8 {
             assert_eq!(linear_to_srgb8(srgb8_to_linear(v)), v);
         }
+    }
+
+    #[test]
+    fn three_channels_read_the_table_as_one_channel_does() {
+        let lut = SrgbLut::new();
+        for i in -100..=1100 {
+            let c = i as f32 / 1000.0;
+            let v = glam::Vec3A::new(c, 1.0 - c, c * 0.37);
+            assert_eq!(
+                lut.get3(v),
+                [lut.get(v.x), lut.get(v.y), lut.get(v.z)],
+                "{v}"
+            );
+        }
+        let odd = glam::Vec3A::new(f32::NAN, f32::INFINITY, f32::NEG_INFINITY);
+        assert_eq!(lut.get3(odd), [lut.get(0.0), lut.get(1.0), lut.get(0.0)]);
     }
 
     #[test]

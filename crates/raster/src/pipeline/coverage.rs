@@ -142,8 +142,16 @@ impl Ctx<'_> {
         // Depth is affine on screen: z = Σ e_j·z_j / area at each sample.
         let zs = t.z.map(|z| f32x4::splat(z * inv_area));
         let stepv = step.map(|s| i32x4::splat(s as i32));
-        // Reciprocal steps for the span: pixels where base + hi ≥ 0 for every edge.
-        let inv_step = step.map(|s| if s != 0 { 1.0 / s as f32 } else { 0.0 });
+        // Reciprocal steps for the span: pixels where base + hi ≥ 0 for every edge. An edge
+        // stepping down bounds the span's end at ⌈need/step⌉ = −⌊need·(−1/step)⌋, so its lane
+        // holds −1/step and every lane is floored alike, the three in one SIMD conversion.
+        let inv_lane = f32x4::new(
+            [0, 1, 2, 3].map(|j| match step.get(j).copied().unwrap_or(0) {
+                s if s > 0 => 1.0 / s as f32,
+                s if s < 0 => -(1.0 / s as f32),
+                _ => 0.0,
+            }),
+        );
         let (minx, maxx) = (t.minx as i64, t.maxx as i64);
         let neg1 = i32x4::splat(-1);
         let z_floor = f32x4::splat(-1.0);
@@ -161,13 +169,17 @@ impl Ctx<'_> {
             let row_e = next_e;
             next_e = [0, 1, 2].map(|j| row_e[j] + row_step[j]);
             // Conservative span [d0, d1] in pixels from minx (the exact test below decides).
+            let need = [0, 1, 2].map(|j| -(row_e[j] + hi[j])); // step·d ≥ need
+            let f = floor_i32x4(
+                f32x4::new([need[0] as f32, need[1] as f32, need[2] as f32, 0.0]) * inv_lane,
+            )
+            .to_array();
             let (mut d0, mut d1) = (0i64, maxx - minx);
             for j in 0..3 {
-                let need = -(row_e[j] + hi[j]); // step·d ≥ need
                 match step[j].signum() {
-                    1 => d0 = d0.max(floor_i64(need as f32 * inv_step[j])),
-                    -1 => d1 = d1.min(-floor_i64(-(need as f32 * inv_step[j]))),
-                    _ if need > 0 => d1 = -1,
+                    1 => d0 = d0.max(f[j] as i64),
+                    -1 => d1 = d1.min(-(f[j] as i64)),
+                    _ if need[j] > 0 => d1 = -1,
                     _ => {}
                 }
             }
@@ -200,4 +212,17 @@ impl Ctx<'_> {
             }
         }
     }
+}
+
+/// ⌊v⌋ lane by lane in one truncation (SSE2 has no `roundps`), for |v| < 2³¹ (the span's
+/// bounds are at most 2·65² pixels away: see [`SMALL_TRI`]).
+#[inline]
+pub(super) fn floor_i32x4(v: wide::f32x4) -> wide::i32x4 {
+    use wide::{f32x4, i32x4};
+    let v = v
+        .fast_max(f32x4::splat(-2.0e9))
+        .fast_min(f32x4::splat(2.0e9));
+    let t = v.fast_trunc_int();
+    // The truncation rounded a negative non-integer up: one less (the mask is −1 there).
+    t + bytemuck::cast::<f32x4, i32x4>(t.round_float().simd_gt(v))
 }

@@ -27,13 +27,6 @@ pub(super) struct Job {
     pub(super) weight: f32,
 }
 
-/// ⌊v⌋ without a libm call (baseline x86-64 has no SSE4.1 `roundps`); |v| < 2⁶².
-#[inline]
-pub(super) fn floor_i64(v: f32) -> i64 {
-    let i = v as i64;
-    i - ((i as f32) > v) as i64
-}
-
 /// Whether [min(v), max(v)] holds a value ≡ `phase` (mod `period`).
 #[inline]
 pub(super) fn spans_sample(v: &[i64; 3], phase: i64, period: i64) -> bool {
@@ -186,29 +179,48 @@ impl Ctx<'_> {
             for &ti in bin {
                 self.raster4(&self.tris[ti as usize], ti, &win, sc);
             }
+
             sc.acc.clear();
             sc.acc.resize(npx, Vec3::ZERO);
+            let (id4, _) = sc.id.as_chunks::<4>();
             for r in 0..rows {
                 let py = y0 + r;
-                for x in 0..win.bw {
+                let row_ids = &id4[r * win.bw..(r + 1) * win.bw];
+                let mut x = 0;
+                while x < win.bw {
                     let pi = r * win.bw + x;
-                    let i = pi * 4;
-                    let ids: [u32; 4] = [sc.id[i], sc.id[i + 1], sc.id[i + 2], sc.id[i + 3]];
+                    let ids = row_ids[x];
+                    let px = win.x0 + x;
+                    x += 1;
                     if ids == [NONE; 4] {
                         continue;
                     }
-                    let px = win.x0 + x;
                     // Interior pixels (one triangle under all four samples) are the common
                     // case; their centre lies inside the samples' hull, so inside the triangle.
                     if ids[1] == ids[0] && ids[2] == ids[0] && ids[3] == ids[0] {
                         let t = &self.tris[ids[0] as usize];
-                        let b = t.bary(px, py);
                         if t.matte {
-                            // Final already: straight to the frame.
-                            let o = r * row_bytes + px * 4;
-                            out[o..o + 3].copy_from_slice(&self.lut.get3(self.lit_at(t, b)));
+                            // Final already: straight to the frame, with the pixels after it
+                            // that are wholly this triangle's too. Its colour is affine along
+                            // the row (screen barycentrics of vertex colours), so the run
+                            // steps it rather than gathering the vertices again per pixel.
+                            let [va, vb, vc] = t.v.map(|i| self.vlit[i as usize]);
+                            let b = t.bary(px, py);
+                            let mut c = va * b[0] + vb * b[1] + vc * b[2];
+                            let dc = va * t.plane[0][0] + vb * t.plane[1][0] + vc * t.plane[2][0];
+                            let mut o = r * row_bytes + px * 4;
+                            loop {
+                                out[o..o + 3].copy_from_slice(&self.lut.get3(c));
+                                if row_ids.get(x) != Some(&ids) {
+                                    break;
+                                }
+                                x += 1;
+                                o += 4;
+                                c += dc;
+                            }
                             continue;
                         }
+                        let b = t.bary(px, py);
                         sc.jobs.push(Job {
                             tri: ids[0],
                             b,
@@ -229,18 +241,25 @@ impl Ctx<'_> {
                             }
                         }
                     }
-                    groups[..ng].sort_by_key(|g| std::cmp::Reverse(g.1));
                     // Neighbours on one smooth surface (sharing a vertex) shade alike: one shade
                     // serves them. Occlusion edges (no shared vertex) are shaded on both sides.
                     // Most edge pixels lie inside one matte surface: all groups share a vertex
-                    // with the first, which gives the one shade, final at once.
-                    let first = groups[0].0;
+                    // with the one of most samples (the first such: the order a stable sort
+                    // would give), which gives the one shade, final at once. Only the other
+                    // pixels need the groups sorted.
+                    let lead =
+                        (1..ng).fold(0, |m, k| if groups[k].1 > groups[m].1 { k } else { m });
+                    let first = groups[lead].0;
                     if first != NONE {
                         let t0 = &self.tris[first as usize];
                         let one_surface = t0.matte
-                            && groups[1..ng].iter().all(|&(id, _)| {
-                                id != NONE
-                                    && self.tris[id as usize].v.iter().any(|v| t0.v.contains(v))
+                            && groups[..ng].iter().enumerate().all(|(k, &(id, _))| {
+                                k == lead
+                                    || (id != NONE
+                                        && self.tris[id as usize]
+                                            .v
+                                            .iter()
+                                            .any(|v| t0.v.contains(v)))
                             });
                         if one_surface {
                             let c = self.lit_at(t0, t0.bary_clamped(px, py));
@@ -249,6 +268,7 @@ impl Ctx<'_> {
                             continue;
                         }
                     }
+                    groups[..ng].sort_by_key(|g| std::cmp::Reverse(g.1));
                     let mut done: [(u32, usize); 4] = [(NONE, 0); 4];
                     let mut nd = 0;
                     for &(id, count) in &groups[..ng] {
@@ -278,6 +298,7 @@ impl Ctx<'_> {
                     }
                 }
             }
+
             self.run_jobs(sc);
         }
         // Encode what the jobs shaded (in 4×, pixels finished above are already written).

@@ -136,7 +136,9 @@ fn floor_matches_libm() {
         7.0,
         -7.0,
     ] {
-        assert_eq!(floor_i64(v), v.floor() as i64, "{v}");
+        let f = super::coverage::floor_i32x4(wide::f32x4::new([v, -v, v * 0.5, v + 0.25]));
+        let want = [v, -v, v * 0.5, v + 0.25].map(|x| x.floor() as i32);
+        assert_eq!(f.to_array(), want, "{v}");
     }
 }
 
