@@ -17,6 +17,9 @@ use MuscleId::*;
 
 /// How far toward the outer eye corner the Zygomatic Major's fat point sits, per unit length.
 const MALAR_LIFT: f64 = 0.38;
+/// How far behind the mouth corner (in w₀) the Angular Depressor's origin may lie: Rosa's and
+/// Amara's lie 1.17 w₀ behind, on the jaw's front; deeper is the neck under the jaw.
+const DEPRESSOR_DEPTH: f64 = 1.4;
 
 /// How far the tongue sinks as the jaw opens, beyond turning with it, as a share of the
 /// lower incisors' drop.
@@ -197,8 +200,23 @@ impl Rig {
                     surface.snap_front(p).0
                 }
             };
-            let p0 = snap(ends[0]);
+            let mut p0 = snap(ends[0]);
             let pl = snap(ends[1]);
+            if matches!(m, AngularDepressorL | AngularDepressorR) {
+                // Near the chin's lower edge a ray from the front can pass under the jaw and
+                // meet the neck: the origin then lay 2.2–2.8 w₀ behind the corner, the pull
+                // ran more back than down and pressed the corners' skin onto the lower teeth
+                // (issue 12). Move it up toward the corner until it sits on the jaw's front.
+                let depth = |q: DVec3| mouth.to_frame(pl).2 - mouth.to_frame(q).2;
+                let mut raw = ends[0];
+                for _ in 0..8 {
+                    if depth(p0) <= DEPRESSOR_DEPTH * mouth.w0 {
+                        break;
+                    }
+                    raw = lerp(raw, ends[1], 0.1);
+                    p0 = snap(raw);
+                }
+            }
             let len = (pl - p0).length();
             let fracs: &[f64] = if m.control_points() == 3 {
                 &[0.5]
