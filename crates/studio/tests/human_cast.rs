@@ -112,6 +112,37 @@ fn the_tongue_sinks_below_the_lower_teeth_as_the_jaw_opens() {
     }
 }
 
+/// The Angular Depressor pulls the corner down onto the jaw's front, not back into the head:
+/// its origin lies at most 1.4 w₀ behind the corner on every head. On four humans (and ada)
+/// the ray that placed it passed under the jaw and met the neck, 2.2–2.8 w₀ behind, and
+/// sadness pressed the corners' skin onto the lower teeth, which showed between the lips.
+#[test]
+fn the_angular_depressor_rises_from_the_jaws_front() {
+    let ids = studio::cast::HUMANS
+        .iter()
+        .map(|(id, ..)| *id)
+        .chain(["ada", "kofi", "mei"]);
+    for id in ids {
+        let head = studio::cast::load(id).unwrap();
+        let mf = &head.rig.mouth;
+        for (m, mus) in head.rig.linear_muscles() {
+            if !matches!(
+                m,
+                facerig::MuscleId::AngularDepressorL | facerig::MuscleId::AngularDepressorR
+            ) {
+                continue;
+            }
+            let (origin, corner) = (mus.curve.cps[0], mus.curve.cps[mus.curve.cps.len() - 1]);
+            let (o, c) = (mf.to_frame(origin), mf.to_frame(corner));
+            let (down, back) = ((c.1 - o.1) / mf.w0, (c.2 - o.2) / mf.w0);
+            assert!(
+                back <= 1.4 + 1e-9 && down > back,
+                "{id} {m:?}: the origin lies {down:.2} w0 below and {back:.2} w0 behind the corner"
+            );
+        }
+    }
+}
+
 /// The orbicularis oris is on the lips of every human and of the scan, and spec §3.3's
 /// calibration holds on each: OO ω₂ = +1 lowers the lower lip's middle by 0.25·h₁. On 8 of our
 /// 10 heads the ring once ran 1–3 cm inside the head and the lip moved by 0.1 mm.
