@@ -38,7 +38,7 @@ impl SrgbLut {
 
     /// Three channels at once: the clamp, scale and truncation in SIMD lanes (a scalar
     /// `f32 as usize` is a saturating conversion of several instructions per channel, and this
-    /// ran once per pixel: 13 % of a 640x480 frame).
+    /// is most of a resolved run's per-pixel work: scalar, a 640x480 frame took ~4 % longer).
     #[inline]
     pub(crate) fn get3(&self, c: glam::Vec3A) -> [u8; 3] {
         use wide::f32x4;

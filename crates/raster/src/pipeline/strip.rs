@@ -179,7 +179,6 @@ impl Ctx<'_> {
             for &ti in bin {
                 self.raster4(&self.tris[ti as usize], ti, &win, sc);
             }
-
             sc.acc.clear();
             sc.acc.resize(npx, Vec3::ZERO);
             let (id4, _) = sc.id.as_chunks::<4>();
@@ -204,10 +203,8 @@ impl Ctx<'_> {
                             // that are wholly this triangle's too. Its colour is affine along
                             // the row (screen barycentrics of vertex colours), so the run
                             // steps it rather than gathering the vertices again per pixel.
-                            let [va, vb, vc] = t.v.map(|i| self.vlit[i as usize]);
-                            let b = t.bary(px, py);
-                            let mut c = va * b[0] + vb * b[1] + vc * b[2];
-                            let dc = va * t.plane[0][0] + vb * t.plane[1][0] + vc * t.plane[2][0];
+                            let mut c = self.lit_at(t, t.bary(px, py));
+                            let dc = self.lit_at(t, t.plane.map(|p| p[0]));
                             let mut o = r * row_bytes + px * 4;
                             loop {
                                 out[o..o + 3].copy_from_slice(&self.lut.get3(c));
@@ -298,7 +295,6 @@ impl Ctx<'_> {
                     }
                 }
             }
-
             self.run_jobs(sc);
         }
         // Encode what the jobs shaded (in 4×, pixels finished above are already written).
