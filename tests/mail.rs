@@ -3,7 +3,7 @@
 
 mod common;
 
-use common::{colours, free_port, json, post, text};
+use common::{colours, json, post, text};
 use facegreet::config::Config;
 use facegreet::mail::MailConfig;
 use facegreet::serve::{start, Running};
@@ -13,11 +13,34 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
+/// A loopback port held for the whole test by a bound socket that never listens: connections to
+/// it are refused (the mail server is "down"), yet no other socket in the run can take it while
+/// the SMTP server is stopped. Without it a test's port, free when picked, was sometimes taken
+/// by another test's server or client before the SMTP server came up (CI, stop 23). Both this
+/// socket and the server's set SO_REUSEADDR, which Linux allows while only one of them listens.
+struct PortHold(socket2::Socket);
+
+impl PortHold {
+    fn new() -> PortHold {
+        use socket2::{Domain, Socket, Type};
+        let s = Socket::new(Domain::IPV4, Type::STREAM, None).unwrap();
+        s.set_reuse_address(true).unwrap();
+        let any: std::net::SocketAddr = "127.0.0.1:0".parse().unwrap();
+        s.bind(&any.into()).unwrap();
+        PortHold(s)
+    }
+
+    fn port(&self) -> u16 {
+        self.0.local_addr().unwrap().as_socket().unwrap().port()
+    }
+}
+
 /// The SMTP server process; killed on drop.
 struct Smtp(Child);
 
 impl Smtp {
-    fn start(port: u16, maildir: &Path) -> Smtp {
+    fn start(hold: &PortHold, maildir: &Path) -> Smtp {
+        let port = hold.port();
         let py = ["/usr/bin/python3", "python3"]
             .into_iter()
             .find(|p| {
@@ -32,7 +55,7 @@ impl Smtp {
             .arg(port.to_string())
             .arg(maildir)
             .stdout(Stdio::piped())
-            .stderr(Stdio::null())
+            .stderr(Stdio::piped())
             .spawn()
             .unwrap();
         let mut line = String::new();
@@ -41,7 +64,14 @@ impl Smtp {
             &mut line,
         )
         .unwrap();
-        assert_eq!(line.trim(), "ready");
+        if line.trim() != "ready" {
+            let _ = child.kill();
+            let out = child.wait_with_output().unwrap();
+            panic!(
+                "the SMTP server did not start on port {port}: {}",
+                String::from_utf8_lossy(&out.stderr)
+            );
+        }
         Smtp(child)
     }
 }
@@ -135,8 +165,9 @@ async fn wait_state(c: &reqwest::Client, base: &str, id: &str, want: &str, secs:
 async fn a_greeting_arrives_as_a_proper_mail_with_poster_link_and_attachment() {
     let dir = tempfile::tempdir().unwrap();
     let maildir = dir.path().join("maildir");
-    let port = free_port();
-    let _smtp = Smtp::start(port, &maildir);
+    let hold = PortHold::new();
+    let port = hold.port();
+    let _smtp = Smtp::start(&hold, &maildir);
     let (srv, base) = server(&dir.path().join("data"), mail_cfg(Some(port))).await;
     let c = reqwest::Client::new();
     let (gid, _) = greeting(&c, &base, "mobile").await;
@@ -267,9 +298,10 @@ async fn a_greeting_arrives_as_a_proper_mail_with_poster_link_and_attachment() {
 async fn a_down_mail_server_delays_but_never_loses_or_doubles_a_mail() {
     let dir = tempfile::tempdir().unwrap();
     let maildir = dir.path().join("maildir");
-    let port = free_port();
+    let hold = PortHold::new();
+    let port = hold.port();
     // The mail server is up, then goes down before anything is sent.
-    drop(Smtp::start(port, &maildir));
+    drop(Smtp::start(&hold, &maildir));
     let (srv, base) = server(&dir.path().join("data"), mail_cfg(Some(port))).await;
     let c = reqwest::Client::new();
     let (gid, _) = greeting(&c, &base, "pc").await;
@@ -296,7 +328,7 @@ async fn a_down_mail_server_delays_but_never_loses_or_doubles_a_mail() {
         assert!(t.elapsed() < Duration::from_secs(120), "{d}");
         tokio::time::sleep(Duration::from_millis(150)).await;
     }
-    let _smtp = Smtp::start(port, &maildir);
+    let _smtp = Smtp::start(&hold, &maildir);
     wait_state(&c, &base, &id, "sent", 60).await;
     tokio::time::sleep(Duration::from_secs(2)).await;
     assert_eq!(mails(&maildir).len(), 1, "exactly one mail");
@@ -428,7 +460,8 @@ async fn mail_queued_before_a_restart_is_sent_after_it() {
     let dir = tempfile::tempdir().unwrap();
     let data = dir.path().join("data");
     let maildir = dir.path().join("maildir");
-    let port = free_port();
+    let hold = PortHold::new();
+    let port = hold.port();
     let c = reqwest::Client::new();
     // SMTP down: the mail waits in the outbox.
     let (srv, base) = server(&data, mail_cfg(Some(port))).await;
@@ -451,7 +484,7 @@ async fn mail_queued_before_a_restart_is_sent_after_it() {
         tokio::time::sleep(Duration::from_millis(150)).await;
     }
     srv.shutdown().await.unwrap();
-    let _smtp = Smtp::start(port, &maildir);
+    let _smtp = Smtp::start(&hold, &maildir);
     let (srv, base) = server(&data, mail_cfg(Some(port))).await;
     wait_state(&c, &base, &id, "sent", 60).await;
     assert_eq!(mails(&maildir).len(), 1);

@@ -16,7 +16,8 @@ class Handler(Mailbox):
 
 
 port, maildir = int(sys.argv[1]), sys.argv[2]
-c = Controller(Handler(maildir), hostname="127.0.0.1", port=port)
+# The default 5 s to come up is short on a 2-core CI machine busy with renders.
+c = Controller(Handler(maildir), hostname="127.0.0.1", port=port, ready_timeout=60)
 c.start()
 print("ready", flush=True)
 try:
