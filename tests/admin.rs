@@ -344,7 +344,8 @@ async fn the_password_never_reaches_the_log() {
     assert!(cli_add(dir.path(), "ops@example.com", PASSWORD)
         .status
         .success());
-    let port = common::free_port();
+    let hold = common::PortHold::new();
+    let port = hold.port();
     let log = dir.path().join("log.txt");
     let mut child = Command::new(env!("CARGO_BIN_EXE_facegreet"))
         .args([

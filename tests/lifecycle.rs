@@ -3,7 +3,7 @@
 
 mod common;
 
-use common::{client, create, free_port, json, wait_done};
+use common::{client, create, json, wait_done, PortHold};
 use std::path::Path;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
@@ -76,7 +76,8 @@ async fn db(dir: &Path) -> sqlx::SqlitePool {
 async fn two_servers_on_one_database_render_each_greeting_once() {
     let _turn = ONE_AT_A_TIME.lock().await;
     let dir = tempfile::tempdir().unwrap();
-    let (pa, pb) = (free_port(), free_port());
+    let (ha, hb) = (PortHold::new(), PortHold::new());
+    let (pa, pb) = (ha.port(), hb.port());
     let (a, b) = (
         format!("http://127.0.0.1:{pa}"),
         format!("http://127.0.0.1:{pb}"),
@@ -154,7 +155,8 @@ async fn long_message(dir: &Path, secs: f64) -> i64 {
 async fn sigterm_during_a_long_movie_exits_within_two_seconds_and_the_job_resumes() {
     let _turn = ONE_AT_A_TIME.lock().await;
     let dir = tempfile::tempdir().unwrap();
-    let port = free_port();
+    let hold = PortHold::new();
+    let port = hold.port();
     let base = format!("http://127.0.0.1:{port}");
     // Thumbnails off the queue: our movie is the only job.
     let env = [("FACEGREET_WORKERS", "1")];
@@ -215,7 +217,8 @@ async fn a_half_sent_request_does_not_hold_up_shutdown() {
     let _turn = ONE_AT_A_TIME.lock().await;
     use std::io::Write;
     let dir = tempfile::tempdir().unwrap();
-    let port = free_port();
+    let hold = PortHold::new();
+    let port = hold.port();
     let base = format!("http://127.0.0.1:{port}");
     let mut srv = spawn(dir.path(), port, &[("FACEGREET_SHUTDOWN_SECS", "1")]);
     up(&base).await;

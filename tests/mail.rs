@@ -3,7 +3,7 @@
 
 mod common;
 
-use common::{colours, json, post, text};
+use common::{colours, json, post, text, PortHold};
 use facegreet::config::Config;
 use facegreet::mail::MailConfig;
 use facegreet::serve::{start, Running};
@@ -12,28 +12,6 @@ use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
-
-/// A loopback port held for the whole test by a bound socket that never listens: connections to
-/// it are refused (the mail server is "down"), yet no other socket in the run can take it while
-/// the SMTP server is stopped. Without it a test's port, free when picked, was sometimes taken
-/// by another test's server or client before the SMTP server came up (CI, stop 23). Both this
-/// socket and the server's set SO_REUSEADDR, which Linux allows while only one of them listens.
-struct PortHold(socket2::Socket);
-
-impl PortHold {
-    fn new() -> PortHold {
-        use socket2::{Domain, Socket, Type};
-        let s = Socket::new(Domain::IPV4, Type::STREAM, None).unwrap();
-        s.set_reuse_address(true).unwrap();
-        let any: std::net::SocketAddr = "127.0.0.1:0".parse().unwrap();
-        s.bind(&any.into()).unwrap();
-        PortHold(s)
-    }
-
-    fn port(&self) -> u16 {
-        self.0.local_addr().unwrap().as_socket().unwrap().port()
-    }
-}
 
 /// The SMTP server process; killed on drop.
 struct Smtp(Child);

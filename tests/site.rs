@@ -354,7 +354,8 @@ fn media_is_whole(dir: &std::path::Path) -> usize {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_server_killed_mid_render_finishes_the_job_after_restart() {
     let dir = tempfile::tempdir().unwrap();
-    let port = common::free_port();
+    let hold = common::PortHold::new();
+    let port = hold.port();
     let base = format!("http://127.0.0.1:{port}");
     let spawn = || {
         std::process::Command::new(env!("CARGO_BIN_EXE_facegreet"))

@@ -13,13 +13,26 @@ pub(crate) fn trace() {
         .try_init();
 }
 
-/// A port nothing listens on right now.
-pub(crate) fn free_port() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port()
+/// A loopback port held for the whole test by a bound socket that never listens. Connections
+/// to it are refused (a server that is "down"), yet no other socket in the run can take it while
+/// its server is stopped or not yet up. A port that was free when picked was once taken by
+/// another test before a restarted SMTP server came up (CI, stop 23). Both this socket and the
+/// server's (aiosmtpd's, tokio's) set SO_REUSEADDR, which Linux allows while only one listens.
+pub(crate) struct PortHold(socket2::Socket);
+
+impl PortHold {
+    pub(crate) fn new() -> PortHold {
+        use socket2::{Domain, Socket, Type};
+        let s = Socket::new(Domain::IPV4, Type::STREAM, None).unwrap();
+        s.set_reuse_address(true).unwrap();
+        let any: std::net::SocketAddr = "127.0.0.1:0".parse().unwrap();
+        s.bind(&any.into()).unwrap();
+        PortHold(s)
+    }
+
+    pub(crate) fn port(&self) -> u16 {
+        self.0.local_addr().unwrap().as_socket().unwrap().port()
+    }
 }
 
 pub(crate) fn client() -> reqwest::Client {
