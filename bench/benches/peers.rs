@@ -39,6 +39,7 @@ fn ours(m: &BenchMesh, frames: usize) -> (f64, usize) {
             uvs: None,
             texture: None,
             indices: &m.indices,
+            late: None,
             model,
         };
         r.render_into(&cam, &[mesh], &shading, &bg, &mut frame)

@@ -5,7 +5,7 @@ use crate::audio::{encode_aac, Voice};
 use crate::isobmff::Mux;
 use crate::{MovieError, VideoProfile};
 use openh264::encoder::{
-    BitRate, Encoder, EncoderConfig, FrameRate, FrameType, IntraFramePeriod, Profile,
+    BitRate, Complexity, Encoder, EncoderConfig, FrameRate, FrameType, IntraFramePeriod, Profile,
     RateControlMode, UsageType,
 };
 use openh264::formats::{RgbaSliceU8, YUVBuffer};
@@ -93,7 +93,8 @@ impl<W: Write> Mp4Writer<W> {
             .rate_control_mode(RateControlMode::Bitrate)
             // openh264 writes constrained baseline whatever is asked; say so.
             .profile(Profile::Baseline)
-            .intra_frame_period(IntraFramePeriod::from_num_frames(profile.fps * 4));
+            .intra_frame_period(IntraFramePeriod::from_num_frames(profile.fps * 4))
+            .complexity(complexity(profile));
         let enc = Encoder::with_api_config(OpenH264API::from_source(), config)
             .map_err(|e| MovieError::H264(e.to_string()))?;
         let mux = Mux::new(
@@ -188,5 +189,16 @@ impl<W: Write> Mp4Writer<W> {
             .map_err(|e| MovieError::Mux(e.to_string()))?;
         self.stats.mux += t.elapsed();
         Ok((self.stats, out))
+    }
+}
+
+/// The encoder's search effort. At 640x480 the bit rate leaves room to spare (a greeting's
+/// luma PSNR is ~50 dB), and the low setting encodes 17 % faster for 0.05 dB and 2 % more
+/// bytes (BENCHMARKS.md, session 21); the phone's tight rate keeps the medium search.
+fn complexity(profile: VideoProfile) -> Complexity {
+    if profile.width >= 640 {
+        Complexity::Low
+    } else {
+        Complexity::Medium
     }
 }

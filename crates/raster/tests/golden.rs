@@ -135,6 +135,7 @@ fn draw(
         uvs: Some(&g.uv),
         texture: tex,
         indices: &g.idx,
+        late: None,
         model,
     };
     r.render(

@@ -3,7 +3,7 @@
 
 use anyhow::{bail, Context};
 use facerig::characters;
-use facerig::{Expression, ExpressionSpec, FacePose, Landmarks, Mesh, Rig};
+use facerig::{Expression, ExpressionSpec, FacePose, Landmarks, Mesh, Part, Rig};
 use glam::Vec3;
 use std::path::PathBuf;
 use std::sync::OnceLock;
@@ -38,6 +38,17 @@ pub struct Lod {
     /// The full mesh's triangles that touch a kept vertex: the normals drawn are those of the
     /// full surface, and only these triangles contribute to them.
     pub normal_indices: Vec<u32>,
+    /// Per vertex here: a part usually hidden behind the skin and lids (eyeballs, teeth,
+    /// tongue, the mouth's inside), which the renderer draws last and skips where hidden.
+    pub late: Vec<bool>,
+}
+
+/// Whether a part is mostly hidden behind the others.
+fn late(part: Part) -> bool {
+    matches!(
+        part,
+        Part::EyeL | Part::EyeR | Part::TeethUpper | Part::TeethLower | Part::Tongue | Part::Mouth
+    )
 }
 
 impl Lod {
@@ -49,6 +60,9 @@ impl Lod {
             colors: mesh.colors.clone(),
             gloss: mesh.gloss.clone(),
             normal_indices: mesh.indices.clone(),
+            late: (0..mesh.positions.len())
+                .map(|i| mesh.parts.get(i).is_some_and(|&p| late(p)))
+                .collect(),
         }
     }
 
@@ -77,6 +91,10 @@ impl Lod {
         Self {
             colors: vertices.iter().map(|&i| mesh.colors[i as usize]).collect(),
             gloss: vertices.iter().map(|&i| mesh.gloss[i as usize]).collect(),
+            late: vertices
+                .iter()
+                .map(|&i| mesh.parts.get(i as usize).is_some_and(|&p| late(p)))
+                .collect(),
             vertices,
             indices,
             normal_indices,

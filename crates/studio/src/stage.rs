@@ -138,6 +138,7 @@ impl<'a> Studio<'a> {
             uvs: None,
             texture: None,
             indices: &lod.indices,
+            late: Some(&lod.late),
             model,
         };
         self.renderer.render_into(

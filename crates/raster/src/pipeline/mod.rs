@@ -183,6 +183,11 @@ impl Renderer {
                     return Err(RenderError::BadMesh("uvs", u.len(), n));
                 }
             }
+            if let Some(l) = m.late {
+                if l.len() != n {
+                    return Err(RenderError::BadMesh("late", l.len(), n));
+                }
+            }
             if let Some(&bad) = m.indices.iter().find(|&&i| i as usize >= n) {
                 return Err(RenderError::BadIndex(bad, n));
             }
@@ -241,7 +246,14 @@ impl Renderer {
             let base = base as u32;
             let results: Vec<(Vec<Tri>, Vec<[u32; 3]>, RenderStats)> = if m.indices.len() <= tchunk
             {
-                vec![self.setup(m.indices, base, clip, scr, matte.then_some(&vary[..]))]
+                vec![self.setup(
+                    m.indices,
+                    base,
+                    clip,
+                    scr,
+                    matte.then_some(&vary[..]),
+                    m.late,
+                )]
             } else {
                 let (clip, scr) = (&*clip, &*scr);
                 let mv = matte.then_some(&vary[..]);
@@ -249,7 +261,7 @@ impl Renderer {
                     let hs: Vec<_> = m
                         .indices
                         .chunks(tchunk)
-                        .map(|ix| sc.spawn(move || self.setup(ix, base, clip, scr, mv)))
+                        .map(|ix| sc.spawn(move || self.setup(ix, base, clip, scr, mv, m.late)))
                         .collect();
                     hs.into_iter()
                         .map(|h| h.join().unwrap_or_else(|e| std::panic::resume_unwind(e)))
@@ -333,6 +345,9 @@ impl Renderer {
         let row_bytes = self.width * 4;
         let workers = self.threads.min(strips);
         scratch.resize_with(workers, Scratch::default);
+        for s in scratch.iter_mut() {
+            s.hidden = 0;
+        }
         let bins = &*bins;
         if workers <= 1 {
             for (s, chunk) in frame.rgba.chunks_mut(row_bytes * STRIP).enumerate() {
@@ -362,6 +377,7 @@ impl Renderer {
                 }
             });
         }
+        stats.hidden = scratch.iter().map(|s| s.hidden).sum();
         Ok(stats)
     }
 }

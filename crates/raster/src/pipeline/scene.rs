@@ -129,6 +129,11 @@ pub struct MeshRef<'a> {
     pub texture: Option<&'a Texture>,
     /// Triangles, counter-clockwise when front-facing.
     pub indices: &'a [u32],
+    /// Per vertex: the triangles starting at such a vertex are usually hidden behind the rest
+    /// (a mouth's inside, eyeballs under the lids). They are drawn after the others in each
+    /// strip and skipped where what is already drawn lies nearer everywhere they could reach,
+    /// which is exact: the picture does not change, only the work.
+    pub late: Option<&'a [bool]>,
     /// Model → world.
     pub model: Mat4,
 }
@@ -155,4 +160,6 @@ pub struct RenderStats {
     pub clipped: usize,
     /// Triangles rasterized.
     pub drawn: usize,
+    /// Late triangles ([`MeshRef::late`]) skipped as hidden, counted once per strip they reach.
+    pub hidden: usize,
 }

@@ -16,7 +16,18 @@ pub(super) struct Scratch {
     pub(super) lit: Vec<Job>,
     /// Linear colour per window pixel.
     pub(super) acc: Vec<Vec3>,
+    /// The strip's late triangles, drawn after the rest.
+    pub(super) late: Vec<u32>,
+    /// Farthest depth per [`HIZ`]-pixel tile of the window once the rest is drawn (NaN: not
+    /// yet looked at).
+    pub(super) hiz: Vec<f32>,
+    /// Late triangles found hidden this frame.
+    pub(super) hidden: usize,
 }
+
+/// Side of the square tiles late triangles are tested against, in pixels: eyeball triangles
+/// are ~3 px², and tiles much larger than them straddle the lid's edge.
+const HIZ: usize = 8;
 
 /// One (pixel, triangle) to shade, and its share of the pixel.
 #[derive(Debug, Clone, Copy)]
@@ -176,11 +187,35 @@ impl Ctx<'_> {
             sc.acc.resize(npx, Vec3::ZERO);
             self.run_jobs(sc);
         } else {
+            sc.late.clear();
             for &ti in bin {
-                self.raster4(&self.tris[ti as usize], ti, &win, sc);
+                let t = &self.tris[ti as usize];
+                if t.late {
+                    sc.late.push(ti);
+                } else {
+                    self.raster4(t, ti, &win, sc);
+                }
             }
-            sc.acc.clear();
-            sc.acc.resize(npx, Vec3::ZERO);
+            if !sc.late.is_empty() {
+                let tiles = win.bw.div_ceil(HIZ) * rows.div_ceil(HIZ);
+                sc.hiz.clear();
+                sc.hiz.resize(tiles, f32::NAN);
+                let late = std::mem::take(&mut sc.late);
+                for &ti in &late {
+                    let t = &self.tris[ti as usize];
+                    if self.hidden(t, &win, sc) {
+                        sc.hidden += 1;
+                    } else {
+                        self.raster4(t, ti, &win, sc);
+                    }
+                }
+                sc.late = late;
+            }
+            // Only pixels left to the jobs accumulate, and each is zeroed when it is queued:
+            // clearing the whole window (~2 MB a frame at 640x480) cost more than the jobs.
+            if sc.acc.len() < npx {
+                sc.acc.resize(npx, Vec3::ZERO);
+            }
             let (id4, _) = sc.id.as_chunks::<4>();
             for r in 0..rows {
                 let py = y0 + r;
@@ -218,6 +253,7 @@ impl Ctx<'_> {
                             continue;
                         }
                         let b = t.bary(px, py);
+                        sc.acc[pi] = Vec3::ZERO;
                         sc.jobs.push(Job {
                             tri: ids[0],
                             b,
@@ -266,6 +302,7 @@ impl Ctx<'_> {
                         }
                     }
                     groups[..ng].sort_by_key(|g| std::cmp::Reverse(g.1));
+                    sc.acc[pi] = Vec3::ZERO;
                     let mut done: [(u32, usize); 4] = [(NONE, 0); 4];
                     let mut nd = 0;
                     for &(id, count) in &groups[..ng] {
@@ -314,6 +351,50 @@ impl Ctx<'_> {
                 put(j.px as usize, sc.acc[j.px as usize]);
             }
         }
+    }
+
+    /// Whether every sample `t` could cover already holds something nearer (so `raster4` would
+    /// change nothing): its nearest vertex, less the most its interpolated depth can fall
+    /// below it, against the farthest depth of each tile its box touches. Tiles' depths are
+    /// taken once, when first asked: later draws only bring samples nearer, so a stale
+    /// figure hides less, never more.
+    fn hidden(&self, t: &Tri, win: &Win, sc: &mut Scratch) -> bool {
+        // A sample's depth is Σ e_j·z_j / area with the edge values e_j summing to the area
+        // less the tie biases (at most 3), plus float rounding of a few ulps.
+        let area = ((t.x[1] - t.x[0]) * (t.y[2] - t.y[0]) - (t.x[2] - t.x[0]) * (t.y[1] - t.y[0]))
+            .unsigned_abs()
+            .max(1) as f32;
+        let zmin = t.z[0].min(t.z[1]).min(t.z[2]);
+        let zmax = t.z[0].abs().max(t.z[1].abs()).max(t.z[2].abs());
+        let near = zmin - zmax * (4.0 / area + 1e-5);
+        let bw = win.bw;
+        let x0 = t.minx as usize - win.x0;
+        let x1 = t.maxx as usize - win.x0;
+        let y0 = (t.miny as usize).max(win.y0) - win.y0;
+        let y1 = (t.maxy as usize).min(win.y0 + win.rows - 1) - win.y0;
+        let tx = bw.div_ceil(HIZ);
+        for ty in y0 / HIZ..=y1 / HIZ {
+            for txi in x0 / HIZ..=x1 / HIZ {
+                let k = ty * tx + txi;
+                let mut far = sc.hiz[k];
+                if far.is_nan() {
+                    far = f32::NEG_INFINITY;
+                    let (d4, _) = sc.depth.as_chunks::<4>();
+                    let cols = txi * HIZ..((txi + 1) * HIZ).min(bw);
+                    for r in ty * HIZ..((ty + 1) * HIZ).min(win.rows) {
+                        for d in &d4[r * bw + cols.start..r * bw + cols.end] {
+                            far = far.max(d[0].max(d[1]).max(d[2].max(d[3])));
+                        }
+                    }
+                    sc.hiz[k] = far;
+                }
+                // An empty sample (∞) never hides anything.
+                if near < far {
+                    return false;
+                }
+            }
+        }
+        true
     }
 
     /// Shade all queued jobs into the accumulator: 8 at a time with studio lights.

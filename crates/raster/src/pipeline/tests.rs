@@ -62,6 +62,7 @@ fn draw_ball(r: &Renderer) -> Frame {
         uvs: None,
         texture: None,
         indices: &ix,
+        late: None,
         model: Mat4::from_rotation_y(0.3),
     };
     let cam = Camera::look_at(
@@ -119,6 +120,60 @@ fn matte_surfaces_lit_per_vertex_look_like_per_pixel_lighting() {
     assert!(psnr >= 50.0, "PSNR {psnr:.1} dB");
     assert!(worst <= 4, "worst {worst} levels");
     assert_ne!(a, b, "the per-vertex path was not taken");
+}
+
+/// The ball with a smaller one inside it, pushed forward so that its front pokes out through
+/// the big one's: the inner ball (its vertices flagged) is hidden but for that cap.
+#[test]
+fn late_triangles_are_skipped_where_hidden_and_the_picture_does_not_change() {
+    let (mut p, mut n, mut c, mut g, mut ix) = ball();
+    let (q, m, _, h, jx) = ball();
+    let base = p.len() as u32;
+    p.extend(q.iter().map(|v| *v * 0.8 + Vec3::new(0.1, 0.1, 0.25)));
+    n.extend(m);
+    c.extend(q.iter().map(|_| Vec3::new(0.9, 0.9, 0.85)));
+    g.extend(h);
+    ix.extend(jx.iter().map(|i| i + base));
+    let late: Vec<bool> = (0..p.len()).map(|i| i >= base as usize).collect();
+    let cam = Camera::look_at(
+        Vec3::new(0.2, 0.3, 3.2),
+        Vec3::ZERO,
+        0.8,
+        4.0 / 3.0,
+        0.1,
+        20.0,
+    );
+    let bg = Background::Solid(Vec3::splat(0.1));
+    let r = Renderer::new(320, 240, 4, 2).expect("renderer");
+    let draw = |late: Option<&[bool]>, tris: &[u32]| {
+        let mesh = MeshRef {
+            positions: &p,
+            normals: &n,
+            colors: &c,
+            gloss: Some(&g),
+            uvs: None,
+            texture: None,
+            indices: tris,
+            late,
+            model: Mat4::from_rotation_y(0.3),
+        };
+        r.render(&cam, &[mesh], &Shading::Studio(Lights::default()), &bg)
+            .expect("renders")
+    };
+    let (plain, s0) = draw(None, &ix);
+    let (culled, s1) = draw(Some(&late), &ix);
+    // The outer ball alone (its triangles come first).
+    let (outer, s2) = draw(None, &ix[..jx.len()]);
+    assert_eq!(s0.hidden, 0);
+    // Most of the inner ball's front-facing triangles are under the outer ball...
+    let inner_drawn = s1.drawn - s2.drawn;
+    assert!(s1.hidden * 2 > inner_drawn, "{s1:?}, inner {inner_drawn}");
+    // ...but its cap shows, and is drawn.
+    assert_ne!(plain, outer, "the inner ball never shows");
+    assert!(
+        plain == culled,
+        "skipping hidden triangles changed the picture"
+    );
 }
 
 #[test]

@@ -14,6 +14,9 @@ pub(super) struct Tri {
     pub(super) v: [u32; 3],
     /// Lit per vertex (matte, untextured, studio lights): pixels interpolate `Varying::lit`.
     pub(super) matte: bool,
+    /// Drawn after the rest of its strip, and only where the rest does not hide it
+    /// ([`MeshRef::late`]).
+    pub(super) late: bool,
     /// Screen barycentrics as planes over pixel centres relative to (`minx`, `miny`):
     /// `b_j = p[j][0]·u + p[j][1]·v + p[j][2]` (float: only shading reads them).
     pub(super) plane: [[f32; 3]; 3],
@@ -123,12 +126,14 @@ impl Renderer {
         clip: &[Vec4],
         scr: &[Scr],
         matte: Option<&[Varying]>,
+        late: Option<&[bool]>,
     ) -> (Vec<Tri>, Vec<[u32; 3]>, RenderStats) {
         let mut out = Vec::with_capacity(indices.len() / 6);
         let mut pending = Vec::new();
         let mut stats = RenderStats::default();
         for t in indices.chunks_exact(3) {
             stats.submitted += 1;
+            let t0 = t[0];
             let v = [t[0] + base, t[1] + base, t[2] + base];
             let c = [
                 clip[v[0] as usize],
@@ -151,7 +156,11 @@ impl Renderer {
                 continue;
             }
             if inside.iter().all(|&b| b) {
+                let n = out.len();
                 self.emit(v, scr, matte, &mut out, &mut stats);
+                if let (Some(t), Some(l)) = (out.get_mut(n), late) {
+                    t.late = l[t0 as usize];
+                }
             } else {
                 pending.push(v);
             }
@@ -250,6 +259,7 @@ impl Renderer {
             inv_w,
             v,
             plane: [[0.0; 3]; 3],
+            late: false,
             matte: matte.is_some_and(|va| {
                 v.iter()
                     .all(|&i| va.get(i as usize).is_some_and(|a| a.gloss < MATTE_GLOSS))
