@@ -33,6 +33,7 @@ pub(super) fn bench_render(
         rgba: Vec::new(),
     };
     let (mut deform, mut raster) = (0.0, 0.0);
+    let (mut drawn, mut hidden) = (0usize, 0usize);
     let start = std::time::Instant::now();
     for i in 0..frames {
         let t = i as f32 / frames.max(2) as f32;
@@ -63,15 +64,18 @@ pub(super) fn bench_render(
             pitch: 0.05 * (t * 9.0).sin(),
             roll: 0.0,
         };
-        st.draw(motion, &mut frame)?;
+        let s = st.draw(motion, &mut frame)?;
         raster += t0.elapsed().as_secs_f64();
+        (drawn, hidden) = (drawn + s.drawn, hidden + s.hidden);
     }
     let secs = start.elapsed().as_secs_f64();
     println!(
-        "{{\"frames\":{frames},\"seconds\":{secs:.4},\"fps\":{:.2},\"deform_ms\":{:.4},\"raster_ms\":{:.4}}}",
+        "{{\"frames\":{frames},\"seconds\":{secs:.4},\"fps\":{:.2},\"deform_ms\":{:.4},\"raster_ms\":{:.4},\"triangles_drawn\":{},\"hidden\":{}}}",
         frames as f64 / secs,
         deform * 1000.0 / frames as f64,
-        raster * 1000.0 / frames as f64
+        raster * 1000.0 / frames as f64,
+        drawn / frames.max(1),
+        hidden / frames.max(1)
     );
     Ok(())
 }

@@ -5,7 +5,7 @@ use crate::font;
 use facerig::mesh::compute_normals;
 use facerig::{Expression, ExpressionSpec, FacePose};
 use glam::{Mat4, Vec3};
-use raster::{Background, Camera, Frame, Lights, MeshRef, Renderer, Shading};
+use raster::{Background, Camera, Frame, Lights, MeshRef, RenderStats, Renderer, Shading};
 
 /// Head orientation (radians) applied about the neck.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -119,8 +119,8 @@ impl<'a> Studio<'a> {
         }
     }
 
-    /// Draw the last posed mesh.
-    pub fn draw(&self, motion: HeadMotion, frame: &mut Frame) -> anyhow::Result<()> {
+    /// Draw the last posed mesh; the renderer's counters of it.
+    pub fn draw(&self, motion: HeadMotion, frame: &mut Frame) -> anyhow::Result<RenderStats> {
         let lod = self.lod;
         let (positions, normals) = if lod.is_full() {
             (&self.positions, &self.normals)
@@ -141,14 +141,14 @@ impl<'a> Studio<'a> {
             late: Some(&lod.late),
             model,
         };
-        self.renderer.render_into(
+        let stats = self.renderer.render_into(
             &self.camera,
             &[mesh],
             &self.shading,
             &self.background,
             frame,
         )?;
-        Ok(())
+        Ok(stats)
     }
 
     /// Where a model-space point lands in the picture, in pixel-index coordinates (pixel
