@@ -5,20 +5,22 @@ use super::*;
 
 impl Ctx<'_> {
     pub(super) fn edges(t: &Tri) -> [Edge; 3] {
+        let (x, y) = (t.xs(), t.ys());
         [
-            Edge::new(t.x[1], t.y[1], t.x[2], t.y[2]),
-            Edge::new(t.x[2], t.y[2], t.x[0], t.y[0]),
-            Edge::new(t.x[0], t.y[0], t.x[1], t.y[1]),
+            Edge::new(x[1], y[1], x[2], y[2]),
+            Edge::new(x[2], y[2], x[0], y[0]),
+            Edge::new(x[0], y[0], x[1], y[1]),
         ]
     }
 
     /// One sample per pixel at the centre (the benchmark path).
     pub(super) fn raster1(&self, t: &Tri, ti: u32, win: &Win, sc: &mut Scratch) {
-        if !spans_sample(&t.x, CENTRE.0, SUB) || !spans_sample(&t.y, CENTRE.1, SUB) {
+        let (x, y) = (t.xs(), t.ys());
+        if !spans_sample(&x, CENTRE.0, SUB) || !spans_sample(&y, CENTRE.1, SUB) {
             return;
         }
         let e = Self::edges(t);
-        let area = (e[0].at(t.x[0], t.y[0])) as f32;
+        let area = (e[0].at(x[0], y[0])) as f32;
         if area <= 0.0 {
             return;
         }
@@ -59,17 +61,18 @@ impl Ctx<'_> {
     pub(super) fn raster4(&self, t: &Tri, ti: u32, win: &Win, sc: &mut Scratch) {
         // Every 4× sample sits on x ≡ 32 and y ≡ 32 (mod 64) sub-pixels: a triangle whose box
         // holds no such column or row covers nothing (common for sub-pixel triangles).
-        if !spans_sample(&t.x, 32, 64) || !spans_sample(&t.y, 32, 64) {
+        let (x, y) = (t.xs(), t.ys());
+        if !spans_sample(&x, 32, 64) || !spans_sample(&y, 32, 64) {
             return;
         }
         let e = Self::edges(t);
-        let area = (e[0].at(t.x[0], t.y[0])) as f32;
+        let area = (e[0].at(x[0], y[0])) as f32;
         if area <= 0.0 {
             return;
         }
         let inv_area = 1.0 / area;
         let ext = |v: &[i64; 3]| v[0].max(v[1]).max(v[2]) - v[0].min(v[1]).min(v[2]);
-        if self.small_tris && ext(&t.x) <= SMALL_TRI && ext(&t.y) <= SMALL_TRI {
+        if self.small_tris && ext(&x) <= SMALL_TRI && ext(&y) <= SMALL_TRI {
             self.raster4_small(t, ti, &e, inv_area, win, sc);
             return;
         }

@@ -361,7 +361,8 @@ impl Ctx<'_> {
     fn hidden(&self, t: &Tri, win: &Win, sc: &mut Scratch) -> bool {
         // A sample's depth is Σ e_j·z_j / area with the edge values e_j summing to the area
         // less the tie biases (at most 3), plus float rounding of a few ulps.
-        let area = ((t.x[1] - t.x[0]) * (t.y[2] - t.y[0]) - (t.x[2] - t.x[0]) * (t.y[1] - t.y[0]))
+        let (x, y) = (t.xs(), t.ys());
+        let area = ((x[1] - x[0]) * (y[2] - y[0]) - (x[2] - x[0]) * (y[1] - y[0]))
             .unsigned_abs()
             .max(1) as f32;
         let zmin = t.z[0].min(t.z[1]).min(t.z[2]);

@@ -5,9 +5,11 @@ use super::*;
 /// A triangle ready for rasterization.
 #[derive(Debug, Clone, Copy)]
 pub(super) struct Tri {
-    // Screen fixed point (1/256 px).
-    pub(super) x: [i64; 3],
-    pub(super) y: [i64; 3],
+    // Screen fixed point (1/256 px), within the guard band of ±10⁶ px (i32; widened to
+    // i64 for the edge functions). A frame's triangles are read again and again by coverage
+    // and the resolve: the smaller they are, the more of them stay in cache.
+    pub(super) x: [i32; 3],
+    pub(super) y: [i32; 3],
     pub(super) z: [f32; 3],
     pub(super) inv_w: [f32; 3],
     // Attribute slots into the vertex arrays.
@@ -27,6 +29,18 @@ pub(super) struct Tri {
 }
 
 impl Tri {
+    /// Vertex x in fixed point.
+    #[inline]
+    pub(super) fn xs(&self) -> [i64; 3] {
+        self.x.map(i64::from)
+    }
+
+    /// Vertex y in fixed point.
+    #[inline]
+    pub(super) fn ys(&self) -> [i64; 3] {
+        self.y.map(i64::from)
+    }
+
     /// Barycentrics at the centre of pixel (`px`, `py`), unclamped.
     #[inline]
     pub(super) fn bary(&self, px: usize, py: usize) -> [f32; 3] {
@@ -253,8 +267,8 @@ impl Renderer {
             return;
         }
         let mut t = Tri {
-            x,
-            y,
+            x: x.map(|v| v as i32),
+            y: y.map(|v| v as i32),
             z,
             inv_w,
             v,
