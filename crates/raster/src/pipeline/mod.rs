@@ -72,6 +72,8 @@ struct Buffers {
     lit_mark: Vec<bool>,
     /// Studio-lit colour per vertex (only those of matte triangles are computed).
     vlit: Vec<Vec3A>,
+    /// Per triangle, its lit colour as a plane over pixel centres (matte triangles only).
+    lit_plane: Vec<[Vec3A; 3]>,
 }
 
 impl Renderer {
@@ -152,6 +154,7 @@ impl Renderer {
             lit_list,
             lit_mark,
             vlit,
+            lit_plane,
         } = guard.as_deref_mut().unwrap_or(&mut local);
         vary.clear();
         clip.clear();
@@ -306,6 +309,18 @@ impl Renderer {
                     vlit[i as usize] = c.into();
                 }
             }
+            // Matte colour is affine on screen: c(u, v) = c₀ + c_u·u + c_v·v from the pixel
+            // (minx, miny), the screen barycentrics' planes applied to the vertices' light.
+            // Runs and edge pixels evaluate it instead of gathering three vertices each.
+            lit_plane.clear();
+            lit_plane.extend(tris.iter().map(|t| {
+                if !t.matte {
+                    return [Vec3A::ZERO; 3];
+                }
+                let c = t.v.map(|i| vlit[i as usize]);
+                let p = &t.plane;
+                [2, 0, 1].map(|k| c[0] * p[0][k] + c[1] * p[1][k] + c[2] * p[2][k])
+            }));
         }
         // Bin triangles by strip.
         let strips = self.height.div_ceil(STRIP);
@@ -328,6 +343,7 @@ impl Renderer {
             tris,
             vary,
             vlit,
+            lit_plane,
             tex_of: &tex_of,
             lights,
             dir: match shading {

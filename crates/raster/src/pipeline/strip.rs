@@ -65,6 +65,8 @@ pub(super) struct Ctx<'a> {
     pub(super) tris: &'a [Tri],
     pub(super) vary: &'a [Varying],
     pub(super) vlit: &'a [Vec3A],
+    /// Per triangle, [c₀, c_u, c_v] of its lit colour (matte ones, studio lights).
+    pub(super) lit_plane: &'a [[Vec3A; 3]],
     pub(super) tex_of: &'a [Option<&'a Texture>],
     /// Studio lights, or none for Lambert + ambient.
     pub(super) lights: Option<LightsA>,
@@ -238,8 +240,10 @@ impl Ctx<'_> {
                             // that are wholly this triangle's too. Its colour is affine along
                             // the row (screen barycentrics of vertex colours), so the run
                             // steps it rather than gathering the vertices again per pixel.
-                            let mut c = self.lit_at(t, t.bary(px, py));
-                            let dc = self.lit_at(t, t.plane.map(|p| p[0]));
+                            let [c0, dc, dv] = self.lit_plane[ids[0] as usize];
+                            let mut c = c0
+                                + dc * (px as f32 - t.minx as f32)
+                                + dv * (py as f32 - t.miny as f32);
                             let mut o = r * row_bytes + px * 4;
                             loop {
                                 out[o..o + 3].copy_from_slice(&self.lut.get3(c));
@@ -295,7 +299,15 @@ impl Ctx<'_> {
                                             .any(|v| t0.v.contains(v)))
                             });
                         if one_surface {
-                            let c = self.lit_at(t0, t0.bary_clamped(px, py));
+                            let b = t0.bary(px, py);
+                            let c = if b.iter().all(|&b| b >= 0.0) {
+                                // The centre is inside: the plane, as for runs.
+                                let [c0, du, dv] = self.lit_plane[first as usize];
+                                c0 + du * (px as f32 - t0.minx as f32)
+                                    + dv * (py as f32 - t0.miny as f32)
+                            } else {
+                                self.lit_at(t0, t0.bary_clamped(px, py))
+                            };
                             let o = r * row_bytes + px * 4;
                             out[o..o + 3].copy_from_slice(&self.lut.get3(c));
                             continue;
