@@ -266,6 +266,35 @@ impl Ctx<'_> {
                         });
                         continue;
                     }
+                    // The common edge pixel: two triangles of one matte surface. (The general
+                    // path below gives the same; this one skips its groups.)
+                    let a = ids[0];
+                    let b = if ids[1] != a {
+                        ids[1]
+                    } else if ids[2] != a {
+                        ids[2]
+                    } else {
+                        ids[3]
+                    };
+                    if ids.iter().all(|&i| i == a || i == b) {
+                        let na = ids.iter().filter(|&&i| i == a).count();
+                        // Ties go to the first seen, as below.
+                        let (lead, other) = if 4 - na > na { (b, a) } else { (a, b) };
+                        if lead != NONE && other != NONE {
+                            let t0 = &self.tris[lead as usize];
+                            if t0.matte
+                                && self.tris[other as usize]
+                                    .v
+                                    .iter()
+                                    .any(|v| t0.v.contains(v))
+                            {
+                                let c = self.one_shade(t0, lead, px, py);
+                                let o = r * row_bytes + px * 4;
+                                out[o..o + 3].copy_from_slice(&self.lut.get3(c));
+                                continue;
+                            }
+                        }
+                    }
                     // Distinct triangles under the four samples, most samples first.
                     let mut groups = [(NONE, 0u8); 4];
                     let mut ng = 0;
@@ -299,15 +328,7 @@ impl Ctx<'_> {
                                             .any(|v| t0.v.contains(v)))
                             });
                         if one_surface {
-                            let b = t0.bary(px, py);
-                            let c = if b.iter().all(|&b| b >= 0.0) {
-                                // The centre is inside: the plane, as for runs.
-                                let [c0, du, dv] = self.lit_plane[first as usize];
-                                c0 + du * (px as f32 - t0.minx as f32)
-                                    + dv * (py as f32 - t0.miny as f32)
-                            } else {
-                                self.lit_at(t0, t0.bary_clamped(px, py))
-                            };
+                            let c = self.one_shade(t0, first, px, py);
                             let o = r * row_bytes + px * 4;
                             out[o..o + 3].copy_from_slice(&self.lut.get3(c));
                             continue;
@@ -408,6 +429,20 @@ impl Ctx<'_> {
             }
         }
         true
+    }
+
+    /// The one shade of an edge pixel inside a matte surface, from its lead triangle `t`
+    /// (number `id`): the colour plane where the centre is inside it, else the vertices'
+    /// light at the clamped barycentrics (not extrapolated).
+    #[inline]
+    fn one_shade(&self, t: &Tri, id: u32, px: usize, py: usize) -> Vec3A {
+        let b = t.bary(px, py);
+        if b.iter().all(|&b| b >= 0.0) {
+            let [c0, du, dv] = self.lit_plane[id as usize];
+            c0 + du * (px as f32 - t.minx as f32) + dv * (py as f32 - t.miny as f32)
+        } else {
+            self.lit_at(t, t.bary_clamped(px, py))
+        }
     }
 
     /// Shade all queued jobs into the accumulator: 8 at a time with studio lights.
