@@ -246,7 +246,7 @@ impl Ctx<'_> {
                                 + dv * (py as f32 - t.miny as f32);
                             let mut o = r * row_bytes + px * 4;
                             loop {
-                                out[o..o + 3].copy_from_slice(&self.lut.get3(c));
+                                out[o..o + 4].copy_from_slice(&self.lut.get4(c));
                                 if row_ids.get(x) != Some(&ids) {
                                     break;
                                 }
@@ -290,7 +290,7 @@ impl Ctx<'_> {
                             {
                                 let c = self.one_shade(t0, lead, px, py);
                                 let o = r * row_bytes + px * 4;
-                                out[o..o + 3].copy_from_slice(&self.lut.get3(c));
+                                out[o..o + 4].copy_from_slice(&self.lut.get4(c));
                                 continue;
                             }
                         }
@@ -330,7 +330,7 @@ impl Ctx<'_> {
                         if one_surface {
                             let c = self.one_shade(t0, first, px, py);
                             let o = r * row_bytes + px * 4;
-                            out[o..o + 3].copy_from_slice(&self.lut.get3(c));
+                            out[o..o + 4].copy_from_slice(&self.lut.get4(c));
                             continue;
                         }
                     }
@@ -371,7 +371,7 @@ impl Ctx<'_> {
         let mut put = |pi: usize, c: Vec3| {
             let (r, x) = (pi / win.bw, pi % win.bw);
             let o = r * row_bytes + (win.x0 + x) * 4;
-            out[o..o + 3].copy_from_slice(&self.lut.get3(c.into()));
+            out[o..o + 4].copy_from_slice(&self.lut.get4(c.into()));
         };
         if ns == 1 {
             for pi in 0..win.bw * rows {
