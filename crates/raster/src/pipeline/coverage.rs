@@ -70,12 +70,12 @@ impl Ctx<'_> {
         if area <= 0.0 {
             return;
         }
-        let inv_area = 1.0 / area;
         let ext = |v: &[i64; 3]| v[0].max(v[1]).max(v[2]) - v[0].min(v[1]).min(v[2]);
         if self.small_tris && ext(&x) <= SMALL_TRI && ext(&y) <= SMALL_TRI {
-            self.raster4_small(t, ti, &e, inv_area, win, sc);
+            self.raster4_small(t, ti, &e, area, win, sc);
             return;
         }
+        let inv_area = 1.0 / area;
         let ys = (t.miny as usize).max(win.y0);
         let ye = (t.maxy as usize).min(win.y0 + win.rows - 1);
         // Edge values at each sample, relative to the pixel corner (incremental evaluation).
@@ -125,11 +125,18 @@ impl Ctx<'_> {
         t: &Tri,
         ti: u32,
         e: &[Edge; 3],
-        inv_area: f32,
+        area: f32,
         win: &Win,
         sc: &mut Scratch,
     ) {
         use wide::{f32x4, i32x4};
+        let step = [e[0].a * SUB, e[1].a * SUB, e[2].a * SUB];
+        // The area's and the three steps' reciprocals in one division: a triangle is set up
+        // once per strip it reaches (~9k times a frame). `divps` rounds as `/` does.
+        let lanes = [step[0] as f32, step[1] as f32, step[2] as f32, area];
+        let inv =
+            (f32x4::ONE / f32x4::new(lanes.map(|v| if v == 0.0 { 1.0 } else { v }))).to_array();
+        let inv_area = inv[3];
         let ys = (t.miny as usize).max(win.y0);
         let ye = (t.maxy as usize).min(win.y0 + win.rows - 1);
         if ys > ye {
@@ -141,7 +148,6 @@ impl Ctx<'_> {
             i32x4::new(MSAA4.map(|(ox, oy)| (e[j].a * ox + e[j].b * oy) as i32))
         });
         let hi = soff.map(|o| o.reduce_max() as i64);
-        let step = [e[0].a * SUB, e[1].a * SUB, e[2].a * SUB];
         // Depth is affine on screen: z = Σ e_j·z_j / area at each sample.
         let zs = t.z.map(|z| f32x4::splat(z * inv_area));
         let stepv = step.map(|s| i32x4::splat(s as i32));
@@ -151,8 +157,8 @@ impl Ctx<'_> {
         // (three scalar floors a row cost ~4 % of a 640x480 frame).
         let inv_lane = f32x4::new(
             [0, 1, 2, 3].map(|j| match step.get(j).copied().unwrap_or(0) {
-                s if s > 0 => 1.0 / s as f32,
-                s if s < 0 => -(1.0 / s as f32),
+                s if s > 0 => inv[j],
+                s if s < 0 => -inv[j],
                 _ => 0.0,
             }),
         );

@@ -283,10 +283,7 @@ impl Ctx<'_> {
                         if lead != NONE && other != NONE {
                             let t0 = &self.tris[lead as usize];
                             if t0.matte
-                                && self.tris[other as usize]
-                                    .v
-                                    .iter()
-                                    .any(|v| t0.v.contains(v))
+                                && self.tris[other as usize].v.iter().any(|v| t0.v.contains(v))
                             {
                                 let c = self.one_shade(t0, lead, px, py);
                                 let o = r * row_bytes + px * 4;
