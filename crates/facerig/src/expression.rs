@@ -125,9 +125,15 @@ impl Expression {
     /// * happiness: lids 0.25 and lower lids 0.5, the lower lid pushed up with the cheek (AU6;
     ///   the paper's Table 1 muscles unchanged);
     /// * sadness: AU4 at D (LC 0.8) instead of C, so the inner brows visibly draw together;
-    /// * surprise: jaw 1.2 (of the heads with a mouth inside) and OO P₂ 0.6 for AU26/27;
+    /// * surprise: jaw 1.5 (24°, of the heads with a mouth inside) and OO P₂ 0.8 for AU26/27:
+    ///   at 1.2 the lips parted 88–99 % as far as the faceunits' jawOpen (OO P₂ alone, even at
+    ///   1.4, adds only 4 %);
     /// * fear: AU20 as ZM 0.3 + AD 0.7, not equal pulls, which left the corners raised (fear
-    ///   read as a smile); AU26 as jaw 1.0 and OO P₂ 0.45; lids −0.4 (AU5);
+    ///   read as a smile); AU4 at E (LC 1.0), since at C the brows drew together only 60–70 %
+    ///   as far as the faceunits' browDown (AU1 kept four times their raise on the humans),
+    ///   with AU1's inner frontalis at 1.0 so that the generated heads, whose corrugator
+    ///   lowers more, still raise the inner brow; AU26 as jaw 1.0 and OO P₂ 0.45; lids −0.4
+    ///   (AU5);
     /// * anger: AU4 at 1.25 (LC), and AU23/24 as the ring narrowed and the lower lip pressed up
     ///   (OO [0.5, −0.6, −0.6, −0.6, 0.5], Mentalis ω₄ 1.25): the spec's OO [0.6, 0, 0.6, 0,
     ///   0.6] moved neither lip's edge; lids −0.25 (AU5) and lower lids 1 (AU7);
@@ -145,14 +151,16 @@ impl Expression {
             }
             Expression::Sadness => w.set_pair(LateralCorrigatorL, &[0.8, 0.24, 0.0]),
             Expression::Surprise => {
-                w.set_pair(OrbicularisOris, &[0.0, 0.0, 0.6, 0.0, 0.0]);
-                t.jaw = 1.2;
+                w.set_pair(OrbicularisOris, &[0.0, 0.0, 0.8, 0.0, 0.0]);
+                t.jaw = 1.5;
             }
             Expression::Fear => {
                 // AU20 as the spec's ZM + AD pair, but not equal: equal pulls left the corners
                 // raised on some heads and fear read as a smile (issue 12).
                 w.set_pair(ZygomaticMajorL, &[0.3, 0.0, 0.0]);
                 w.set_pair(AngularDepressorL, &[0.7, 0.0, 0.0]);
+                w.set_pair(LateralCorrigatorL, &[1.0, 0.3, 0.0]);
+                w.set_pair(FrontalisInnerL, &[1.0, 0.35, 0.0]);
                 w.set_pair(OrbicularisOris, &[0.0, 0.0, 0.45, 0.0, 0.0]);
                 t.jaw = 1.0;
                 t.lids = -0.4;

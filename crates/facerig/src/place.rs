@@ -298,12 +298,14 @@ impl Rig {
             tongue,
             tongue_drop,
             // A head with an inside to its mouth (a cavity part, or teeth behind the lips, as
-            // the MakeHuman cast has) opens fully; a sealed scan only a little, or it tears.
+            // the MakeHuman cast has) opens fully (24°: surprise's jaw 1.5 drops the lips as far
+            // as the faceunits' jawOpen; speech stays within 1); a sealed scan only a little,
+            // or it tears.
             jaw_limit: if mesh.parts.contains(&Part::Mouth)
                 || (mesh.parts.contains(&Part::TeethUpper)
                     && mesh.parts.contains(&Part::TeethLower))
             {
-                1.2
+                1.5
             } else {
                 0.25
             },

@@ -106,20 +106,6 @@ const SHORT: &[(&str, &str, &str, &str)] = &[
          nasolabial fold turns into a crease",
     ),
     (
-        "*",
-        "surprise",
-        "AU26 mouth open",
-        "MakeHuman's jawOpen drops the lower lip further than its chin (it is not a rotation); \
-         our jaw turns by that faceunit's own weights to its limit, reaching 85-92 % of its lip gap",
-    ),
-    (
-        "*",
-        "fear",
-        "AU4 brows drawn together",
-        "AU1's frontalis and AU4's corrugator share the inner brow; drawing it in as far as the \
-         faceunit's browDown (which also lowers it) would cancel the raise that makes fear fear",
-    ),
-    (
         "lin",
         "*",
         "*",
