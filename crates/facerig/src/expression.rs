@@ -122,8 +122,10 @@ impl Expression {
     /// The table the face shows at full intensity: §5.3 with the departures issue 12 needed so
     /// that a stranger names each one on the human cast (every change is measured by
     /// `crates/studio/tests/expression_aus.rs`):
-    /// * happiness: lids 0.25 and lower lids 0.5, the lower lid pushed up with the cheek (AU6;
-    ///   the paper's Table 1 muscles unchanged);
+    /// * happiness: lids 0.25 and lower lids 0.5, the lower lid pushed up with the cheek, and
+    ///   the Zygomatic Major's fat point at 0.8 instead of Table 1's 0.5 (AU6: with the fat
+    ///   point lifted toward the eye, place.rs MALAR_LIFT, the cheeks rise 7-10 % of F, at or
+    ///   above the faceunits' cheekSquint on every human);
     /// * sadness: AU4 at D (LC 0.8) instead of C, so the inner brows visibly draw together;
     /// * surprise: jaw 1.5 (24°, of the heads with a mouth inside) and OO P₂ 0.8 for AU26/27:
     ///   at 1.2 the lips parted 88–99 % as far as the faceunits' jawOpen (OO P₂ alone, even at
@@ -148,6 +150,7 @@ impl Expression {
             Expression::Happiness => {
                 t.lids = 0.25;
                 t.lower_lids = 0.5;
+                w.set_pair(ZygomaticMajorL, &[1.0, 0.8, 0.0]);
             }
             Expression::Sadness => w.set_pair(LateralCorrigatorL, &[0.8, 0.24, 0.0]),
             Expression::Surprise => {
@@ -391,8 +394,13 @@ mod tests {
         w.add_scaled(&action_unit(ActionUnit::Au12).weights, 1.0);
         assert_eq!(w.get(ZygomaticMajorL), &[1.0, 0.5, 0.0]);
         assert_eq!(
-            Expression::Happiness.table().weights.get(ZygomaticMajorR),
+            Expression::Happiness.spec_table().weights.get(ZygomaticMajorR),
             &[1.0, 0.5, 0.0]
+        );
+        // The face shows a stronger fat point (AU6, issue 12); the mouth's pull is the paper's.
+        assert_eq!(
+            Expression::Happiness.table().weights.get(ZygomaticMajorR),
+            &[1.0, 0.8, 0.0]
         );
     }
 

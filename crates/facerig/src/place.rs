@@ -16,7 +16,10 @@ use glam::{DVec3, Vec3};
 use MuscleId::*;
 
 /// How far toward the outer eye corner the Zygomatic Major's fat point sits, per unit length.
-const MALAR_LIFT: f64 = 0.38;
+/// At 0.38 AU6 lifted the cheek 2-4 % of F where the faceunits' cheekSquint lifts it 6-7 %; at
+/// 0.6 and up the marker analysis could no longer tell the fat point from the outer frontalis
+/// (FO_L r 0.61 → 0.25 at 1.0, `studio/tests/markers.rs`).
+const MALAR_LIFT: f64 = 0.55;
 /// How far behind the mouth corner (in w₀) the Angular Depressor's origin may lie: Rosa's and
 /// Amara's lie 1.17 w₀ behind, on the jaw's front; deeper is the neck under the jaw.
 const DEPRESSOR_DEPTH: f64 = 1.4;
@@ -182,7 +185,9 @@ impl Rig {
             eyes.iter()
                 .map(|e| {
                     let (r, d) = (f64::from(e.radius), f64::from((p - e.centre).length()));
-                    smoothstep(1.05 * r, 1.5 * r, d)
+                    // Faded out to 1.9 eye radii: with the stronger lift, a fade ending at 1.5
+                    // left the lower lid's skin sliding off the eyeball (a grey line under it).
+                    smoothstep(1.2 * r, 1.9 * r, d)
                 })
                 .fold(1.0, f64::min)
         };

@@ -95,25 +95,14 @@ fn prototype(e: Expression) -> Vec<Au> {
 
 /// (character or "*", expression, AU, why) where the muscle rig knowingly does less than the
 /// faceunits. The visible bar still holds for each of them.
-const SHORT: &[(&str, &str, &str, &str)] = &[
-    (
-        "*",
-        "happiness",
-        "AU6 cheeks raised",
-        "the spec models AU6 as the Zygomatic Major's fat point; ours sits toward the outer eye \
-         corner so that it lifts the malar pad (place.rs, MALAR_LIFT), by 2-4 % of F where the \
-         faceunit's cheekSquint lifts it 6-7 %. Lifted further, the cheeks balloon and the \
-         nasolabial fold turns into a crease",
-    ),
-    (
-        "lin",
-        "*",
-        "*",
-        "the faceunits are offsets in centimetres authored on an adult; on a nine-year-old's \
+const SHORT: &[(&str, &str, &str, &str)] = &[(
+    "lin",
+    "*",
+    "*",
+    "the faceunits are offsets in centimetres authored on an adult; on a nine-year-old's \
          shorter face the same offsets are a larger share of F, while the muscles scale with the \
          face. Lin is held to the visible bar only",
-    ),
-];
+)];
 
 fn reference() -> BTreeMap<String, BTreeMap<String, Measure>> {
     #[derive(serde::Deserialize)]
