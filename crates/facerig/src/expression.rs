@@ -394,7 +394,10 @@ mod tests {
         w.add_scaled(&action_unit(ActionUnit::Au12).weights, 1.0);
         assert_eq!(w.get(ZygomaticMajorL), &[1.0, 0.5, 0.0]);
         assert_eq!(
-            Expression::Happiness.spec_table().weights.get(ZygomaticMajorR),
+            Expression::Happiness
+                .spec_table()
+                .weights
+                .get(ZygomaticMajorR),
             &[1.0, 0.5, 0.0]
         );
         // The face shows a stronger fat point (AU6, issue 12); the mouth's pull is the paper's.
