@@ -307,9 +307,10 @@ fn markers_on_a_rendered_face_give_back_its_muscle_weights() {
     for (u, r) in &per {
         eprintln!("  {}.w{} r = {r:.3}", u.0.abbr(), u.1);
     }
-    // Issue 13 asks 0.5 px and r ≥ 0.95. This build: 0.33 px, r 0.959 pooled, median 0.991,
-    // worst 0.58 (FO_L ω₁; 0.79 before AU6's cheek lift grew, issue 12: the lifted fat point
-    // and the outer frontalis move some of the same markers). Two fixes got it there from 0.90: the mouth ring on the lips (OO
+    // Issue 13 asks 0.5 px and r ≥ 0.95. This build: 0.33 px, r 0.985 pooled, median 0.995,
+    // worst 0.83 (FO_L ω₀). When AU6's lifted fat point grew (issue 12) and set the solve's
+    // damping, FO_L fell to 0.58 and the pooled r to 0.959; the damping now follows the
+    // contraction points alone (`MarkerModel::damping_scale`). Two fixes got it there from 0.90: the mouth ring on the lips (OO
     // ω₂, which carries the speech, moved no marker while the ring ran inside the head), and
     // the fat points tied to their contraction by the AU basis (FI ω₁ and FO ω₁ move the skin
     // toward the camera; untied they read r −0.7 to 0 and the pooled r was 0.953).

@@ -272,7 +272,7 @@ impl MarkerModel {
                     }
                 }
             }
-            let scale = (0..n).map(|a| ata[a][a]).fold(0.0, f64::max).max(1e-12);
+            let scale = self.damping_scale(&ata);
             for (a, row) in ata.iter_mut().enumerate() {
                 // Damped as the linear solve is: on the tracked clip 1e-4 let the tracking
                 // noise through (pooled r 0.63), 1e-2 to 3e-2 gave 0.87.
@@ -318,7 +318,7 @@ impl MarkerModel {
                 }
             }
         }
-        let scale = (0..n).map(|a| ata[a][a]).fold(0.0, f64::max).max(1e-12);
+        let scale = self.damping_scale(&ata);
         for (a, row) in ata.iter_mut().enumerate() {
             row[a] += 1e-2 * scale;
         }
@@ -376,6 +376,26 @@ impl MarkerModel {
             apply(&mut w, (mu, i), v.clamp(-1.0, 1.5));
         }
         w
+    }
+}
+
+impl MarkerModel {
+    /// The scale of the damping and the ties: the largest diagonal of the normal matrix over
+    /// the contraction points (the commissure's), not over every unknown. A fat point that
+    /// moves much skin (ZM ω₁ once AU6 lifted the cheek toward the eye, issue 12) would
+    /// otherwise raise the damping of every weak unknown with it: FO_L read a third of its
+    /// truth at the surprise's peak and the synthetic round trip fell from r 0.98 to 0.96.
+    fn damping_scale(&self, ata: &[Vec<f64>]) -> f64 {
+        self.unknowns
+            .iter()
+            .enumerate()
+            .filter(|(_, &(m, i))| {
+                let main = if m == Mentalis { 4 } else { 0 };
+                m == OrbicularisOris || i == main
+            })
+            .map(|(k, _)| ata[k][k])
+            .fold(0.0, f64::max)
+            .max(1e-12)
     }
 }
 
