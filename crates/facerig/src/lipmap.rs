@@ -86,16 +86,24 @@ impl MouthFrame {
             let under = match mesh.parts[i] {
                 // The tongue also lies under the palate: only its tip sees the light.
                 Part::Tongue => 0.6,
-                // Teeth toward the corners stand in the cheeks' shadow (the buccal corridor);
-                // lit, the canines alone showed at an open mouth's corners, like fangs.
-                Part::TeethUpper | Part::TeethLower => 1.0 - 0.7 * smoothstep(0.4, 0.9, x),
+                // Teeth toward the corners stand in the cheeks' shadow (the buccal corridor).
+                // The jaw turns about the ear, so the side teeth drop least and stand between
+                // the open lips at the corners; lit, they showed as fangs (Rosa), and at ×0.3
+                // from 0.9 w₀ they were still light grey walls.
+                Part::TeethUpper | Part::TeethLower => 1.0 - 0.97 * smoothstep(0.28, 0.5, x),
                 Part::Mouth => 1.0,
                 // The lining of a mouth modelled as skin (the MakeHuman cast, scans): well
                 // behind the lips, between the corners, from under the tongue to the palate.
                 Part::Skin if d > 0.5 && x < 0.9 && (-w0..1.5 * w0).contains(&y) => 1.0,
                 _ => continue,
             };
-            mesh.colors[i] *= ((1.0 - 0.75 * smoothstep(0.3, 1.2, d)) * under) as f32;
+            let shade = ((1.0 - 0.75 * smoothstep(0.3, 1.2, d)) * under) as f32;
+            mesh.colors[i] *= shade;
+            // The shadow takes the highlight too: darkened teeth that kept their gloss still
+            // shone white at an open mouth's corners (Rosa's "fangs", issue 12).
+            if let Some(g) = mesh.gloss.get_mut(i) {
+                *g *= shade * shade;
+            }
         }
     }
 
@@ -294,6 +302,11 @@ mod tests {
     /// One vertex per case; the mouth corners' midpoint at the origin, the face looking down
     /// +z, w₀ = 2.
     fn shaded(part: Part, p: Vec3) -> f32 {
+        shaded_with_gloss(part, p, 0.0).0
+    }
+
+    /// Colour and gloss after shading, for a white vertex of gloss `g`.
+    fn shaded_with_gloss(part: Part, p: Vec3, g: f32) -> (f32, f32) {
         let frame = MouthFrame {
             origin: DVec3::ZERO,
             x: DVec3::X,
@@ -309,12 +322,25 @@ mod tests {
             positions: vec![p],
             normals: vec![Vec3::Z],
             colors: vec![Vec3::ONE],
-            gloss: vec![0.0],
+            gloss: vec![g],
             parts: vec![part],
             ..Mesh::default()
         };
         frame.shade_cavity(&mut m);
-        m.colors[0].x
+        (m.colors[0].x, m.gloss[0])
+    }
+
+    #[test]
+    fn teeth_in_the_cheeks_shadow_lose_their_highlight_too() {
+        // A wet tooth keeps its gloss at the front...
+        assert_eq!(
+            shaded_with_gloss(Part::TeethLower, Vec3::new(0.0, -0.3, -0.4), 0.8),
+            (1.0, 0.8)
+        );
+        // ...and at a corner, where it is dark, it no longer shines (a highlight on a dark
+        // tooth still drew it as a pale wedge).
+        let (c, g) = shaded_with_gloss(Part::TeethLower, Vec3::new(1.2, -0.3, -0.4), 0.8);
+        assert!(c < 0.1 && g < 0.01, "colour {c}, gloss {g}");
     }
 
     #[test]
@@ -326,7 +352,7 @@ mod tests {
         assert!((deep - 0.25).abs() < 1e-6, "{deep}");
         // Teeth at the corners stand in the cheeks' shadow even at the front.
         let side = shaded(Part::TeethUpper, Vec3::new(1.9, 0.3, -0.4));
-        assert!((side - 0.3).abs() < 1e-6, "{side}");
+        assert!((side - 0.03).abs() < 1e-6, "{side}");
         // The tongue lies under the palate: its tip, at the front, already at 0.6.
         assert!((shaded(Part::Tongue, Vec3::new(0.0, 0.0, -0.5)) - 0.6).abs() < 1e-6);
         // The mouth's lining when it is skin: deep and between the corners only.
