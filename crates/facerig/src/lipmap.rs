@@ -79,6 +79,8 @@ impl MouthFrame {
     /// 1 − 0.75·smoothstep(0.3·w₀, 1.2·w₀, d), d the depth behind the corners; the tongue a
     /// further 0.6, the teeth toward the corners down to 0.3; the front teeth keep their colour.
     pub fn shade_cavity(&self, mesh: &mut Mesh) {
+        /// The buccal corridor's colour (linear RGB): the mouth's lining in shadow.
+        const CORRIDOR: glam::Vec3 = glam::Vec3::new(0.05, 0.006, 0.005);
         let w0 = self.w0.max(1e-9);
         for (i, p) in mesh.positions.iter().enumerate() {
             let (x, y, z) = self.to_frame(p.as_dvec3());
@@ -89,8 +91,9 @@ impl MouthFrame {
                 // Teeth toward the corners stand in the cheeks' shadow (the buccal corridor).
                 // The jaw turns about the ear, so the side teeth drop least and stand between
                 // the open lips at the corners; lit, they showed as fangs (Rosa), and at ×0.3
-                // from 0.9 w₀ they were still light grey walls.
-                Part::TeethUpper | Part::TeethLower => 1.0 - 0.97 * smoothstep(0.28, 0.5, x),
+                // from 0.9 w₀ they were still light grey walls. Past the lateral incisors
+                // (0.42 w₀) they are dark; the canines' edges, lit, still stood up as strips.
+                Part::TeethUpper | Part::TeethLower => 1.0 - 0.97 * smoothstep(0.22, 0.42, x),
                 Part::Mouth => 1.0,
                 // The lining of a mouth modelled as skin (the MakeHuman cast, scans): well
                 // behind the lips, between the corners, from under the tongue to the palate.
@@ -99,6 +102,11 @@ impl MouthFrame {
             };
             let shade = ((1.0 - 0.75 * smoothstep(0.3, 1.2, d)) * under) as f32;
             mesh.colors[i] *= shade;
+            if matches!(mesh.parts[i], Part::TeethUpper | Part::TeethLower) {
+                // What light reaches the side teeth comes off the cheeks' red lining: grey,
+                // they read as dark teal bars under the cool fill light.
+                mesh.colors[i] += (1.0 - under) as f32 * CORRIDOR;
+            }
             // The shadow takes the highlight too: darkened teeth that kept their gloss still
             // shone white at an open mouth's corners (Rosa's "fangs", issue 12).
             if let Some(g) = mesh.gloss.get_mut(i) {
@@ -351,8 +359,9 @@ mod tests {
         let deep = shaded(Part::TeethLower, Vec3::new(0.0, -0.3, -3.0));
         assert!((deep - 0.25).abs() < 1e-6, "{deep}");
         // Teeth at the corners stand in the cheeks' shadow even at the front.
+        // (The corridor's red lining adds what light reaches them.)
         let side = shaded(Part::TeethUpper, Vec3::new(1.9, 0.3, -0.4));
-        assert!((side - 0.03).abs() < 1e-6, "{side}");
+        assert!((side - (0.03 + 0.97 * 0.05)).abs() < 1e-6, "{side}");
         // The tongue lies under the palate: its tip, at the front, already at 0.6.
         assert!((shaded(Part::Tongue, Vec3::new(0.0, 0.0, -0.5)) - 0.6).abs() < 1e-6);
         // The mouth's lining when it is skin: deep and between the corners only.
