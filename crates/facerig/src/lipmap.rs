@@ -77,7 +77,9 @@ impl MouthFrame {
     /// does not reach down a mouth, and a lit tongue read as a red ball held between the lips
     /// (issue 12's "aa"). Teeth, tongue and the mouth's lining take
     /// 1 − 0.75·smoothstep(0.3·w₀, 1.2·w₀, d), d the depth behind the corners; the tongue a
-    /// further 0.6, the teeth toward the corners down to 0.3; the front teeth keep their colour.
+    /// further 0.6, the teeth past the lateral incisors down to 0.03 and tinted with the
+    /// corridor's lining; gloss falls with the square of the shade; the front teeth keep
+    /// their colour.
     pub fn shade_cavity(&self, mesh: &mut Mesh) {
         /// The buccal corridor's colour (linear RGB): the mouth's lining in shadow.
         const CORRIDOR: glam::Vec3 = glam::Vec3::new(0.05, 0.006, 0.005);

@@ -36,9 +36,6 @@ impl SrgbLut {
         SrgbLut(t)
     }
 
-    /// Three channels at once: the clamp, scale and truncation in SIMD lanes (a scalar
-    /// `f32 as usize` is a saturating conversion of several instructions per channel, and this
-    /// is most of a resolved run's per-pixel work: scalar, a 640x480 frame took ~4 % longer).
     /// [`SrgbLut::get3`] with alpha 255: a pixel in one 4-byte store (three bytes are two).
     #[inline]
     pub(crate) fn get4(&self, c: glam::Vec3A) -> [u8; 4] {
@@ -46,6 +43,9 @@ impl SrgbLut {
         [r, g, b, 255]
     }
 
+    /// Three channels at once: the clamp, scale and truncation in SIMD lanes (a scalar
+    /// `f32 as usize` is a saturating conversion of several instructions per channel, and this
+    /// is most of a resolved run's per-pixel work: scalar, a 640x480 frame took ~4 % longer).
     #[inline]
     pub(crate) fn get3(&self, c: glam::Vec3A) -> [u8; 3] {
         use wide::f32x4;

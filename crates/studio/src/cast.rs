@@ -43,12 +43,19 @@ pub struct Lod {
     pub late: Vec<bool>,
 }
 
-/// Whether a part is mostly hidden behind the others.
-fn late(part: Part) -> bool {
-    matches!(
-        part,
-        Part::EyeL | Part::EyeR | Part::TeethUpper | Part::TeethLower | Part::Tongue | Part::Mouth
-    )
+/// Whether vertex `i` is on a part mostly hidden behind the others.
+fn late(mesh: &Mesh, i: usize) -> bool {
+    mesh.parts.get(i).is_some_and(|p| {
+        matches!(
+            p,
+            Part::EyeL
+                | Part::EyeR
+                | Part::TeethUpper
+                | Part::TeethLower
+                | Part::Tongue
+                | Part::Mouth
+        )
+    })
 }
 
 impl Lod {
@@ -60,9 +67,7 @@ impl Lod {
             colors: mesh.colors.clone(),
             gloss: mesh.gloss.clone(),
             normal_indices: mesh.indices.clone(),
-            late: (0..mesh.positions.len())
-                .map(|i| mesh.parts.get(i).is_some_and(|&p| late(p)))
-                .collect(),
+            late: (0..mesh.positions.len()).map(|i| late(mesh, i)).collect(),
         }
     }
 
@@ -91,10 +96,7 @@ impl Lod {
         Self {
             colors: vertices.iter().map(|&i| mesh.colors[i as usize]).collect(),
             gloss: vertices.iter().map(|&i| mesh.gloss[i as usize]).collect(),
-            late: vertices
-                .iter()
-                .map(|&i| mesh.parts.get(i as usize).is_some_and(|&p| late(p)))
-                .collect(),
+            late: vertices.iter().map(|&i| late(mesh, i as usize)).collect(),
             vertices,
             indices,
             normal_indices,

@@ -240,10 +240,8 @@ impl Ctx<'_> {
                             // that are wholly this triangle's too. Its colour is affine along
                             // the row (screen barycentrics of vertex colours), so the run
                             // steps it rather than gathering the vertices again per pixel.
-                            let [c0, dc, dv] = self.lit_plane[ids[0] as usize];
-                            let mut c = c0
-                                + dc * (px as f32 - t.minx as f32)
-                                + dv * (py as f32 - t.miny as f32);
+                            let mut c = self.plane_lit(t, ids[0], px, py);
+                            let dc = self.lit_plane[ids[0] as usize][1];
                             let mut o = r * row_bytes + px * 4;
                             loop {
                                 out[o..o + 4].copy_from_slice(&self.lut.get4(c));
@@ -392,9 +390,7 @@ impl Ctx<'_> {
         // A sample's depth is Σ e_j·z_j / area with the edge values e_j summing to the area
         // less the tie biases (at most 3), plus float rounding of a few ulps.
         let (x, y) = (t.xs(), t.ys());
-        let area = ((x[1] - x[0]) * (y[2] - y[0]) - (x[2] - x[0]) * (y[1] - y[0]))
-            .unsigned_abs()
-            .max(1) as f32;
+        let area = Self::edges(t)[0].at(x[0], y[0]).unsigned_abs().max(1) as f32;
         let zmin = t.z[0].min(t.z[1]).min(t.z[2]);
         let zmax = t.z[0].abs().max(t.z[1].abs()).max(t.z[2].abs());
         let near = zmin - zmax * (4.0 / area + 1e-5);
@@ -435,11 +431,17 @@ impl Ctx<'_> {
     fn one_shade(&self, t: &Tri, id: u32, px: usize, py: usize) -> Vec3A {
         let b = t.bary(px, py);
         if b.iter().all(|&b| b >= 0.0) {
-            let [c0, du, dv] = self.lit_plane[id as usize];
-            c0 + du * (px as f32 - t.minx as f32) + dv * (py as f32 - t.miny as f32)
+            self.plane_lit(t, id, px, py)
         } else {
             self.lit_at(t, t.bary_clamped(px, py))
         }
+    }
+
+    /// A matte triangle's lit colour at the centre of pixel (`px`, `py`), from its plane.
+    #[inline]
+    fn plane_lit(&self, t: &Tri, id: u32, px: usize, py: usize) -> Vec3A {
+        let [c0, du, dv] = self.lit_plane[id as usize];
+        c0 + du * (px as f32 - t.minx as f32) + dv * (py as f32 - t.miny as f32)
     }
 
     /// Shade all queued jobs into the accumulator: 8 at a time with studio lights.

@@ -52,27 +52,41 @@ fn ball() -> Geometry {
     (p, n, c, g, ix)
 }
 
-fn draw_ball(r: &Renderer) -> Frame {
-    let (p, n, c, g, ix) = ball();
-    let mesh = MeshRef {
-        positions: &p,
-        normals: &n,
-        colors: &c,
-        gloss: Some(&g),
+/// The ball's pose and material, untextured.
+fn ball_mesh<'a>(
+    (p, n, c, g): (&'a [Vec3], &'a [Vec3], &'a [Vec3], &'a [f32]),
+    indices: &'a [u32],
+    late: Option<&'a [bool]>,
+) -> MeshRef<'a> {
+    MeshRef {
+        positions: p,
+        normals: n,
+        colors: c,
+        gloss: Some(g),
         uvs: None,
         texture: None,
-        indices: &ix,
-        late: None,
+        indices,
+        late,
         model: Mat4::from_rotation_y(0.3),
-    };
-    let cam = Camera::look_at(
+    }
+}
+
+/// The camera the ball is drawn with.
+fn ball_camera() -> Camera {
+    Camera::look_at(
         Vec3::new(0.2, 0.3, 3.2),
         Vec3::ZERO,
         0.8,
         4.0 / 3.0,
         0.1,
         20.0,
-    );
+    )
+}
+
+fn draw_ball(r: &Renderer) -> Frame {
+    let (p, n, c, g, ix) = ball();
+    let mesh = ball_mesh((&p, &n, &c, &g), &ix, None);
+    let cam = ball_camera();
     let bg = Background::Gradient(Vec3::new(0.3, 0.4, 0.6), Vec3::splat(0.05));
     let (f, stats) = r
         .render(&cam, &[mesh], &Shading::Studio(Lights::default()), &bg)
@@ -135,28 +149,11 @@ fn late_triangles_are_skipped_where_hidden_and_the_picture_does_not_change() {
     g.extend(h);
     ix.extend(jx.iter().map(|i| i + base));
     let late: Vec<bool> = (0..p.len()).map(|i| i >= base as usize).collect();
-    let cam = Camera::look_at(
-        Vec3::new(0.2, 0.3, 3.2),
-        Vec3::ZERO,
-        0.8,
-        4.0 / 3.0,
-        0.1,
-        20.0,
-    );
+    let cam = ball_camera();
     let bg = Background::Solid(Vec3::splat(0.1));
     let r = Renderer::new(320, 240, 4, 2).expect("renderer");
     let draw = |late: Option<&[bool]>, tris: &[u32]| {
-        let mesh = MeshRef {
-            positions: &p,
-            normals: &n,
-            colors: &c,
-            gloss: Some(&g),
-            uvs: None,
-            texture: None,
-            indices: tris,
-            late,
-            model: Mat4::from_rotation_y(0.3),
-        };
+        let mesh = ball_mesh((&p, &n, &c, &g), tris, late);
         r.render(&cam, &[mesh], &Shading::Studio(Lights::default()), &bg)
             .expect("renders")
     };

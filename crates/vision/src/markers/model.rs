@@ -389,13 +389,19 @@ impl MarkerModel {
         self.unknowns
             .iter()
             .enumerate()
-            .filter(|(_, &(m, i))| {
-                let main = if m == Mentalis { 4 } else { 0 };
-                m == OrbicularisOris || i == main
-            })
+            .filter(|(_, &(m, i))| m == OrbicularisOris || i == main_point(m))
             .map(|(k, _)| ata[k][k])
             .fold(0.0, f64::max)
             .max(1e-12)
+    }
+}
+
+/// A muscle's contraction point: ω₀, the Mentalis' ω₄ (spec §4.3); the rest are fat points.
+fn main_point(m: MuscleId) -> usize {
+    if m == Mentalis {
+        4
+    } else {
+        0
     }
 }
 
@@ -424,7 +430,7 @@ fn fat_ties(unknowns: &[(MuscleId, usize)]) -> Vec<(usize, usize, f64)> {
         if m == OrbicularisOris {
             continue;
         }
-        let main = if m == Mentalis { 4 } else { 0 };
+        let main = main_point(m);
         if i == main {
             continue;
         }
