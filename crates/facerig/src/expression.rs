@@ -123,9 +123,9 @@ impl Expression {
     /// that a stranger names each one on the human cast (every change is measured by
     /// `crates/studio/tests/expression_aus.rs`):
     /// * happiness: lids 0.25 and lower lids 0.5, the lower lid pushed up with the cheek, and
-    ///   the Zygomatic Major's fat point at 0.8 instead of Table 1's 0.5 (AU6: with the fat
-    ///   point lifted toward the eye, place.rs MALAR_LIFT, the cheeks rise 7-10 % of F, at or
-    ///   above the faceunits' cheekSquint on every human);
+    ///   the Zygomatic Major at [0.6, 0.65] instead of Table 1's [1.0, 0.5] (AU6: with the fat
+    ///   point lifted toward the eye, place.rs MALAR_LIFT, the cheeks rise 6.7-10 % of F, at
+    ///   or above the faceunits' cheekSquint on every human; the corners 10-12 %);
     /// * sadness: AU4 at D (LC 0.8) instead of C, so the inner brows visibly draw together;
     /// * surprise: jaw 1.5 (24°, of the heads with a mouth inside) and OO P₂ 0.8 for AU26/27:
     ///   at 1.2 the lips parted 88–99 % as far as the faceunits' jawOpen (OO P₂ alone, even at
@@ -150,7 +150,12 @@ impl Expression {
             Expression::Happiness => {
                 t.lids = 0.25;
                 t.lower_lids = 0.5;
-                w.set_pair(ZygomaticMajorL, &[1.0, 0.8, 0.0]);
+                // The pull below Table 1's 1.0, the fat point above its 0.5: with the lift the corners
+                // rose 0.12–0.14 F at [1.0, 0.8], 1.6× the faceunits' mouthSmile, and the
+                // cheek's block of skin creased into a V from under the eyes to the nose's
+                // base. [0.6, 0.65] keeps AU6 and AU12 at or above the faceunits on every human
+                // with a fifth less travel.
+                w.set_pair(ZygomaticMajorL, &[0.6, 0.65, 0.0]);
             }
             Expression::Sadness => w.set_pair(LateralCorrigatorL, &[0.8, 0.24, 0.0]),
             Expression::Surprise => {
@@ -400,10 +405,11 @@ mod tests {
                 .get(ZygomaticMajorR),
             &[1.0, 0.5, 0.0]
         );
-        // The face shows a stronger fat point (AU6, issue 12); the mouth's pull is the paper's.
+        // The face shows a relatively stronger fat point and a lighter pull (AU6 at the
+        // faceunits' strength without the corners' overshoot, issue 12).
         assert_eq!(
             Expression::Happiness.table().weights.get(ZygomaticMajorR),
-            &[1.0, 0.8, 0.0]
+            &[0.6, 0.65, 0.0]
         );
     }
 

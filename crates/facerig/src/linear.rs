@@ -78,6 +78,9 @@ pub struct LinearMuscle {
     a: DVec3,
     /// Vertices in the zone.
     pub zone: Vec<ZoneVertex>,
+    /// The face's forward direction, for a muscle whose skin must not sink into the head
+    /// (see [`LinearMuscle::riding`]).
+    pub ride: Option<Vec3>,
 }
 
 impl LinearMuscle {
@@ -92,7 +95,20 @@ impl LinearMuscle {
             gain: 1.0,
             a,
             zone: Vec::new(),
+            ride: None,
         }
+    }
+
+    /// The skin rides over the bone: no vertex moves backward along `forward` (unit).
+    ///
+    /// A departure for the Zygomatic Major (issue 12): with its fat point lifted toward the
+    /// eye (AU6) the similarity swings the cheek up *and back* about the zygion, ~0.07 F into
+    /// the head at a full smile, and where the zone's weight fades (the eye guard) the skin
+    /// folded into a trench under each eye. The cheek's soft tissue cannot pass into the
+    /// maxilla; its lift is kept, the sinking dropped.
+    pub fn riding(mut self, forward: Vec3) -> Self {
+        self.ride = Some(forward.normalize_or_zero());
+        self
     }
 
     /// A, the reference point.
@@ -136,7 +152,8 @@ impl LinearMuscle {
         self.apex() + rot * (c - self.apex()) * s
     }
 
-    /// ΔC = K·D·R·(C' − C) for a rest point C (Eq. 7), f64 reference path.
+    /// ΔC = K·D·R·(C' − C) for a rest point C (Eq. 7), f64 reference path (the spec's, which
+    /// calibrates the gain: without [`LinearMuscle::riding`]'s clamp).
     pub fn point_displacement(&self, c: DVec3, increments: &[f64]) -> DVec3 {
         match self.influence(c) {
             Some((_, r, d)) => (self.similar_point(c, increments) - c) * (self.gain * d * r),
@@ -180,8 +197,18 @@ impl LinearMuscle {
         let (s, rot) = self.transform(increments);
         let m = ((rot * s) - DMat3::IDENTITY) * self.gain;
         let m: Mat3 = m.as_mat3();
-        for z in &self.zone {
-            disp[z.index as usize] += (m * z.ac) * z.g;
+        match self.ride {
+            None => {
+                for z in &self.zone {
+                    disp[z.index as usize] += (m * z.ac) * z.g;
+                }
+            }
+            Some(f) => {
+                for z in &self.zone {
+                    let d = (m * z.ac) * z.g;
+                    disp[z.index as usize] += d - f * d.dot(f).min(0.0);
+                }
+            }
         }
     }
 }
@@ -344,5 +371,43 @@ mod tests {
             let want = m.point_displacement(p.as_dvec3(), &inc);
             assert!((disp[i].as_dvec3() - want).abs().max_element() < 1e-6);
         }
+    }
+
+    #[test]
+    fn a_riding_muscle_keeps_the_lift_and_drops_only_the_sinking() {
+        // TV2's fat point raised swings the zone out of the plane (+z, "up and out"); seen
+        // with −z as the face's forward direction, that motion is into the head.
+        let pts = vec![
+            Vec3::new(3.0, 0.4, 0.1),
+            Vec3::new(2.0, 0.6, -0.2),
+            Vec3::new(1.0, 1.2, 0.0),
+        ];
+        let inc = [0.0, 1.0, 0.0];
+        let mut plain = tv2();
+        plain.build_zone(&pts, |_| 1.0);
+        let riding = tv2().riding(Vec3::new(0.0, 0.0, -1.0));
+        let mut riding = LinearMuscle {
+            zone: plain.zone.clone(),
+            ..riding
+        };
+        riding.gain = plain.gain;
+        let (mut a, mut b) = (vec![Vec3::ZERO; 3], vec![Vec3::ZERO; 3]);
+        plain.accumulate(&inc, &mut a);
+        riding.accumulate(&inc, &mut b);
+        let mut sank = 0;
+        for (p, r) in a.iter().zip(&b) {
+            assert!(
+                (p.x - r.x).abs() < 1e-7 && (p.y - r.y).abs() < 1e-7,
+                "the lift is kept"
+            );
+            assert!(r.z <= 1e-7, "nothing moves backward");
+            if p.z > 1e-4 {
+                sank += 1;
+                assert_eq!(r.z, 0.0);
+            } else {
+                assert_eq!(p.z, r.z, "forward motion is untouched");
+            }
+        }
+        assert!(sank > 0, "the test vector must move some vertex backward");
     }
 }

@@ -250,6 +250,9 @@ impl Rig {
             cps.push(pl);
             let (alpha, d1_ratio) = zone_params(m);
             let mut muscle = LinearMuscle::new(RationalBezier::new(cps), alpha, d1_ratio * len);
+            if matches!(m, ZygomaticMajorL | ZygomaticMajorR) {
+                muscle = muscle.riding(mouth.z.as_vec3());
+            }
             if muscle.is_degenerate() {
                 return Err(RigError::Degenerate(m.abbr()));
             }

@@ -203,19 +203,16 @@ impl Ctx<'_> {
             for px in minx + d0..=minx + d1 {
                 let [e0, e1, e2] = ev;
                 ev = [e0 + stepv[0], e1 + stepv[1], e2 + stepv[2]];
+                // Branch-free: inside the span, the coverage and depth tests are each taken
+                // or not about as often as not (overdraw), and a mispredicted branch cost more
+                // than the stores it would skip.
                 let cov = (e0 | e1 | e2).simd_gt(neg1);
-                if cov.to_bitmask() == 0 {
-                    continue;
-                }
                 let zv = (e0.round_float() * zs[0] + e1.round_float() * zs[1])
                     + e2.round_float() * zs[2];
                 let pi = row + px as usize - win.x0;
                 let dv = f32x4::new(depth[pi]);
                 let pass =
                     bytemuck::cast::<i32x4, f32x4>(cov) & zv.simd_lt(dv) & zv.simd_ge(z_floor);
-                if pass.to_bitmask() == 0 {
-                    continue;
-                }
                 depth[pi] = pass.select(zv, dv).to_array();
                 let old = bytemuck::cast::<[u32; 4], i32x4>(ids[pi]);
                 ids[pi] = bytemuck::cast(pass.select(idv, old));
