@@ -460,6 +460,12 @@ fn jaw_setup(
     for (i, p) in mesh.positions.iter().enumerate() {
         let wgt = match mesh.parts[i] {
             Part::TeethLower | Part::Tongue => 1.0,
+            // The cavity's floor goes down with the jaw: left still, a wide-open mouth (fear,
+            // surprise) showed the backdrop past its lower corners on the generated heads.
+            Part::Mouth => {
+                let (_, y, _) = mouth.to_frame(p.as_dvec3());
+                smoothstep(0.3 * w0, -0.6 * w0, y)
+            }
             // The file says how much of the jaw's turn each vertex takes (the MakeHuman cast:
             // from its jawOpen faceunit, which keeps the inside of the upper lip still).
             Part::Skin if hinted => f64::from(mesh.jaw_hint[i].clamp(0.0, 1.0)),

@@ -171,6 +171,12 @@ impl<'a> Studio<'a> {
         &self.positions
     }
 
+    /// Draw over another backdrop (tests paint it a colour nothing else has, to find holes).
+    pub fn with_background(mut self, background: Background) -> Self {
+        self.background = background;
+        self
+    }
+
     /// Draw another level of detail of the same head (the default follows the picture height).
     pub fn with_lod(mut self, lod: &'a Lod) -> Self {
         self.lod = lod;

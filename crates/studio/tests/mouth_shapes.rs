@@ -15,6 +15,8 @@
 //!   most 4 of the tongue or the cavity (the rig's tuck lifts the upper lip off the incisors,
 //!   which sit behind it on the MakeHuman cast, and raises the lower lip to them).
 //!
+//! * No viseme shows the backdrop through the mouth (at most [`HOLES_MAX`] pixels).
+//!
 //! A sealed scan (Lee: no teeth, tongue or cavity; its lips are one surface) has no inside to
 //! show. Its vowels are held to the lip model's outer height instead: `aa` opens it by at
 //! least 5 % of F, by stretching the seam.
@@ -29,6 +31,13 @@ use tracks::{compose, Drive};
 
 const W: usize = 320;
 const H: usize = 240;
+
+/// Backdrop pixels allowed in the lips' band (partly covered ones count whole). The
+/// generated heads showed 22–33 at "E" and 62–94 in fear, before the pockets behind their
+/// corners (`facerig::characters`) and the cavity's floor going down with the jaw
+/// (`facerig::place::jaw_setup`); now Kofi's fear leaves 7, faint ones at its stretched
+/// corners' tips. The MakeHuman cast shows none.
+const HOLES_MAX: usize = 8;
 
 /// What each vertex is painted: the teeth green, the rest of the inside (tongue, cavity) blue.
 #[derive(Clone, Copy, PartialEq)]
@@ -67,19 +76,30 @@ struct Shot {
     teeth: usize,
     /// Other inside pixels (tongue, cavity) there.
     other: usize,
+    /// Backdrop pixels there: holes through the head.
+    holes: usize,
 }
 
 fn shoot(head: &Head, lod: &Lod, v: Viseme) -> Shot {
-    let mut st = Studio::new(head, W, H, 4, 1).unwrap().with_lod(lod);
-    let lm = &head.landmarks;
     let pose = compose(
         &Drive::holding(v.target(), v != Viseme::Sil),
         &head.rig.mouth,
         &head.rig.lip_gains,
     );
-    let f = st.still(&pose, HeadMotion::default()).unwrap();
+    shoot_pose(head, lod, &pose, v.name())
+}
+
+fn shoot_pose(head: &Head, lod: &Lod, pose: &FacePose, name: &str) -> Shot {
+    // A backdrop of pure cyan, which nothing on a face comes near: where it shows in the
+    // mouth, the head has a hole there.
+    let mut st = Studio::new(head, W, H, 4, 1)
+        .unwrap()
+        .with_lod(lod)
+        .with_background(raster::Background::Solid(Vec3::new(0.0, 1.0, 1.0)));
+    let lm = &head.landmarks;
+    let f = st.still(pose, HeadMotion::default()).unwrap();
     if let Ok(dir) = std::env::var("MOUTH_SHAPES_DUMP") {
-        let path = std::path::Path::new(&dir).join(format!("{}-{}.png", head.id, v.name()));
+        let path = std::path::Path::new(&dir).join(format!("{}-{name}.png", head.id));
         studio::png_io::write(&f, &path).unwrap();
     }
     let at = |n: &str| st.project(lm.get(n).as_vec3(), HeadMotion::default(), W, H);
@@ -104,6 +124,10 @@ fn shoot(head: &Head, lod: &Lod, v: Viseme) -> Shot {
         let (r, g, b) = px(x, y);
         b > 1.5 * r.max(g) && b > 12.0
     };
+    let hole = |x: i64, y: i64| {
+        let (r, g, b) = px(x, y);
+        g > 1.5 * r + 20.0 && b > 1.5 * r + 20.0 && (g - b).abs() < 0.25 * g.max(b)
+    };
     let green = |x: i64, y: i64| teeth(x, y) || other(x, y);
     let mut column = 0;
     for x in cx - 2..=cx + 2 {
@@ -113,17 +137,27 @@ fn shoot(head: &Head, lod: &Lod, v: Viseme) -> Shot {
             column = column.max(run);
         }
     }
-    let (mut t, mut o) = (0, 0);
+    let (mut t, mut o, mut h) = (0, 0, 0);
     for y in top as i64..=bottom as i64 {
         for x in x0..=x1 {
             t += teeth(x, y) as usize;
             o += other(x, y) as usize;
         }
     }
+    // Holes are looked for in the lips' band, and past the rest corners: a spread mouth's
+    // corners move out.
+    let reach = (x1 - x0) / 4;
+    let (lip_top, lip_bottom) = (at("upper_lip_top").1, at("lower_lip_bottom").1);
+    for y in lip_top as i64 - 2..=lip_bottom as i64 + 2 {
+        for x in x0 - reach..=x1 + reach {
+            h += hole(x, y) as usize;
+        }
+    }
     Shot {
         column,
         teeth: t,
         other: o,
+        holes: h,
     }
 }
 
@@ -176,6 +210,38 @@ fn visemes_open_close_and_round_the_mouth_visibly_at_320x240() {
                 failures.push(format!(
                     "{id} {}: width {w:.3} of rest, above {max}",
                     v.name()
+                ));
+            }
+        }
+        // No viseme opens a hole through the head: drawn matte black over the cyan backdrop
+        // (so that only the backdrop is cyan: the paints' green and blue blend into cyan at
+        // the teeth's edges), at the level of detail the phone movie draws.
+        let mut black = head.lod_for(H).clone();
+        black.colors.iter_mut().for_each(|c| *c = Vec3::ZERO);
+        black.gloss.iter_mut().for_each(|g| *g = 0.0);
+        let mut shots: Vec<(String, Shot)> = Viseme::ALL
+            .iter()
+            .map(|&v| (v.name().to_string(), shoot(&head, &black, v)))
+            .collect();
+        // The expressions that open the mouth widest, too.
+        for e in [facerig::Expression::Surprise, facerig::Expression::Fear] {
+            let pose = FacePose::expression(facerig::ExpressionSpec {
+                expression: e,
+                intensity: 1.0,
+            });
+            shots.push((
+                e.name().to_string(),
+                shoot_pose(&head, &black, &pose, e.name()),
+            ));
+        }
+        for (name, s) in &shots {
+            if s.holes > 0 {
+                eprintln!("{id} {name}: {} px of the backdrop in the mouth", s.holes);
+            }
+            if s.holes > HOLES_MAX {
+                failures.push(format!(
+                    "{id} {name}: {} px of the backdrop show through the mouth",
+                    s.holes
                 ));
             }
         }

@@ -163,6 +163,24 @@ pub fn generate(sp: &CharacterSpec) -> Character {
         true,
     );
     mesh.append(&cav);
+    // The cavity narrows toward its sides, and the corners of a spread mouth ("E", "ih") part
+    // in front of it: the backdrop showed through them (the head's inside is culled;
+    // `studio/tests/mouth_shapes.rs` counts it). A pocket behind each corner closes them, in
+    // the buccal corridor's dark lining (shallow, the cavity's own colour is lit there).
+    // Widening the cavity instead pushed it out of the far cheek of a turned head.
+    for side in [-1.0f32, 1.0] {
+        let c = front(side * W0, MOUTH_Y);
+        mesh.append(&ellipsoid(
+            Vec3::new(side * 0.95 * W0, MOUTH_Y - 0.35, c.z as f32 - 1.0),
+            Vec3::new(0.75, 0.95, 0.85),
+            8,
+            12,
+            Vec3::new(0.05, 0.006, 0.005),
+            0.0,
+            Part::Mouth,
+            true,
+        ));
+    }
     let tc = Vec3::new(0.0, 0.0, zm - 2.35);
     mesh.append(&teeth(
         tc,
