@@ -197,18 +197,11 @@ impl LinearMuscle {
         let (s, rot) = self.transform(increments);
         let m = ((rot * s) - DMat3::IDENTITY) * self.gain;
         let m: Mat3 = m.as_mat3();
-        match self.ride {
-            None => {
-                for z in &self.zone {
-                    disp[z.index as usize] += (m * z.ac) * z.g;
-                }
-            }
-            Some(f) => {
-                for z in &self.zone {
-                    let d = (m * z.ac) * z.g;
-                    disp[z.index as usize] += d - f * d.dot(f).min(0.0);
-                }
-            }
+        // Without a ride the clamp's axis is zero and takes nothing off.
+        let f = self.ride.unwrap_or(Vec3::ZERO);
+        for z in &self.zone {
+            let d = (m * z.ac) * z.g;
+            disp[z.index as usize] += d - f * d.dot(f).min(0.0);
         }
     }
 }

@@ -33,6 +33,9 @@ pub struct MouthFrame {
     pub head_centre: DVec3,
 }
 
+/// The buccal corridor's colour (linear RGB): the mouth's lining in shadow.
+pub(crate) const CORRIDOR: glam::Vec3 = glam::Vec3::new(0.05, 0.006, 0.005);
+
 impl MouthFrame {
     /// From the landmarks.
     pub fn from_landmarks(lm: &Landmarks) -> Self {
@@ -81,8 +84,6 @@ impl MouthFrame {
     /// corridor's lining; gloss falls with the square of the shade; the front teeth keep
     /// their colour.
     pub fn shade_cavity(&self, mesh: &mut Mesh) {
-        /// The buccal corridor's colour (linear RGB): the mouth's lining in shadow.
-        const CORRIDOR: glam::Vec3 = glam::Vec3::new(0.05, 0.006, 0.005);
         let w0 = self.w0.max(1e-9);
         for (i, p) in mesh.positions.iter().enumerate() {
             let (x, y, z) = self.to_frame(p.as_dvec3());

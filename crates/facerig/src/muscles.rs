@@ -81,6 +81,16 @@ impl MuscleId {
     pub fn is_sphincter(self) -> bool {
         self == MuscleId::OrbicularisOris
     }
+
+    /// The linear muscle's contraction point: ω₀, the Mentalis' ω₄ (spec §4.3, which pushes
+    /// the skin out from the insertion end); the interior ones are fat points.
+    pub fn contraction_point(self) -> usize {
+        if self == MuscleId::Mentalis {
+            4
+        } else {
+            0
+        }
+    }
 }
 
 /// Weight increments Δω for every control point of every muscle (§0).

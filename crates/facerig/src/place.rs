@@ -372,9 +372,8 @@ fn ring_on_skin(
 
 /// §2.5 gain calibration for a linear muscle.
 fn calibrate_linear(m: MuscleId, muscle: &mut LinearMuscle, rest: &[Vec3]) {
-    let main = if m == Mentalis { 4 } else { 0 };
     let mut inc = vec![0.0; m.control_points()];
-    inc[main] = 1.0;
+    inc[m.contraction_point()] = 1.0;
     let target = muscle.curve.cps[muscle.curve.cps.len() - 1];
     muscle.gain = 1.0;
     // The insertion vertex: the zone vertex nearest P_last.

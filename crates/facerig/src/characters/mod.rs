@@ -175,7 +175,7 @@ pub fn generate(sp: &CharacterSpec) -> Character {
             Vec3::new(0.75, 0.95, 0.85),
             8,
             12,
-            Vec3::new(0.05, 0.006, 0.005),
+            crate::lipmap::CORRIDOR,
             0.0,
             Part::Mouth,
             true,

@@ -389,19 +389,10 @@ impl MarkerModel {
         self.unknowns
             .iter()
             .enumerate()
-            .filter(|(_, &(m, i))| m == OrbicularisOris || i == main_point(m))
+            .filter(|(_, &(m, i))| m == OrbicularisOris || i == m.contraction_point())
             .map(|(k, _)| ata[k][k])
             .fold(0.0, f64::max)
             .max(1e-12)
-    }
-}
-
-/// A muscle's contraction point: ω₀, the Mentalis' ω₄ (spec §4.3); the rest are fat points.
-fn main_point(m: MuscleId) -> usize {
-    if m == Mentalis {
-        4
-    } else {
-        0
     }
 }
 
@@ -430,7 +421,7 @@ fn fat_ties(unknowns: &[(MuscleId, usize)]) -> Vec<(usize, usize, f64)> {
         if m == OrbicularisOris {
             continue;
         }
-        let main = main_point(m);
+        let main = m.contraction_point();
         if i == main {
             continue;
         }
