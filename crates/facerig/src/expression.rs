@@ -124,7 +124,7 @@ impl Expression {
     /// `crates/studio/tests/expression_aus.rs`):
     /// * happiness: lids 0.25 and lower lids 0.5, the lower lid pushed up with the cheek, and
     ///   the Zygomatic Major at [0.6, 0.65] instead of Table 1's [1.0, 0.5] (AU6: with the fat
-    ///   point lifted toward the eye, place.rs MALAR_LIFT, the cheeks rise 6.7-10 % of F, at
+    ///   point lifted toward the eye, place::MALAR_LIFT, the cheeks rise 6.7-10 % of F, at
     ///   or above the faceunits' cheekSquint on every human; the corners 10-12 %);
     /// * sadness: AU4 at D (LC 0.8) instead of C, so the inner brows visibly draw together;
     /// * surprise: jaw 1.5 (24°, of the heads with a mouth inside) and OO P₂ 0.8 for AU26/27:

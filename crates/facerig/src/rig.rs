@@ -1,6 +1,6 @@
 //! The 22-muscle rig placed on a head from its landmarks (spec §2.5, §3.3–§4.3, §10).
 //!
-//! Everything that depends on the mesh is computed once in [`Rig::build`] (`place.rs`, with the
+//! Everything that depends on the mesh is computed once in [`Rig::build`] (`place/`, with the
 //! lip gains from `lipgain.rs`): control points, zones, masks, gains. [`Rig::deform`] (here) is
 //! then a pure function of a [`FacePose`].
 

@@ -35,7 +35,7 @@ const H: usize = 240;
 /// Backdrop pixels allowed in the lips' band (partly covered ones count whole). The
 /// generated heads showed 22–33 at "E" and 62–94 in fear, before the pockets behind their
 /// corners (`facerig::characters`) and the cavity's floor going down with the jaw
-/// (`facerig::place::jaw_setup`); now Kofi's fear leaves 7, faint ones at its stretched
+/// (`facerig::place::jaw`); now Kofi's fear leaves 7, faint ones at its stretched
 /// corners' tips. The MakeHuman cast shows none.
 const HOLES_MAX: usize = 8;
 
