@@ -147,6 +147,9 @@ pub struct Rig {
     pub(crate) seal: Vec<LipMove>,
     /// The lip vertices the tuck (f, v) moves.
     pub(crate) tuck: Vec<LipMove>,
+    /// The mouth's lining near the corners (a cavity part), each vertex with the skin vertex
+    /// whose muscle displacement it shares, and how much of it.
+    pub(crate) lining: Vec<(u32, u32, f32)>,
 }
 
 impl Rig {
@@ -266,6 +269,7 @@ impl Rig {
             lip_tags: Vec::new(),
             seal: Vec::new(),
             tuck: Vec::new(),
+            lining: Vec::new(),
             ..self.clone()
         }
     }
@@ -291,6 +295,9 @@ impl Rig {
             self.muscle_displacements(&pose.muscles, disp);
             for (o, d) in out.iter_mut().zip(disp.iter()) {
                 *o += *d;
+            }
+            for &(i, corner, k) in &self.lining {
+                out[i as usize] += disp[corner as usize] * k;
             }
         }
         for (moves, amount) in [(&self.seal, pose.seal), (&self.tuck, pose.tuck)] {

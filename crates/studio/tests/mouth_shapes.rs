@@ -15,7 +15,8 @@
 //!   most 4 of the tongue or the cavity (the rig's tuck lifts the upper lip off the incisors,
 //!   which sit behind it on the MakeHuman cast, and raises the lower lip to them).
 //!
-//! * No viseme shows the backdrop through the mouth (at most [`HOLES_MAX`] pixels).
+//! * Nothing shows the backdrop through the mouth (at most [`HOLES_MAX`] pixels): no viseme,
+//!   nor surprise, fear, happiness or speech through a smile.
 //!
 //! A sealed scan (Lee: no teeth, tongue or cavity; its lips are one surface) has no inside to
 //! show. Its vowels are held to the lip model's outer height instead: `aa` opens it by at
@@ -33,11 +34,11 @@ const W: usize = 320;
 const H: usize = 240;
 
 /// Backdrop pixels allowed in the lips' band (partly covered ones count whole). The
-/// generated heads showed 22–33 at "E" and 62–94 in fear, before the pockets behind their
-/// corners (`facerig::characters`) and the cavity's floor going down with the jaw
-/// (`facerig::place::jaw`); now Kofi's fear leaves 7, faint ones at its stretched
-/// corners' tips. The MakeHuman cast shows none.
-const HOLES_MAX: usize = 8;
+/// generated heads showed 22–33 at "E", 62–94 in fear and 21–77 speaking through a smile,
+/// before the pockets behind their corners (`facerig::characters`), the cavity's floor going
+/// down with the jaw (`facerig::place::jaw`) and its lining following the corners
+/// (`place::lining_setup`). The MakeHuman cast showed none.
+const HOLES_MAX: usize = 0;
 
 /// What each vertex is painted: the teeth green, the rest of the inside (tongue, cavity) blue.
 #[derive(Clone, Copy, PartialEq)]
@@ -223,8 +224,12 @@ fn visemes_open_close_and_round_the_mouth_visibly_at_320x240() {
             .iter()
             .map(|&v| (v.name().to_string(), shoot(&head, &black, v)))
             .collect();
-        // The expressions that open the mouth widest, too.
-        for e in [facerig::Expression::Surprise, facerig::Expression::Fear] {
+        // The expressions that open or spread the mouth most, too.
+        for e in [
+            facerig::Expression::Happiness,
+            facerig::Expression::Surprise,
+            facerig::Expression::Fear,
+        ] {
             let pose = FacePose::expression(facerig::ExpressionSpec {
                 expression: e,
                 intensity: 1.0,
@@ -233,6 +238,19 @@ fn visemes_open_close_and_round_the_mouth_visibly_at_320x240() {
                 e.name().to_string(),
                 shoot_pose(&head, &black, &pose, e.name()),
             ));
+        }
+        // And speech through a smile, as the greetings have it (happiness at 0.8).
+        let smile = facerig::Expression::Happiness.table();
+        for v in [Viseme::Aa, Viseme::E, Viseme::Ih, Viseme::Oh] {
+            let drive = Drive {
+                expression: smile.weights.scaled(0.8),
+                jaw: smile.jaw * 0.8,
+                lower_lid: smile.lower_lids * 0.8,
+                ..Drive::holding(v.target(), true)
+            };
+            let pose = compose(&drive, &head.rig.mouth, &head.rig.lip_gains);
+            let name = format!("smiling {}", v.name());
+            shots.push((name.clone(), shoot_pose(&head, &black, &pose, &name)));
         }
         for (name, s) in &shots {
             if s.holes > 0 {

@@ -292,6 +292,7 @@ impl Rig {
         });
         calibrate_sphincter(&mut sph, &mouth);
 
+        let lining = lining_setup(mesh, lm, &mouth);
         let (jaw_pivot, jaw_weights) = jaw_setup(mesh, lm, &mouth, &lip_tags);
         let (tongue, tongue_drop) = tongue_setup(mesh, jaw_pivot);
         let lip_loop = crate::lipmap::lip_loop(mesh, &mouth, &lip_tags);
@@ -326,6 +327,7 @@ impl Rig {
             lip_loop,
             seal,
             tuck,
+            lining,
         };
         rig.lip_gains = crate::lipgain::calibrate(&rig);
         Ok(rig)
@@ -370,6 +372,51 @@ fn ring_on_skin(
     let lips = [z0, zc, zb, zc];
     let centres = std::array::from_fn(|g| mouth.to_model(ring[g].0, ring[g].1) + mouth.z * lips[g]);
     (cps, centres)
+}
+
+/// The mouth's lining (a cavity part) near each corner is held to the skin it lies behind:
+/// each vertex takes the muscle displacement of its nearest skin vertex, all of it within
+/// 0.4 w₀ of a corner and none past w₀. Left still, a smile's corners moved up and out off
+/// the generated heads' cavity and the backdrop showed through them in speech; held to the
+/// corner alone, the pockets behind the corners poked through the cheek beside it
+/// (`studio/tests/mouth_shapes.rs`).
+fn lining_setup(mesh: &Mesh, lm: &Landmarks, mouth: &MouthFrame) -> Vec<(u32, u32, f32)> {
+    if !mesh.parts.contains(&Part::Mouth) {
+        return Vec::new();
+    }
+    let corners = [lm.sided("mouth_corner", "l"), lm.sided("mouth_corner", "r")];
+    let near_corner = |p: DVec3| {
+        let d = corners
+            .iter()
+            .map(|c| (p - *c).length())
+            .fold(f64::MAX, f64::min);
+        1.0 - smoothstep(0.4 * mouth.w0, mouth.w0, d)
+    };
+    // The skin a lining vertex can lie behind: around the corners.
+    let skin: Vec<usize> = (0..mesh.positions.len())
+        .filter(|&i| {
+            mesh.parts[i] == Part::Skin
+                && corners
+                    .iter()
+                    .any(|c| (mesh.positions[i].as_dvec3() - *c).length() < 2.0 * mouth.w0)
+        })
+        .collect();
+    (0..mesh.positions.len())
+        .filter(|&i| mesh.parts[i] == Part::Mouth)
+        .filter_map(|i| {
+            let p = mesh.positions[i];
+            let k = near_corner(p.as_dvec3());
+            if k <= 1e-3 {
+                return None;
+            }
+            let anchor = skin.iter().copied().min_by(|&a, &b| {
+                (mesh.positions[a] - p)
+                    .length_squared()
+                    .total_cmp(&(mesh.positions[b] - p).length_squared())
+            })?;
+            Some((i as u32, anchor as u32, k as f32))
+        })
+        .collect()
 }
 
 /// §2.5 gain calibration for a linear muscle.
