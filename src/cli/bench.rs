@@ -53,6 +53,7 @@ pub(super) fn bench_render(
             jaw: ta.jaw * (1.0 - f) + tb.jaw * f,
             blink: 0.0,
             lower_lid: 0.0,
+            cheeks: ta.cheeks * (1.0 - f) + tb.cheeks * f,
             seal: 0.0,
             tuck: 0.0,
             gaze: [0.0, 0.0],

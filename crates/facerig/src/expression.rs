@@ -116,16 +116,18 @@ impl Expression {
             jaw,
             lids,
             lower_lids: 0.0,
+            cheeks: 0.0,
         }
     }
 
     /// The table the face shows at full intensity: §5.3 with the departures issue 12 needed so
     /// that a stranger names each one on the human cast (every change is measured by
     /// `crates/studio/tests/expression_aus.rs`):
-    /// * happiness: lids 0.25 and lower lids 0.5, the lower lid pushed up with the cheek, and
-    ///   the Zygomatic Major at [0.6, 0.65] instead of Table 1's [1.0, 0.5] (AU6: with the fat
-    ///   point lifted toward the eye, place::MALAR_LIFT, the cheeks rise 6.7-10 % of F, at
-    ///   or above the faceunits' cheekSquint on every human; the corners 10-12 %);
+    /// * happiness: lids 0.25 and lower lids 0.5, the lower lid pushed up with the cheek; the
+    ///   Zygomatic Major at [0.79, 0.46] instead of Table 1's [1.0, 0.5], and AU6 carried by
+    ///   the cheek raise (`cheeks` 1, orbicularis oculi's orbital part) rather than by the
+    ///   ZM's fat point: lifting the whole zone about the zygion folded the cheek into a V
+    ///   from under the eyes to the nose's base;
     /// * sadness: AU4 at D (LC 0.8) instead of C, so the inner brows visibly draw together;
     /// * surprise: jaw 1.5 (24°, of the heads with a mouth inside) and OO P₂ 0.8 for AU26/27:
     ///   at 1.2 the lips parted 88–99 % as far as the faceunits' jawOpen (OO P₂ alone, even at
@@ -150,12 +152,12 @@ impl Expression {
             Expression::Happiness => {
                 t.lids = 0.25;
                 t.lower_lids = 0.5;
-                // The pull below Table 1's 1.0, the fat point above its 0.5: with the lift the corners
-                // rose 0.12–0.14 F at [1.0, 0.8], 1.6× the faceunits' mouthSmile, and the
-                // cheek's block of skin creased into a V from under the eyes to the nose's
-                // base. [0.6, 0.65] keeps AU6 and AU12 at or above the faceunits on every human
-                // with a fifth less travel.
-                w.set_pair(ZygomaticMajorL, &[0.6, 0.65, 0.0]);
+                // Chosen against the faceunits' smile field (BENCHMARKS, "The smile's V,
+                // mended"): a stronger fat point lifts the mid-cheek twice as far as theirs and
+                // folds it; this pair keeps AU12 above theirs on every human with the cheek's
+                // edges bending no more than theirs do. AU6 is the cheek raise's.
+                w.set_pair(ZygomaticMajorL, &[0.79, 0.46, 0.0]);
+                t.cheeks = 1.0;
             }
             Expression::Sadness => w.set_pair(LateralCorrigatorL, &[0.8, 0.24, 0.0]),
             Expression::Surprise => {
@@ -273,6 +275,9 @@ pub struct ExpressionTable {
     /// what `lids` does to the lower lid. Anger's upper lids open (AU5) while the lower ones
     /// tense (AU7), which one aperture channel cannot show. Not used in recognition.
     pub lower_lids: f64,
+    /// Cheek raise (AU6 as orbicularis oculi's orbital part, 0..1; see `place::orbital_setup`).
+    /// Not used in recognition.
+    pub cheeks: f64,
 }
 
 /// FACS action units that the basis models (§5.2).
@@ -353,6 +358,7 @@ pub fn action_unit(au: ActionUnit) -> ExpressionTable {
         jaw,
         lids: 0.0,
         lower_lids: 0.0,
+        cheeks: 0.0,
     }
 }
 
@@ -374,18 +380,21 @@ pub fn blend(parts: &[(Expression, f64)]) -> ExpressionTable {
     let mut jaw = 0.0;
     let mut lids = 0.0;
     let mut lower_lids = 0.0;
+    let mut cheeks = 0.0;
     for (e, k) in parts {
         let t = e.table();
         w.add_scaled(&t.weights, *k);
         jaw += t.jaw * k;
         lids += t.lids * k;
         lower_lids += t.lower_lids * k;
+        cheeks += t.cheeks * k;
     }
     ExpressionTable {
         weights: w,
         jaw,
         lids,
         lower_lids,
+        cheeks,
     }
 }
 
@@ -405,12 +414,11 @@ mod tests {
                 .get(ZygomaticMajorR),
             &[1.0, 0.5, 0.0]
         );
-        // The face shows a relatively stronger fat point and a lighter pull (AU6 at the
-        // faceunits' strength without the corners' overshoot, issue 12).
-        assert_eq!(
-            Expression::Happiness.table().weights.get(ZygomaticMajorR),
-            &[0.6, 0.65, 0.0]
-        );
+        // The face shows a lighter fat point and pull, and carries AU6 as the cheek raise
+        // instead (the fat point's swing folded the cheek, issue 12).
+        let shown = Expression::Happiness.table();
+        assert_eq!(shown.weights.get(ZygomaticMajorR), &[0.79, 0.46, 0.0]);
+        assert_eq!(shown.cheeks, 1.0);
     }
 
     #[test]

@@ -55,6 +55,9 @@ pub struct FacePose {
     pub blink: f64,
     /// Extra lower-lid raise (AU7), 0..1, on top of what `blink` does to the lower lid.
     pub lower_lid: f64,
+    /// Cheeks raised toward the eyes (AU6, orbicularis oculi's orbital part), 0..1: outside
+    /// the 22 like the lids.
+    pub cheeks: f64,
     /// Lip seal 0..1 (outside the 22, like the jaw): closes the gap the head's lips have at
     /// rest, for p, b and m.
     pub seal: f64,
@@ -74,6 +77,7 @@ impl FacePose {
             jaw: t.jaw * spec.intensity,
             blink: t.lids * spec.intensity,
             lower_lid: t.lower_lids * spec.intensity,
+            cheeks: t.cheeks * spec.intensity,
             ..Default::default()
         }
     }
@@ -150,6 +154,9 @@ pub struct Rig {
     /// The mouth's lining near the corners (a cavity part), each vertex with the skin vertex
     /// whose muscle displacement it shares, and how much of it.
     pub(crate) lining: Vec<(u32, u32, f32)>,
+    /// The cheek below each eye raised by orbicularis oculi's orbital part (AU6): each vertex
+    /// with its displacement at `cheeks` = 1.
+    pub(crate) orbital: Vec<(u32, Vec3)>,
 }
 
 impl Rig {
@@ -270,6 +277,7 @@ impl Rig {
             seal: Vec::new(),
             tuck: Vec::new(),
             lining: Vec::new(),
+            orbital: Vec::new(),
             ..self.clone()
         }
     }
@@ -320,6 +328,12 @@ impl Rig {
                 for &i in &self.tongue {
                     out[i as usize] += self.tongue_drop * ang;
                 }
+            }
+        }
+        if pose.cheeks > 0.0 {
+            let k = pose.cheeks.min(1.0) as f32;
+            for &(i, full) in &self.orbital {
+                out[i as usize] += full * k;
             }
         }
         if pose.gaze != [0.0, 0.0] {

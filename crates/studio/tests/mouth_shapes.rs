@@ -246,6 +246,7 @@ fn visemes_open_close_and_round_the_mouth_visibly_at_320x240() {
                 expression: smile.weights.scaled(0.8),
                 jaw: smile.jaw * 0.8,
                 lower_lid: smile.lower_lids * 0.8,
+                cheeks: smile.cheeks * 0.8,
                 ..Drive::holding(v.target(), true)
             };
             let pose = compose(&drive, &head.rig.mouth, &head.rig.lip_gains);

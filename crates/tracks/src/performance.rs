@@ -22,6 +22,8 @@ pub struct Drive {
     pub blink: f64,
     /// Lower-lid raise (AU7).
     pub lower_lid: f64,
+    /// Cheek raise (AU6).
+    pub cheeks: f64,
     /// Gaze (yaw, pitch) radians.
     pub gaze: [f64; 2],
     /// Head (yaw, pitch, roll) radians.
@@ -38,6 +40,7 @@ impl Drive {
             jaw: 0.0,
             blink: 0.0,
             lower_lid: 0.0,
+            cheeks: 0.0,
             gaze: [0.0; 2],
             head: [0.0; 3],
         }
@@ -201,6 +204,7 @@ impl Performance {
             jaw: held.jaw,
             blink,
             lower_lid: held.lower_lids,
+            cheeks: held.cheeks,
             gaze,
             head,
         }
@@ -240,6 +244,7 @@ pub fn compose(d: &Drive, mouth: &MouthFrame, gains: &LipGains) -> FacePose {
         jaw: jaw.clamp(0.0, 1.0),
         blink: d.blink,
         lower_lid: d.lower_lid,
+        cheeks: d.cheeks,
         // The lip seal and the tuck, outside the 22, read off p̂ like the jaw (§9.2 table): p,
         // b, m, f and v (h₁ ≤ 0.8) close the lips' resting gap, and of them f and v, whose
         // upper lip rises (h₂ > 1; p, b and m press it, 0.9), take the lower lip to the upper

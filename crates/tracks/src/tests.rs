@@ -156,6 +156,7 @@ fn speech_wins_on_shared_mouth_control_points() {
         jaw: 0.0,
         blink: 0.0,
         lower_lid: 0.0,
+        cheeks: 0.0,
         gaze: [0.0; 2],
         head: [0.0; 3],
     };

@@ -9,7 +9,7 @@ use crate::linear::LinearMuscle;
 use crate::lipmap::{LipGains, MouthFrame};
 use crate::mesh::{LipTag, Mesh, Part};
 use crate::muscles::MuscleId;
-use crate::rig::{kappa, Rig, RigError, TAU_FAT};
+use crate::rig::{kappa, EyeRig, Rig, RigError, TAU_FAT};
 use crate::slit::{seal_setup, tuck_setup, LipEdges};
 use crate::sphincter::{ring_layout, RingHalf, Sphincter};
 use crate::surface::Surface;
@@ -25,7 +25,7 @@ use lids::eye_setup;
 /// At 0.38 AU6 lifted the cheek 2-4 % of F where the faceunits' cheekSquint lifts it 6-7 %; at
 /// 0.6 and up the marker analysis could no longer tell the fat point from the outer frontalis
 /// (FO_L r 0.61 → 0.25 at 1.0, `studio/tests/markers.rs`).
-const MALAR_LIFT: f64 = 0.55;
+const MALAR_LIFT: f64 = 0.43;
 /// How far behind the mouth corner (in w₀) the Angular Depressor's origin may lie: Rosa's and
 /// Amara's lie 1.17 w₀ behind, on the jaw's front; deeper is the neck under the jaw.
 const DEPRESSOR_DEPTH: f64 = 1.4;
@@ -33,7 +33,7 @@ const DEPRESSOR_DEPTH: f64 = 1.4;
 /// α and d₁/L per muscle (§2.7).
 fn zone_params(m: MuscleId) -> (f64, f64) {
     match m {
-        ZygomaticMajorL | ZygomaticMajorR => (45.0, 1.20),
+        ZygomaticMajorL | ZygomaticMajorR => (58.0, 1.31),
         AngularDepressorL | AngularDepressorR => (65.0, 1.28),
         FrontalisInnerL | FrontalisInnerR => (35.0, 1.31),
         FrontalisMajorL | FrontalisMajorR => (65.0, 1.35),
@@ -77,6 +77,22 @@ fn allowed(m: MuscleId, tag: LipTag, xf: f64) -> f64 {
         ZygomaticMajorL | ZygomaticMajorR => smoothstep(0.5, 0.95, xf),
         _ => 1.0,
     }
+}
+
+/// The Zygomatic Major's share of a skin vertex at (`xf`, `yf`) = (|x|, y)/w₀ in the mouth
+/// frame (`h2f` = h₂₀/w₀): one ramp in |x| whose ends move with height, from the lips'
+/// (0.2 → 0.75 w₀: it inserts at the modiolus) to beside the nose (0.46 → 2.1 w₀).
+///
+/// A departure from §2.5's per-tag masks (issue 12). There, the skin above the upper lip went
+/// from none of the muscle at 0.5 w₀ to all of it at 0.95 w₀, beside a nose that does not move,
+/// and the smile lifted that block 0.15–0.2 F: the edges between bent 30–130° (the V from under
+/// the eyes to the nose's base). The faceunits' smile rises gently from the nose outward; this
+/// ramp follows theirs, and one function of (x, y) leaves no seam at the lip tags' border.
+fn cheek_mask(xf: f64, yf: f64, h2f: f64) -> f64 {
+    let s = smoothstep(0.3, h2f + 0.9, yf);
+    let a = 0.2 + (0.46 - 0.2) * s;
+    let b = 0.75 + (2.1 - 0.75) * s;
+    smoothstep(a, b, xf)
 }
 
 fn lerp(a: DVec3, b: DVec3, t: f64) -> DVec3 {
@@ -189,7 +205,7 @@ impl Rig {
                     let (r, d) = (f64::from(e.radius), f64::from((p - e.centre).length()));
                     // Faded out to 1.9 eye radii: with the stronger lift, a fade ending at 1.5
                     // left the lower lid's skin sliding off the eyeball (a grey line under it).
-                    smoothstep(1.2 * r, 1.9 * r, d)
+                    smoothstep(1.08 * r, 2.15 * r, d)
                 })
                 .fold(1.0, f64::min)
         };
@@ -263,10 +279,14 @@ impl Rig {
                 if !is_skin(i) {
                     return 0.0;
                 }
-                let xf = mouth.to_frame(rest[i].as_dvec3()).0.abs() / mouth.w0;
+                let (x, y, _) = mouth.to_frame(rest[i].as_dvec3());
+                let xf = x.abs() / mouth.w0;
                 // The malar lift must not slide the lower lid's skin off the eyeball below
                 // it (the white showed through under the eyes at a full smile).
                 let eye = if cheek { clear_of_eyes(rest[i]) } else { 1.0 };
+                if cheek {
+                    return cheek_mask(xf, y / mouth.w0, mouth.h2 / mouth.w0) * eye;
+                }
                 allowed(m, lip_tags[i], xf) * eye
             });
             calibrate_linear(m, &mut muscle, &rest);
@@ -293,6 +313,7 @@ impl Rig {
         calibrate_sphincter(&mut sph, &mouth);
 
         let lining = lining_setup(mesh, lm, &mouth);
+        let orbital = orbital_setup(mesh, &eyes, &mouth);
         let (jaw_pivot, jaw_weights) = jaw_setup(mesh, lm, &mouth, &lip_tags);
         let (tongue, tongue_drop) = tongue_setup(mesh, jaw_pivot);
         let lip_loop = crate::lipmap::lip_loop(mesh, &mouth, &lip_tags);
@@ -328,6 +349,7 @@ impl Rig {
             seal,
             tuck,
             lining,
+            orbital,
         };
         rig.lip_gains = crate::lipgain::calibrate(&rig);
         Ok(rig)
@@ -485,4 +507,48 @@ fn infer_lip_tags(mesh: &Mesh, mouth: &MouthFrame) -> Vec<LipTag> {
             }
         })
         .collect()
+}
+
+/// How far orbicularis oculi's orbital part lifts the cheek at `cheeks` = 1, in eye radii.
+const ORBITAL_LIFT: f64 = 0.46;
+
+/// AU6 as orbicularis oculi's orbital part: the skin below each eye slides up along the face
+/// toward it, most between 1.7 and 2 eye radii from the eyeball's centre (where the malar pad
+/// is), fading to nothing at the lower lid's margin (the lids are the lids' own) and by 3.6
+/// radii, and sideways within 1–2.6 radii of a point a little outside the pupil.
+///
+/// Not in the spec: §5.2 makes AU6 the Zygomatic Major's fat point, which swings the whole
+/// zone about the zygion; strong enough to raise the cheek as far as the faceunits' cheekSquint,
+/// it folded the cheek (see [`cheek_mask`]). A turn about the eye's centre, tried first, pushed
+/// the cheek out into bags; this slides it along the surface (the rest normal's tangent plane).
+fn orbital_setup(mesh: &Mesh, eyes: &[EyeRig], mouth: &MouthFrame) -> Vec<(u32, Vec3)> {
+    let mut normals = Vec::new();
+    crate::mesh::compute_normals(&mesh.positions, &mesh.indices, &mut normals);
+    let up = mouth.y.as_vec3();
+    let mut out = Vec::new();
+    for e in eyes {
+        let r = f64::from(e.radius);
+        let side = (f64::from(e.centre.x) - mouth.origin.x).signum();
+        for (i, p) in mesh.positions.iter().enumerate() {
+            if !matches!(mesh.parts[i], Part::Skin | Part::Accessory) {
+                continue;
+            }
+            let q = (*p - e.centre).as_dvec3();
+            if q.z < -0.3 * r {
+                continue;
+            }
+            let d = q.length();
+            let lateral = (q.x - side * 0.3 * r).abs();
+            let w = smoothstep(1.0 * r, 1.7 * r, d)
+                * (1.0 - smoothstep(2.0 * r, 3.6 * r, d))
+                * (1.0 - smoothstep(1.0 * r, 2.6 * r, lateral))
+                * (1.0 - smoothstep(-0.5 * r, 0.3 * r, q.y));
+            if w > 1e-3 {
+                let n = normals.get(i).copied().unwrap_or(Vec3::Z);
+                let along = (up - n * up.dot(n)).normalize_or_zero();
+                out.push((i as u32, along * (w * ORBITAL_LIFT * r) as f32));
+            }
+        }
+    }
+    out
 }

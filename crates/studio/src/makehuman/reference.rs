@@ -278,3 +278,21 @@ fn grid(title: &str, rows: &[(&str, Vec<Frame>)], w: usize, h: usize) -> Frame {
     }
     sheet
 }
+
+/// The cast head `id`'s positions with expression `e` made by the faceunits (the
+/// yardstick's field, for comparing displacement fields vertex by vertex).
+pub fn faceunit_positions(src: &Path, id: &str, e: Expression) -> Result<Vec<glam::Vec3>> {
+    let assets = Assets::open(src)?;
+    let base = BaseMesh::parse(&String::from_utf8_lossy(
+        &assets.read("mpfb2/3dobjs/base.obj")?,
+    ))?;
+    let chosen = landmark_vertices(HM08_LANDMARKS)?;
+    let Some(r) = recipes().into_iter().find(|r| r.id == id) else {
+        bail!("{id} is not a MakeHuman character");
+    };
+    let head = cast::load(r.id)?;
+    let b0 = build_with(&assets, &base, &r, Some(&chosen), &[])?;
+    let map = Transfer::new(&head, &b0, &chosen)?;
+    let b1 = build_with(&assets, &base, &r, Some(&chosen), &targets(e, &assets))?;
+    Ok(map.apply(&head, &b0.skin_positions, &b1.skin_positions))
+}
