@@ -313,7 +313,7 @@ impl Rig {
         calibrate_sphincter(&mut sph, &mouth);
 
         let lining = lining_setup(mesh, lm, &mouth);
-        let orbital = orbital_setup(mesh, &eyes, &mouth);
+        let orbital = orbital_setup(mesh, lm, &eyes, &mouth);
         let (jaw_pivot, jaw_weights) = jaw_setup(mesh, lm, &mouth, &lip_tags);
         let (tongue, tongue_drop) = tongue_setup(mesh, jaw_pivot);
         let lip_loop = crate::lipmap::lip_loop(mesh, &mouth, &lip_tags);
@@ -521,7 +521,12 @@ const ORBITAL_LIFT: f64 = 0.46;
 /// zone about the zygion; strong enough to raise the cheek as far as the faceunits' cheekSquint,
 /// it folded the cheek (see [`cheek_mask`]). A turn about the eye's centre, tried first, pushed
 /// the cheek out into bags; this slides it along the surface (the rest normal's tangent plane).
-fn orbital_setup(mesh: &Mesh, eyes: &[EyeRig], mouth: &MouthFrame) -> Vec<(u32, Vec3)> {
+fn orbital_setup(
+    mesh: &Mesh,
+    lm: &Landmarks,
+    eyes: &[EyeRig],
+    mouth: &MouthFrame,
+) -> Vec<(u32, Vec3)> {
     let mut normals = Vec::new();
     crate::mesh::compute_normals(&mesh.positions, &mesh.indices, &mut normals);
     let up = mouth.y.as_vec3();
@@ -529,6 +534,9 @@ fn orbital_setup(mesh: &Mesh, eyes: &[EyeRig], mouth: &MouthFrame) -> Vec<(u32, 
     for e in eyes {
         let r = f64::from(e.radius);
         let side = (f64::from(e.centre.x) - mouth.origin.x).signum();
+        // Medial of the inner eye corner is the nose's side, which AU6 leaves (on Lin's child
+        // face the radii reached it and wrinkled it).
+        let inner = (lm.sided("eye_inner", if side > 0.0 { "l" } else { "r" }).x - lm.midline_x()).abs();
         for (i, p) in mesh.positions.iter().enumerate() {
             if !matches!(mesh.parts[i], Part::Skin | Part::Accessory) {
                 continue;
@@ -542,7 +550,8 @@ fn orbital_setup(mesh: &Mesh, eyes: &[EyeRig], mouth: &MouthFrame) -> Vec<(u32, 
             let w = smoothstep(1.0 * r, 1.7 * r, d)
                 * (1.0 - smoothstep(2.0 * r, 3.6 * r, d))
                 * (1.0 - smoothstep(1.0 * r, 2.6 * r, lateral))
-                * (1.0 - smoothstep(-0.5 * r, 0.3 * r, q.y));
+                * (1.0 - smoothstep(-0.5 * r, 0.3 * r, q.y))
+                * smoothstep(inner - 0.1 * r, inner + 0.6 * r, (f64::from(p.x) - lm.midline_x()).abs());
             if w > 1e-3 {
                 let n = normals.get(i).copied().unwrap_or(Vec3::Z);
                 let along = (up - n * up.dot(n)).normalize_or_zero();
