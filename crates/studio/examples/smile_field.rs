@@ -65,7 +65,7 @@ fn main() -> anyhow::Result<()> {
             mesh.parts[i] == facerig::mesh::Part::Skin
                 && z > -1.2 * mouth.w0
                 && (0.4..2.2).contains(&x)
-                && (0.9..2.4).contains(&y)
+                && (0.6..2.4).contains(&y)
         };
         let tris: Vec<[usize; 3]> = mesh
             .indices

@@ -71,17 +71,14 @@ fn allowed(m: MuscleId, tag: LipTag, xf: f64) -> f64 {
         // labii's (AU16). Whole, or from 0.15·w₀, it bared the lower teeth in sadness.
         AngularDepressorL | AngularDepressorR if tag == LipTag::Lower => smoothstep(0.45, 0.9, xf),
         Mentalis | AngularDepressorL | AngularDepressorR => whole(tag != LipTag::Upper),
-        // The zygomaticus inserts at the modiolus too: whole on the lips' middle and the nose
-        // it dragged the upper lip and the alae into a bulge at a full smile.
-        ZygomaticMajorL | ZygomaticMajorR if tag != LipTag::None => smoothstep(0.2, 0.75, xf),
-        ZygomaticMajorL | ZygomaticMajorR => smoothstep(0.5, 0.95, xf),
+        // The Zygomatic Major's share is `cheek_mask`, by height as well.
         _ => 1.0,
     }
 }
 
 /// The Zygomatic Major's share of a skin vertex at (`xf`, `yf`) = (|x|, y)/w₀ in the mouth
 /// frame (`h2f` = h₂₀/w₀): one ramp in |x| whose ends move with height, from the lips'
-/// (0.2 → 0.75 w₀: it inserts at the modiolus) to beside the nose (0.46 → 2.1 w₀).
+/// (0.2 → 1.0 w₀: it inserts at the modiolus) to beside the nose (0.46 → 2.1 w₀).
 ///
 /// A departure from §2.5's per-tag masks (issue 12). There, the skin above the upper lip went
 /// from none of the muscle at 0.5 w₀ to all of it at 0.95 w₀, beside a nose that does not move,
@@ -89,9 +86,11 @@ fn allowed(m: MuscleId, tag: LipTag, xf: f64) -> f64 {
 /// the eyes to the nose's base). The faceunits' smile rises gently from the nose outward; this
 /// ramp follows theirs, and one function of (x, y) leaves no seam at the lip tags' border.
 fn cheek_mask(xf: f64, yf: f64, h2f: f64) -> f64 {
-    let s = smoothstep(0.3, h2f + 0.9, yf);
+    // Over 1.6 w₀ of height, not 0.9: faster, the share fell along a line across the cheek at
+    // the nose's base and the skin folded there (Kwame's sheet).
+    let s = smoothstep(0.0, h2f + 1.6, yf);
     let a = 0.2 + (0.46 - 0.2) * s;
-    let b = 0.75 + (2.1 - 0.75) * s;
+    let b = 1.0 + (2.1 - 1.0) * s;
     smoothstep(a, b, xf)
 }
 
@@ -536,7 +535,8 @@ fn orbital_setup(
         let side = (f64::from(e.centre.x) - mouth.origin.x).signum();
         // Medial of the inner eye corner is the nose's side, which AU6 leaves (on Lin's child
         // face the radii reached it and wrinkled it).
-        let inner = (lm.sided("eye_inner", if side > 0.0 { "l" } else { "r" }).x - lm.midline_x()).abs();
+        let inner =
+            (lm.sided("eye_inner", if side > 0.0 { "l" } else { "r" }).x - lm.midline_x()).abs();
         for (i, p) in mesh.positions.iter().enumerate() {
             if !matches!(mesh.parts[i], Part::Skin | Part::Accessory) {
                 continue;
@@ -551,7 +551,11 @@ fn orbital_setup(
                 * (1.0 - smoothstep(2.0 * r, 3.6 * r, d))
                 * (1.0 - smoothstep(1.0 * r, 2.6 * r, lateral))
                 * (1.0 - smoothstep(-0.5 * r, 0.3 * r, q.y))
-                * smoothstep(inner - 0.1 * r, inner + 0.6 * r, (f64::from(p.x) - lm.midline_x()).abs());
+                * smoothstep(
+                    inner - 0.1 * r,
+                    inner + 0.6 * r,
+                    (f64::from(p.x) - lm.midline_x()).abs(),
+                );
             if w > 1e-3 {
                 let n = normals.get(i).copied().unwrap_or(Vec3::Z);
                 let along = (up - n * up.dot(n)).normalize_or_zero();
