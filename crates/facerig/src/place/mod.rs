@@ -514,7 +514,8 @@ const ORBITAL_LIFT: f64 = 0.46;
 /// AU6 as orbicularis oculi's orbital part: the skin below each eye slides up along the face
 /// toward it, most between 1.7 and 2 eye radii from the eyeball's centre (where the malar pad
 /// is), fading to nothing at the lower lid's margin (the lids are the lids' own) and by 3.6
-/// radii, and sideways within 1–2.6 radii of a point a little outside the pupil.
+/// radii, sideways within 1–2.6 radii of a point a little outside the pupil, and medially
+/// before the inner eye corner.
 ///
 /// Not in the spec: §5.2 makes AU6 the Zygomatic Major's fat point, which swings the whole
 /// zone about the zygion; strong enough to raise the cheek as far as the faceunits' cheekSquint,
@@ -533,8 +534,9 @@ fn orbital_setup(
     for e in eyes {
         let r = f64::from(e.radius);
         let side = (f64::from(e.centre.x) - mouth.origin.x).signum();
-        // Medial of the inner eye corner is the nose's side, which AU6 leaves (on Lin's child
-        // face the radii reached it and wrinkled it).
+        // Medial of the inner eye corner is the nose's side, which AU6 leaves: faded in from
+        // 0.3 to 1.2 radii outside it (on Lin's child face the radii reached the nose's side and
+        // wrinkled it; a fade over 0.7 radii left a ridge beside Amara's nose at a full smile).
         let inner =
             (lm.sided("eye_inner", if side > 0.0 { "l" } else { "r" }).x - lm.midline_x()).abs();
         for (i, p) in mesh.positions.iter().enumerate() {
@@ -552,8 +554,8 @@ fn orbital_setup(
                 * (1.0 - smoothstep(1.0 * r, 2.6 * r, lateral))
                 * (1.0 - smoothstep(-0.5 * r, 0.3 * r, q.y))
                 * smoothstep(
-                    inner - 0.1 * r,
-                    inner + 0.6 * r,
+                    inner + 0.3 * r,
+                    inner + 1.2 * r,
                     (f64::from(p.x) - lm.midline_x()).abs(),
                 );
             if w > 1e-3 {
