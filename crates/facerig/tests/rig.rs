@@ -144,6 +144,49 @@ fn happiness_lifts_the_mouth_corners_and_sadness_lowers_them() {
 }
 
 #[test]
+fn the_cheek_raise_lifts_the_cheek_below_the_eye_and_leaves_the_nose_and_mouth() {
+    // AU6 as orbicularis oculi's orbital part: the malar skin a third of the way from the outer
+    // eye corner to the mouth corner rises, sliding along the face (it may not push out into
+    // a bag); the nose's side, the mouth corners and the forehead stay.
+    let (c, rig) = ada();
+    let lm = &c.landmarks;
+    let pose = FacePose {
+        cheeks: 1.0,
+        ..FacePose::default()
+    };
+    let out = deform(rig, &pose);
+    let rest = rig.rest();
+    let (eye, corner) = (lm.get("eye_outer_l"), lm.get("mouth_corner_l"));
+    let cheek = nearest(rig, eye + (corner - eye) * 0.33);
+    let lift = out[cheek] - rest[cheek];
+    let face = (lm.get("nasion").y - lm.get("menton").y) as f32;
+    assert!(lift.y > 0.02 * face, "cheek rose {:.4} F", lift.y / face);
+    assert!(
+        lift.z.abs() < 0.5 * lift.y,
+        "cheek moved {:.3} out for {:.3} up",
+        lift.z,
+        lift.y
+    );
+    for name in ["alar_l", "mouth_corner_l", "nasion", "brow_mid_l"] {
+        let i = nearest(rig, lm.get(name));
+        let d = (out[i] - rest[i]).length();
+        assert!(d < 1e-3 * face, "{name} moved {d}");
+    }
+    // Both sides alike.
+    let right = nearest(
+        rig,
+        lm.get("eye_outer_r") + (lm.get("mouth_corner_r") - lm.get("eye_outer_r")) * 0.33,
+    );
+    let r = out[right] - rest[right];
+    assert!(
+        (r.y - lift.y).abs() < 0.1 * lift.y,
+        "left {} right {}",
+        lift.y,
+        r.y
+    );
+}
+
+#[test]
 fn surprise_raises_the_brows_and_opens_the_mouth() {
     let (c, rig) = ada();
     let brow = nearest(rig, c.landmarks.get("brow_mid_l"));
