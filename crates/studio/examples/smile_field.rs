@@ -28,12 +28,15 @@ fn main() -> anyhow::Result<()> {
         rig.deform(&FacePose::default(), &mut disp, &mut rest);
         rig.deform(&p, &mut disp, &mut out);
         let cache = std::env::temp_dir().join(format!("facegreet-smile-{id}.json"));
-        let fu: Vec<Vec3> = match std::fs::read(&cache) {
-            Ok(b) => serde_json::from_slice::<Vec<[f32; 3]>>(&b)?
-                .into_iter()
-                .map(Vec3::from)
-                .collect(),
-            Err(_) => {
+        // A cache from another build of the cast (other vertices) is made again.
+        let cached: Option<Vec<Vec3>> = std::fs::read(&cache)
+            .ok()
+            .and_then(|b| serde_json::from_slice::<Vec<[f32; 3]>>(&b).ok())
+            .map(|v| v.into_iter().map(Vec3::from).collect())
+            .filter(|v: &Vec<Vec3>| v.len() == rest.len());
+        let fu: Vec<Vec3> = match cached {
+            Some(v) => v,
+            None => {
                 let f = studio::makehuman::reference::faceunit_positions(
                     std::path::Path::new(&a[1]),
                     id,
@@ -51,7 +54,7 @@ fn main() -> anyhow::Result<()> {
         let mf = probe.measure(rig, &rest, &fu);
         let mouth = &rig.mouth;
         let h = (lm.get("nasion").y - lm.get("menton").y) as f32;
-        let inreg = |i: usize| {
+        let field_region = |i: usize| {
             let (x, y, z) = mouth.to_frame(rest[i].as_dvec3());
             let (x, y) = (x.abs() / mouth.w0, y / mouth.w0);
             mesh.parts[i] == facerig::mesh::Part::Skin
@@ -59,7 +62,7 @@ fn main() -> anyhow::Result<()> {
                 && (0.3..2.6).contains(&x)
                 && (-1.0..3.2).contains(&y)
         };
-        let inv = |i: usize| {
+        let fold_region = |i: usize| {
             let (x, y, z) = mouth.to_frame(rest[i].as_dvec3());
             let (x, y) = (x.abs() / mouth.w0, y / mouth.w0);
             mesh.parts[i] == facerig::mesh::Part::Skin
@@ -71,7 +74,7 @@ fn main() -> anyhow::Result<()> {
             .indices
             .chunks_exact(3)
             .map(|t| [t[0] as usize, t[1] as usize, t[2] as usize])
-            .filter(|t| t.iter().all(|&i| inv(i)))
+            .filter(|t| t.iter().all(|&i| fold_region(i)))
             .collect();
         let mut edges: std::collections::HashMap<(usize, usize), Vec<usize>> = Default::default();
         for (k, t) in tris.iter().enumerate() {
@@ -110,7 +113,7 @@ fn main() -> anyhow::Result<()> {
         let (t1, t5) = crease(&fu);
         let (mut se, mut n) = (0f64, 0f64);
         for i in 0..rest.len() {
-            if inreg(i) {
+            if field_region(i) {
                 let d = ((out[i] - rest[i]) - (fu[i] - rest[i])).length() / h;
                 se += (d * d) as f64;
                 n += 1.0;
