@@ -54,22 +54,18 @@ fn main() -> anyhow::Result<()> {
         let mf = probe.measure(rig, &rest, &fu);
         let mouth = &rig.mouth;
         let h = (lm.get("nasion").y - lm.get("menton").y) as f32;
-        let field_region = |i: usize| {
+        // Front skin in a box of the mouth frame (|x| and y in w₀).
+        let in_box = |i: usize, xs: std::ops::Range<f64>, ys: std::ops::Range<f64>| {
             let (x, y, z) = mouth.to_frame(rest[i].as_dvec3());
-            let (x, y) = (x.abs() / mouth.w0, y / mouth.w0);
             mesh.parts[i] == facerig::mesh::Part::Skin
                 && z > -1.2 * mouth.w0
-                && (0.3..2.6).contains(&x)
-                && (-1.0..3.2).contains(&y)
+                && xs.contains(&(x.abs() / mouth.w0))
+                && ys.contains(&(y / mouth.w0))
         };
-        let fold_region = |i: usize| {
-            let (x, y, z) = mouth.to_frame(rest[i].as_dvec3());
-            let (x, y) = (x.abs() / mouth.w0, y / mouth.w0);
-            mesh.parts[i] == facerig::mesh::Part::Skin
-                && z > -1.2 * mouth.w0
-                && (0.4..2.2).contains(&x)
-                && (0.6..2.4).contains(&y)
-        };
+        // The field is compared over the cheeks and lips; folds are looked for between the
+        // mouth and the eyes, away from the lips and lids.
+        let field_region = |i: usize| in_box(i, 0.3..2.6, -1.0..3.2);
+        let fold_region = |i: usize| in_box(i, 0.4..2.2, 0.6..2.4);
         let tris: Vec<[usize; 3]> = mesh
             .indices
             .chunks_exact(3)

@@ -280,13 +280,13 @@ impl Rig {
                 }
                 let (x, y, _) = mouth.to_frame(rest[i].as_dvec3());
                 let xf = x.abs() / mouth.w0;
-                // The malar lift must not slide the lower lid's skin off the eyeball below
-                // it (the white showed through under the eyes at a full smile).
-                let eye = if cheek { clear_of_eyes(rest[i]) } else { 1.0 };
                 if cheek {
-                    return cheek_mask(xf, y / mouth.w0, mouth.h2 / mouth.w0) * eye;
+                    // The malar lift must not slide the lower lid's skin off the eyeball below
+                    // it (the white showed through under the eyes at a full smile).
+                    cheek_mask(xf, y / mouth.w0, mouth.h2 / mouth.w0) * clear_of_eyes(rest[i])
+                } else {
+                    allowed(m, lip_tags[i], xf)
                 }
-                allowed(m, lip_tags[i], xf) * eye
             });
             calibrate_linear(m, &mut muscle, &rest);
             linear.push((m, muscle));
@@ -520,25 +520,24 @@ const ORBITAL_LIFT: f64 = 0.46;
 /// Not in the spec: §5.2 makes AU6 the Zygomatic Major's fat point, which swings the whole
 /// zone about the zygion; strong enough to raise the cheek as far as the faceunits' cheekSquint,
 /// it folded the cheek (see [`cheek_mask`]). A turn about the eye's centre, tried first, pushed
-/// the cheek out into bags; this slides it along the surface (the rest normal's tangent plane).
+/// the cheek out into bags; this slides it along the surface (the rest normal's tangent plane,
+/// [`Mesh::normals`]).
 fn orbital_setup(
     mesh: &Mesh,
     lm: &Landmarks,
     eyes: &[EyeRig],
     mouth: &MouthFrame,
 ) -> Vec<(u32, Vec3)> {
-    let mut normals = Vec::new();
-    crate::mesh::compute_normals(&mesh.positions, &mesh.indices, &mut normals);
     let up = mouth.y.as_vec3();
+    let mid = lm.midline_x();
     let mut out = Vec::new();
     for e in eyes {
         let r = f64::from(e.radius);
-        let side = (f64::from(e.centre.x) - mouth.origin.x).signum();
+        let side = (f64::from(e.centre.x) - mid).signum();
         // Medial of the inner eye corner is the nose's side, which AU6 leaves: faded in from
         // 0.3 to 1.2 radii outside it (on Lin's child face the radii reached the nose's side and
         // wrinkled it; a fade over 0.7 radii left a ridge beside Amara's nose at a full smile).
-        let inner =
-            (lm.sided("eye_inner", if side > 0.0 { "l" } else { "r" }).x - lm.midline_x()).abs();
+        let inner = (lm.sided("eye_inner", if side > 0.0 { "l" } else { "r" }).x - mid).abs();
         for (i, p) in mesh.positions.iter().enumerate() {
             if !matches!(mesh.parts[i], Part::Skin | Part::Accessory) {
                 continue;
@@ -556,10 +555,10 @@ fn orbital_setup(
                 * smoothstep(
                     inner + 0.3 * r,
                     inner + 1.2 * r,
-                    (f64::from(p.x) - lm.midline_x()).abs(),
+                    (f64::from(p.x) - mid).abs(),
                 );
             if w > 1e-3 {
-                let n = normals.get(i).copied().unwrap_or(Vec3::Z);
+                let n = mesh.normals.get(i).copied().unwrap_or(Vec3::Z);
                 let along = (up - n * up.dot(n)).normalize_or_zero();
                 out.push((i as u32, along * (w * ORBITAL_LIFT * r) as f32));
             }

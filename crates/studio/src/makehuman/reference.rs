@@ -6,7 +6,7 @@
 //! each prototype on each human, which `tests/expression_aus.rs` holds the rig to) and
 //! `docs/cast/<id>-faceunits.png` (the rig's row above the faceunits' row).
 
-use super::{build_with, landmark_vertices, recipes, Assets, BaseMesh, HM08_LANDMARKS};
+use super::{build_with, landmark_vertices, recipes, Assets, BaseMesh, Recipe, HM08_LANDMARKS};
 use crate::cast::{self, Head};
 use crate::stage::{default_threads, HeadMotion, Studio};
 use anyhow::{bail, Result};
@@ -84,11 +84,7 @@ pub struct Reference {
 /// Build the reference from `src` (the wheel, its tree or `anny/data`): the JSON to `json`,
 /// one comparison sheet per human into `sheets`.
 pub fn build(src: &Path, json: &Path, sheets: &Path) -> Result<Reference> {
-    let assets = Assets::open(src)?;
-    let base = BaseMesh::parse(&String::from_utf8_lossy(
-        &assets.read("mpfb2/3dobjs/base.obj")?,
-    ))?;
-    let chosen = landmark_vertices(HM08_LANDMARKS)?;
+    let faceunits = Faceunits::open(src)?;
     std::fs::create_dir_all(sheets)?;
     let mut characters = BTreeMap::new();
     for r in recipes() {
@@ -100,8 +96,7 @@ pub fn build(src: &Path, json: &Path, sheets: &Path) -> Result<Reference> {
         let mut theirs = Vec::new();
         let mut measures = BTreeMap::new();
         let (w, h) = (240, 280);
-        let b0 = build_with(&assets, &base, &r, Some(&chosen), &[])?;
-        let map = Transfer::new(&head, &b0, &chosen)?;
+        let landed = faceunits.land(&r, &head)?;
         let full = crate::cast::Lod::full(&head.mesh);
         let mut studio = Studio::new(&head, w, h, 4, default_threads())?.with_lod(&full);
         for e in Expression::ALL {
@@ -111,8 +106,7 @@ pub fn build(src: &Path, json: &Path, sheets: &Path) -> Result<Reference> {
             });
             ours.push(studio.still(&pose, HeadMotion::default())?);
             // The same character built with the prototype's faceunits.
-            let b1 = build_with(&assets, &base, &r, Some(&chosen), &targets(e, &assets))?;
-            let fu = map.apply(&head, &b0.skin_positions, &b1.skin_positions);
+            let fu = faceunits.positions(&r, &head, &landed, e)?;
             measures.insert(e.name().to_string(), probe.measure(&head.rig, &rest, &fu));
             studio.show(&fu);
             theirs.push(studio.drawn(HeadMotion::default())?);
@@ -279,20 +273,58 @@ fn grid(title: &str, rows: &[(&str, Vec<Frame>)], w: usize, h: usize) -> Frame {
     sheet
 }
 
+/// The wheel's assets, read once.
+struct Faceunits {
+    assets: Assets,
+    base: BaseMesh,
+    chosen: BTreeMap<String, u32>,
+}
+
+impl Faceunits {
+    fn open(src: &Path) -> Result<Faceunits> {
+        let assets = Assets::open(src)?;
+        let base = BaseMesh::parse(&String::from_utf8_lossy(
+            &assets.read("mpfb2/3dobjs/base.obj")?,
+        ))?;
+        let chosen = landmark_vertices(HM08_LANDMARKS)?;
+        Ok(Faceunits {
+            assets,
+            base,
+            chosen,
+        })
+    }
+
+    /// `r` built neutral, and how that build lands on its cast head.
+    fn land(&self, r: &Recipe, head: &Head) -> Result<(super::Built, Transfer)> {
+        let b0 = build_with(&self.assets, &self.base, r, Some(&self.chosen), &[])?;
+        let map = Transfer::new(head, &b0, &self.chosen)?;
+        Ok((b0, map))
+    }
+
+    /// `head`'s positions with expression `e` made by the faceunits (`landed` from
+    /// [`Faceunits::land`]).
+    fn positions(
+        &self,
+        r: &Recipe,
+        head: &Head,
+        landed: &(super::Built, Transfer),
+        e: Expression,
+    ) -> Result<Vec<glam::Vec3>> {
+        let (b0, map) = landed;
+        let targets = targets(e, &self.assets);
+        let b1 = build_with(&self.assets, &self.base, r, Some(&self.chosen), &targets)?;
+        Ok(map.apply(head, &b0.skin_positions, &b1.skin_positions))
+    }
+}
+
 /// The cast head `id`'s positions with expression `e` made by the faceunits (the
 /// yardstick's field, for comparing displacement fields vertex by vertex).
 pub fn faceunit_positions(src: &Path, id: &str, e: Expression) -> Result<Vec<glam::Vec3>> {
-    let assets = Assets::open(src)?;
-    let base = BaseMesh::parse(&String::from_utf8_lossy(
-        &assets.read("mpfb2/3dobjs/base.obj")?,
-    ))?;
-    let chosen = landmark_vertices(HM08_LANDMARKS)?;
+    let faceunits = Faceunits::open(src)?;
     let Some(r) = recipes().into_iter().find(|r| r.id == id) else {
         bail!("{id} is not a MakeHuman character");
     };
     let head = cast::load(r.id)?;
-    let b0 = build_with(&assets, &base, &r, Some(&chosen), &[])?;
-    let map = Transfer::new(&head, &b0, &chosen)?;
-    let b1 = build_with(&assets, &base, &r, Some(&chosen), &targets(e, &assets))?;
-    Ok(map.apply(&head, &b0.skin_positions, &b1.skin_positions))
+    let landed = faceunits.land(&r, &head)?;
+    faceunits.positions(&r, &head, &landed, e)
 }
