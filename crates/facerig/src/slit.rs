@@ -49,14 +49,30 @@ impl LipEdges {
             if mesh.parts[i] != Part::Skin || x.abs() >= 1.1 * w0 || z < -0.5 * w0 || !facing(i) {
                 continue;
             }
+            // A vertex on the midline is on the border of the two middle bins: it counts in
+            // both, so that a symmetric head gets symmetric edges.
             let b = e.bin(x);
-            match e.tags[i] {
-                LipTag::Upper => e.up[b] = e.up[b].min(y),
-                LipTag::Lower => e.lo[b] = e.lo[b].max(y),
-                LipTag::None => {}
+            let also = if x.abs() < 1e-4 * w0 {
+                EDGE_BINS / 2 - 1
+            } else {
+                b
+            };
+            for b in [b, also] {
+                match e.tags[i] {
+                    LipTag::Upper => e.up[b] = e.up[b].min(y),
+                    LipTag::Lower => e.lo[b] = e.lo[b].max(y),
+                    LipTag::None => {}
+                }
             }
         }
+        fill_gaps(&mut e.up);
+        fill_gaps(&mut e.lo);
         e
+    }
+
+    /// Which lip each vertex belongs to, by the surface (see [`lip_sides`]).
+    pub(crate) fn sides(&self) -> &[LipTag] {
+        &self.tags
     }
 
     /// Bins over ±1.1·w₀: the slit runs a little past the landmarked corners.
@@ -65,7 +81,19 @@ impl LipEdges {
         b.clamp(0, EDGE_BINS as isize - 1) as usize
     }
 
-    /// Each lip vertex with its bin's edges: (vertex, x, y, lip, upper edge, lower edge).
+    /// The edges at `x`: linear between the bins' centres (constant past the outer ones), so
+    /// that the seal and the tuck move neighbours across a bin's border alike (bin by bin,
+    /// a vertex a hair left of the midline could rise half as far as its mirror).
+    fn edges_at(&self, x: f64) -> (f64, f64) {
+        let t = ((x / (1.1 * self.w0) + 1.0) * 0.5 * EDGE_BINS as f64 - 0.5)
+            .clamp(0.0, (EDGE_BINS - 1) as f64);
+        let b = (t.floor() as usize).min(EDGE_BINS - 2);
+        let f = t - b as f64;
+        let lerp = |v: &[f64; EDGE_BINS]| v[b] + (v[b + 1] - v[b]) * f;
+        (lerp(&self.up), lerp(&self.lo))
+    }
+
+    /// Each lip vertex with its edges there: (vertex, x, y, lip, upper edge, lower edge).
     fn lip_vertices(&self, mesh: &Mesh) -> Vec<(usize, f64, f64, LipTag, f64, f64)> {
         (0..self.frame.len())
             .filter_map(|i| {
@@ -76,17 +104,41 @@ impl LipEdges {
                 {
                     return None;
                 }
-                let b = self.bin(x);
-                (self.up[b].is_finite() && self.lo[b].is_finite()).then_some((
-                    i,
-                    x,
-                    y,
-                    self.tags[i],
-                    self.up[b],
-                    self.lo[b],
-                ))
+                let (up, lo) = self.edges_at(x);
+                (up.is_finite() && lo.is_finite()).then_some((i, x, y, self.tags[i], up, lo))
             })
             .collect()
+    }
+}
+
+/// Bins no vertex of a lip's edge fell in take the line between the nearest bins that have
+/// one (or the nearest one's value, at the ends). On Lin's head the lower lip's front edge
+/// had no vertex between x = −0.14·w₀ and the midline (which fell in the right-hand bin
+/// only), and the tuck left that strip of the upper lip behind: a notch down the middle of
+/// every f and v.
+fn fill_gaps(v: &mut [f64; EDGE_BINS]) {
+    let known: Vec<usize> = (0..EDGE_BINS).filter(|&b| v[b].is_finite()).collect();
+    let (Some(&first), Some(&last)) = (known.first(), known.last()) else {
+        return;
+    };
+    for b in 0..EDGE_BINS {
+        if v[b].is_finite() {
+            continue;
+        }
+        v[b] = if b < first {
+            v[first]
+        } else if b > last {
+            v[last]
+        } else {
+            let l = known
+                .iter()
+                .rev()
+                .find(|&&k| k < b)
+                .copied()
+                .unwrap_or(first);
+            let r = known.iter().find(|&&k| k > b).copied().unwrap_or(last);
+            v[l] + (v[r] - v[l]) * (b - l) as f64 / (r - l) as f64
+        };
     }
 }
 
@@ -187,9 +239,9 @@ pub(crate) fn tuck_setup(e: &LipEdges, mesh: &Mesh, mouth: &MouthFrame) -> Vec<L
 /// 2.5 pixels of a 320×240 frame).
 const TUCK_BAND: f64 = 0.2;
 
-/// Which lip each vertex round the mouth's slit belongs to, by the surface: a breadth-first walk
-/// over the lip region's triangles from the upper lip's top and the lower lip's bottom at
-/// once, each vertex taking the side that reaches it first. Where the lips rest apart the two
+/// Which lip each vertex round the mouth's slit belongs to, by the surface: walks over the lip
+/// region's triangles from the upper lip's top and from the lower lip's bottom, each vertex
+/// taking the side nearer along the surface. Where the lips rest apart the two
 /// walks meet only round the corners and deep inside, so the free edges get the right side;
 /// the mouth frame's y = 0 cuts through them on heads whose slit is not straight (the
 /// MakeHuman cast), and the seal then measured no gap where a pixel of teeth showed.
@@ -220,25 +272,74 @@ fn lip_sides(mesh: &Mesh, lm: &Landmarks, mouth: &MouthFrame) -> Vec<LipTag> {
                 .total_cmp(&(mesh.positions[b].as_dvec3() - p).length_squared())
         })
     };
-    let mut side = vec![LipTag::None; n];
-    let mut queue = std::collections::VecDeque::new();
-    for (name, tag) in [
-        ("upper_lip_top", LipTag::Upper),
-        ("lower_lip_bottom", LipTag::Lower),
-    ] {
-        if let Some(i) = nearest(lm.get(name)) {
-            side[i] = tag;
-            queue.push_back(i);
-        }
-    }
-    while let Some(i) = queue.pop_front() {
-        for &j in &adj[i] {
-            let j = j as usize;
-            if side[j] == LipTag::None {
-                side[j] = side[i];
-                queue.push_back(j);
+    // Distances over the surface (along the edges) from each lip's seed; each vertex takes
+    // the nearer lip. Counting steps instead depends on which way the mesh's quads were cut,
+    // which differs between the halves of a generated head: a vertex on Kofi's slit went to
+    // one lip and its mirror image to the other. A vertex both reach alike (on the slit of
+    // lips that meet) takes the upper lip above the frame's y = 0 and the lower below.
+    let mut dist = [vec![f64::INFINITY; n], vec![f64::INFINITY; n]];
+    for (k, name) in ["upper_lip_top", "lower_lip_bottom"]
+        .into_iter()
+        .enumerate()
+    {
+        let Some(seed) = nearest(lm.get(name)) else {
+            continue;
+        };
+        let d = &mut dist[k];
+        d[seed] = 0.0;
+        let mut heap = std::collections::BinaryHeap::from([Near(0.0, seed)]);
+        while let Some(Near(di, i)) = heap.pop() {
+            if di > d[i] {
+                continue;
+            }
+            for &j in &adj[i] {
+                let j = j as usize;
+                let dj = di + (mesh.positions[i] - mesh.positions[j]).length() as f64;
+                if dj < d[j] {
+                    d[j] = dj;
+                    heap.push(Near(dj, j));
+                }
             }
         }
     }
-    side
+    (0..n)
+        .map(|i| {
+            let (u, l) = (dist[0][i], dist[1][i]);
+            let tie = 1e-6 * w0;
+            if !u.is_finite() && !l.is_finite() {
+                LipTag::None
+            } else if u < l - tie {
+                LipTag::Upper
+            } else if l < u - tie {
+                LipTag::Lower
+            } else if mouth.to_frame(mesh.positions[i].as_dvec3()).1 > -1e-4 * w0 {
+                LipTag::Upper
+            } else {
+                LipTag::Lower
+            }
+        })
+        .collect()
+}
+
+/// A vertex and its distance, nearest first in a max-heap.
+struct Near(f64, usize);
+
+impl PartialEq for Near {
+    fn eq(&self, o: &Self) -> bool {
+        self.cmp(o) == std::cmp::Ordering::Equal
+    }
+}
+
+impl Eq for Near {}
+
+impl PartialOrd for Near {
+    fn partial_cmp(&self, o: &Self) -> Option<std::cmp::Ordering> {
+        Some(self.cmp(o))
+    }
+}
+
+impl Ord for Near {
+    fn cmp(&self, o: &Self) -> std::cmp::Ordering {
+        o.0.total_cmp(&self.0).then(o.1.cmp(&self.1))
+    }
 }

@@ -313,3 +313,102 @@ fn visemes_open_close_and_round_the_mouth_visibly_at_320x240() {
     }
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
+
+/// The seal (p, b, m) and the tuck (f, v) move a lip vertex and its mirror image alike. Both
+/// find the lips' edges in bins across the mouth; a bin the lower lip's edge had no vertex in
+/// (left of Lin's midline) left a strip of the upper lip unlifted, a notch down the middle of
+/// every f and v, and the midline falling in one middle bin only lifted Rosa's lower lip 0.34
+/// half-widths on one side and 0.16 on the other. On a symmetric head (the MakeHuman cast is)
+/// a vertex's vertical motion and its mirror's differ by at most 2 % of the half-width w₀,
+/// about a tenth of a pixel at 320×240.
+#[test]
+fn the_seal_and_the_tuck_move_both_halves_of_the_lips_alike() {
+    let mut failures = Vec::new();
+    for (id, _) in studio::cast::list() {
+        let head = studio::cast::load(&id).unwrap();
+        let m = &head.rig.mouth;
+        let (mut disp, mut rest) = (Vec::new(), Vec::new());
+        head.rig.deform(&FacePose::default(), &mut disp, &mut rest);
+        let frame: Vec<_> = rest.iter().map(|p| m.to_frame(p.as_dvec3())).collect();
+        // Lip vertices left of the midline with a mirror on the right (within 0.5 % of w₀).
+        let lips: Vec<usize> = (0..rest.len())
+            .filter(|&i| {
+                let (x, y, z) = frame[i];
+                head.mesh.parts[i] == Part::Skin
+                    && x < -0.01 * m.w0
+                    && x > -0.8 * m.w0
+                    && y.abs() < 0.6 * m.w0
+                    && z > 0.0
+            })
+            .collect();
+        // Every vertex at the mirror point (a slit cut through the mesh has an upper and a
+        // lower copy of each vertex on it).
+        let mirrors = |i: usize| -> Vec<usize> {
+            let (x, y, z) = frame[i];
+            (0..rest.len())
+                .filter(|&j| {
+                    let (a, b, c) = frame[j];
+                    head.mesh.parts[j] == Part::Skin
+                        && ((a + x).powi(2) + (b - y).powi(2) + (c - z).powi(2)).sqrt()
+                            < 0.005 * m.w0
+                })
+                .collect()
+        };
+        let pairs: Vec<(usize, Vec<usize>)> = lips
+            .iter()
+            .map(|&i| (i, mirrors(i)))
+            .filter(|(_, js)| !js.is_empty())
+            .collect();
+        if pairs.len() < lips.len() / 2 {
+            // Not a symmetric head: nothing to compare.
+            continue;
+        }
+        for (name, pose) in [
+            (
+                "seal",
+                FacePose {
+                    seal: 1.0,
+                    ..FacePose::default()
+                },
+            ),
+            (
+                "tuck",
+                FacePose {
+                    tuck: 1.0,
+                    ..FacePose::default()
+                },
+            ),
+        ] {
+            let mut out = Vec::new();
+            head.rig.deform(&pose, &mut disp, &mut out);
+            let dy = |i: usize| m.to_frame(out[i].as_dvec3()).1 - frame[i].1;
+            let worst = pairs
+                .iter()
+                .map(|(i, js)| {
+                    let d = js
+                        .iter()
+                        .map(|&j| (dy(*i) - dy(j)).abs())
+                        .fold(f64::INFINITY, f64::min);
+                    (d / m.w0, *i)
+                })
+                .max_by(|a, b| a.0.total_cmp(&b.0));
+            if let Some((d, i)) = worst {
+                println!(
+                    "{id} {name}: worst mirror difference {d:.4} w0 over {} pairs",
+                    pairs.len()
+                );
+                if d > 0.02 {
+                    let (x, y, _) = frame[i];
+                    failures.push(format!(
+                        "{id} {name}: the vertex at x {:+.3}, y {:+.3} w0 moves {:.3} w0 \
+                         otherwise than its mirror",
+                        x / m.w0,
+                        y / m.w0,
+                        d
+                    ));
+                }
+            }
+        }
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}

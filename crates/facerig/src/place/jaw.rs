@@ -11,12 +11,14 @@ use glam::{DVec3, Vec3};
 /// lower incisors' drop.
 const TONGUE_DROP: f32 = 0.5;
 
-/// Jaw pivot (temporomandibular axis) and per-vertex jaw weights.
+/// Jaw pivot (temporomandibular axis) and per-vertex jaw weights. `tags` are the rig's lip
+/// tags, `sides` the lips as the slit's walk finds them.
 pub(super) fn jaw_setup(
     mesh: &Mesh,
     lm: &Landmarks,
     mouth: &MouthFrame,
     tags: &[LipTag],
+    sides: &[LipTag],
 ) -> (Vec3, Vec<(u32, f32)>) {
     let ear = lerp(lm.get("ear_l"), lm.get("ear_r"), 0.5);
     let nose = lm.get("nose_tip");
@@ -40,7 +42,20 @@ pub(super) fn jaw_setup(
             }
             // The file says how much of the jaw's turn each vertex takes (the MakeHuman cast:
             // from its jawOpen faceunit, which keeps the inside of the upper lip still).
-            Part::Skin if hinted => f64::from(mesh.jaw_hint[i].clamp(0.0, 1.0)),
+            Part::Skin if hinted => {
+                let hint = f64::from(mesh.jaw_hint[i].clamp(0.0, 1.0));
+                if sides.get(i) == Some(&LipTag::Upper) {
+                    // The upper lip (by the slit: the frame's y = 0 cuts through the cast's
+                    // upper lip, whose edge hangs below it) keeps its arch: the faceunit lowers it in proportion from the
+                    // middle out, a straight roof from the philtrum to each dropped corner, and
+                    // with the corners drawn in for o and u the mouth came to a peak (Lin's
+                    // "oh"). Its middle half stays up and the drop gathers near the corners.
+                    let (x, _, _) = mouth.to_frame(p.as_dvec3());
+                    hint * smoothstep(0.2 * w0, 0.85 * w0, x.abs())
+                } else {
+                    hint
+                }
+            }
             Part::Skin => {
                 let q = p.as_dvec3();
                 if tags[i] == LipTag::Upper {

@@ -313,11 +313,12 @@ impl Rig {
 
         let lining = lining_setup(mesh, lm, &mouth);
         let orbital = orbital_setup(mesh, lm, &eyes, &mouth);
-        let (jaw_pivot, jaw_weights) = jaw_setup(mesh, lm, &mouth, &lip_tags);
+        // The lips' edges as the front sees them, for the seal and the tuck, and which lip
+        // each vertex by the slit belongs to, for the jaw.
+        let edges = LipEdges::new(mesh, lm, &mouth);
+        let (jaw_pivot, jaw_weights) = jaw_setup(mesh, lm, &mouth, &lip_tags, edges.sides());
         let (tongue, tongue_drop) = tongue_setup(mesh, jaw_pivot);
         let lip_loop = crate::lipmap::lip_loop(mesh, &mouth, &lip_tags);
-        // The lips' edges as the front sees them, for the seal and the tuck.
-        let edges = LipEdges::new(mesh, lm, &mouth);
         let seal = seal_setup(&edges, mesh, &mouth);
         let tuck = tuck_setup(&edges, mesh, &mouth);
         let mut rig = Rig {
