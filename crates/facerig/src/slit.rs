@@ -174,10 +174,10 @@ pub(crate) fn seal_setup(e: &LipEdges, mesh: &Mesh, mouth: &MouthFrame) -> Vec<L
 /// The lower lip to the upper teeth (f, v): at tuck = 1 the upper lip's edge is lifted to
 /// [`TUCK_BAND`] above the upper incisors' edge in the middle of the mouth (less toward the
 /// corners, none from 0.8 of the half-width out) and the lower lip's rises to the incisors,
-/// so a band of the upper teeth shows between the lips and nothing of the inside. Heads without upper teeth (a sealed scan)
-/// get none. No muscle of the 22 does this: the ring and the levators move the lips' outer
-/// contour, and the incisors on the human cast sit 0.7–2.5 mm above the slit, behind the upper
-/// lip.
+/// so a band of the upper teeth shows between the lips and nothing of the inside. Heads
+/// without upper teeth (a sealed scan) get none. No muscle of the 22 does this: the ring and
+/// the levators move the lips' outer contour, and the incisors on the human cast sit 0.7–2.5
+/// mm above the slit, behind the upper lip.
 pub(crate) fn tuck_setup(e: &LipEdges, mesh: &Mesh, mouth: &MouthFrame) -> Vec<LipMove> {
     let w0 = mouth.w0;
     let incisors = mesh

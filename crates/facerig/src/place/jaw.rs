@@ -46,12 +46,14 @@ pub(super) fn jaw_setup(
                 let hint = f64::from(mesh.jaw_hint[i].clamp(0.0, 1.0));
                 if sides.get(i) == Some(&LipTag::Upper) {
                     // The upper lip (by the slit: the frame's y = 0 cuts through the cast's
-                    // upper lip, whose edge hangs below it) keeps its arch: the faceunit lowers it in proportion from the
-                    // middle out, a straight roof from the philtrum to each dropped corner, and
-                    // with the corners drawn in for o and u the mouth came to a peak (Lin's
-                    // "oh"). Its middle half stays up and the drop gathers near the corners.
+                    // upper lip, whose edge hangs below it) keeps its arch. The faceunit
+                    // lowers it in proportion from the middle out, a straight roof from the
+                    // philtrum to each dropped corner, and with the corners drawn in for o
+                    // and u the mouth came to a peak (Lin's "oh"). Within 0.4·w₀ of the
+                    // middle it stays up, and the drop gathers toward the corners (0.2–0.85·w₀
+                    // still left Lin's "oh" a tall wedge).
                     let (x, _, _) = mouth.to_frame(p.as_dvec3());
-                    hint * smoothstep(0.2 * w0, 0.85 * w0, x.abs())
+                    hint * smoothstep(0.4 * w0, 1.0 * w0, x.abs())
                 } else {
                     hint
                 }
