@@ -317,10 +317,10 @@ fn visemes_open_close_and_round_the_mouth_visibly_at_320x240() {
 /// The seal (p, b, m) and the tuck (f, v) move a lip vertex and its mirror image alike. Both
 /// find the lips' edges in bins across the mouth; a bin the lower lip's edge had no vertex in
 /// (left of Lin's midline) left a strip of the upper lip unlifted, a notch down the middle of
-/// every f and v, and the midline falling in one middle bin only lifted Rosa's lower lip 0.34
-/// half-widths on one side and 0.16 on the other. On a symmetric head (the MakeHuman cast is)
-/// a vertex's vertical motion and its mirror's differ by at most 2 % of the half-width w₀,
-/// about a tenth of a pixel at 320×240.
+/// every f and v (0.345 half-widths w₀ against its mirror), and the midline counting in one
+/// middle bin only notched Rosa's closed lips (0.209 w₀). On a symmetric head (the MakeHuman
+/// cast is) a vertex's vertical motion and its mirror's differ by at most 2 % of w₀, about a
+/// tenth of a pixel at 320×240.
 #[test]
 fn the_seal_and_the_tuck_move_both_halves_of_the_lips_alike() {
     let mut failures = Vec::new();
