@@ -75,18 +75,22 @@ impl LipEdges {
         &self.tags
     }
 
-    /// Bins over ±1.1·w₀: the slit runs a little past the landmarked corners.
+    /// Where `x` falls across the bins, in bins from the left end: they span ±1.1·w₀, as the
+    /// slit runs a little past the landmarked corners.
+    fn slot(&self, x: f64) -> f64 {
+        (x / (1.1 * self.w0) + 1.0) * 0.5 * EDGE_BINS as f64
+    }
+
+    /// The bin `x` falls in.
     fn bin(&self, x: f64) -> usize {
-        let b = ((x / (1.1 * self.w0) + 1.0) * 0.5 * EDGE_BINS as f64).floor() as isize;
-        b.clamp(0, EDGE_BINS as isize - 1) as usize
+        (self.slot(x).floor() as isize).clamp(0, EDGE_BINS as isize - 1) as usize
     }
 
     /// The edges at `x`: linear between the bins' centres (constant past the outer ones), so
     /// that the seal and the tuck move neighbours across a bin's border alike (bin by bin,
     /// a vertex a hair left of the midline could rise half as far as its mirror).
     fn edges_at(&self, x: f64) -> (f64, f64) {
-        let t = ((x / (1.1 * self.w0) + 1.0) * 0.5 * EDGE_BINS as f64 - 0.5)
-            .clamp(0.0, (EDGE_BINS - 1) as f64);
+        let t = (self.slot(x) - 0.5).clamp(0.0, (EDGE_BINS - 1) as f64);
         let b = (t.floor() as usize).min(EDGE_BINS - 2);
         let f = t - b as f64;
         let lerp = |v: &[f64; EDGE_BINS]| v[b] + (v[b + 1] - v[b]) * f;
@@ -121,25 +125,15 @@ fn fill_gaps(v: &mut [f64; EDGE_BINS]) {
     let (Some(&first), Some(&last)) = (known.first(), known.last()) else {
         return;
     };
-    for b in 0..EDGE_BINS {
-        if v[b].is_finite() {
-            continue;
+    for pair in known.windows(2) {
+        let (l, r) = (pair[0], pair[1]);
+        for b in l + 1..r {
+            v[b] = v[l] + (v[r] - v[l]) * (b - l) as f64 / (r - l) as f64;
         }
-        v[b] = if b < first {
-            v[first]
-        } else if b > last {
-            v[last]
-        } else {
-            let l = known
-                .iter()
-                .rev()
-                .find(|&&k| k < b)
-                .copied()
-                .unwrap_or(first);
-            let r = known.iter().find(|&&k| k > b).copied().unwrap_or(last);
-            v[l] + (v[r] - v[l]) * (b - l) as f64 / (r - l) as f64
-        };
     }
+    let (head, tail) = (v[first], v[last]);
+    v[..first].fill(head);
+    v[last + 1..].fill(tail);
 }
 
 /// The lip seal (p, b, m): how far each lip vertex moves to close the gap the lips have at
@@ -302,10 +296,10 @@ fn lip_sides(mesh: &Mesh, lm: &Landmarks, mouth: &MouthFrame) -> Vec<LipTag> {
             }
         }
     }
+    let tie = 1e-6 * w0;
     (0..n)
         .map(|i| {
             let (u, l) = (dist[0][i], dist[1][i]);
-            let tie = 1e-6 * w0;
             if !u.is_finite() && !l.is_finite() {
                 LipTag::None
             } else if u < l - tie {
