@@ -7,6 +7,7 @@ pub mod characters;
 pub mod curve;
 pub mod expression;
 pub mod facs;
+pub mod inside;
 pub mod landmarks;
 pub mod linear;
 pub mod lipgain;

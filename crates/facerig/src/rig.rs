@@ -136,8 +136,9 @@ pub struct Rig {
     /// The tongue's vertices and how far they sink per radian of the jaw's opening.
     pub(crate) tongue: Vec<u32>,
     pub(crate) tongue_drop: Vec3,
-    /// Largest useful jaw opening: 1 with a mouth interior; a sealed scan (no cavity, lips
-    /// joined) only stretches its lip seam when the jaw drops, so it opens a quarter as far.
+    /// Largest useful jaw opening: 1.5 with a mouth interior; a head with nothing behind its
+    /// lips (a scan before [`crate::inside::add_mouth_inside`]) only stretches them when the
+    /// jaw drops, so it opens a sixth as far.
     pub(crate) jaw_limit: f64,
     pub(crate) eyes: Vec<EyeRig>,
     pub(crate) lip_tags: Vec<LipTag>,

@@ -346,6 +346,9 @@ pub fn from_mesh(id: &str, name: &str, mesh: Mesh, landmarks: Landmarks) -> anyh
 }
 
 fn place(id: &str, name: String, mut mesh: Mesh, landmarks: Landmarks) -> anyhow::Result<Head> {
+    // A head that comes without a mouth's inside (a scan, most uploads) gets one, or its
+    // vowels could only stretch its lips.
+    facerig::inside::add_mouth_inside(&mut mesh, &landmarks);
     let rig =
         Rig::build(&mesh, &landmarks).with_context(|| format!("placing the rig on `{id}`"))?;
     // Colour only: the rig reads none of it.

@@ -18,11 +18,10 @@
 //! * Nothing shows the backdrop through the mouth (at most [`HOLES_MAX`] pixels): no viseme,
 //!   nor surprise, fear, happiness or speech through a smile.
 //!
-//! A sealed scan (Lee: no teeth, tongue or cavity; its lips are one surface) has no inside to
-//! show. Its vowels are held to the lip model's outer height instead: `aa` opens it by at
-//! least 5 % of F, by stretching the seam.
+//! A scan comes without teeth, tongue or cavity (Lee: its lips roll inward and end). It is
+//! given them (`facerig::inside`) and held to the same bars; at rest (`sil`) its lips hide
+//! them (at most 4 pixels show). Before, its vowels only stretched the lips' inner faces.
 
-use facerig::facs::Probe;
 use facerig::viseme::Viseme;
 use facerig::{FacePose, Part};
 use glam::Vec3;
@@ -175,12 +174,6 @@ fn visemes_open_close_and_round_the_mouth_visibly_at_320x240() {
             .1
             - st.project(brow.as_vec3(), HeadMotion::default(), W, H).1) as f32;
         let marks = paint(&head);
-        let sealed = !head.mesh.parts.iter().any(|p| {
-            matches!(
-                p,
-                Part::TeethUpper | Part::TeethLower | Part::Tongue | Part::Mouth
-            )
-        });
         let mut lod = Lod::full(&head.mesh);
         for (c, &m) in lod.colors.iter_mut().zip(&marks) {
             match m {
@@ -192,7 +185,6 @@ fn visemes_open_close_and_round_the_mouth_visibly_at_320x240() {
         let (mut disp, mut rest, mut out) = (Vec::new(), Vec::new(), Vec::new());
         head.rig.deform(&FacePose::default(), &mut disp, &mut rest);
         let w0 = facerig::lipgain::measure(&head.rig, &rest).w;
-        let probe = Probe::new(&head.mesh, lm, &head.rig);
         let mut held = |v: Viseme| {
             let pose = compose(
                 &Drive::holding(v.target(), true),
@@ -200,13 +192,10 @@ fn visemes_open_close_and_round_the_mouth_visibly_at_320x240() {
                 &head.rig.lip_gains,
             );
             head.rig.deform(&pose, &mut disp, &mut out);
-            (
-                facerig::lipgain::measure(&head.rig, &out).w / w0,
-                probe.measure(&head.rig, &rest, &out).lip_height,
-            )
+            facerig::lipgain::measure(&head.rig, &out).w / w0
         };
         for (v, max) in [(Viseme::Ou, 0.95), (Viseme::Oh, 0.97)] {
-            let (w, _) = held(v);
+            let w = held(v);
             if w > max {
                 failures.push(format!(
                     "{id} {}: width {w:.3} of rest, above {max}",
@@ -264,18 +253,23 @@ fn visemes_open_close_and_round_the_mouth_visibly_at_320x240() {
                 ));
             }
         }
-        if sealed {
-            let (_, h) = held(Viseme::Aa);
-            if h < 0.05 {
+        if id == studio::cast::SCAN_ID {
+            let sil = shoot(&head, &lod, Viseme::Sil);
+            eprintln!("{id} sil: {} px of the inside", sil.teeth + sil.other);
+            if sil.teeth + sil.other > 4 {
                 failures.push(format!(
-                    "{id} aa (sealed): outer lip height +{h:.3} F, below 0.05"
+                    "{id} sil: {} px of the inside it was given show at rest",
+                    sil.teeth + sil.other
                 ));
             }
-            continue;
         }
         for (v, min) in [(Viseme::Aa, 0.05), (Viseme::E, 0.025), (Viseme::Oh, 0.03)] {
             let s = shoot(&head, &lod, v);
             let frac = s.column as f32 / f_px;
+            eprintln!(
+                "{id} {}: {frac:.3} F of the inside down the middle",
+                v.name()
+            );
             if frac < min {
                 failures.push(format!(
                     "{id} {}: {} px of the inside show down the middle ({frac:.3} F), below {min}",

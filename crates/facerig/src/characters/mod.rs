@@ -20,6 +20,7 @@ use crate::surface::Surface;
 use glam::{DVec3, Vec3};
 use head::*;
 use parts::*;
+pub(crate) use parts::{ellipsoid, teeth};
 use std::collections::BTreeMap;
 use std::f32::consts::PI;
 

@@ -4,7 +4,7 @@ use super::*;
 
 /// A UV sphere-like ellipsoid; `inward` flips the winding (for the mouth cavity).
 #[allow(clippy::too_many_arguments)]
-pub(super) fn ellipsoid(
+pub(crate) fn ellipsoid(
     centre: Vec3,
     radii: Vec3,
     rings: usize,
@@ -151,7 +151,7 @@ pub(super) fn lid(
 }
 
 /// A curved row of teeth: front, bottom/top edge and back surfaces on an arc.
-pub(super) fn teeth(centre: Vec3, radius: f32, y_top: f32, y_bot: f32, part: Part) -> Mesh {
+pub(crate) fn teeth(centre: Vec3, radius: f32, y_top: f32, y_bot: f32, part: Part) -> Mesh {
     let white = srgb_to_linear([0.95, 0.93, 0.86]);
     let gum = srgb_to_linear([0.75, 0.35, 0.38]);
     let n = 40;

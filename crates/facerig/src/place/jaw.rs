@@ -31,6 +31,7 @@ pub(super) fn jaw_setup(
     let w0 = mouth.w0;
     let mut weights = Vec::new();
     let hinted = mesh.jaw_hint.len() == mesh.positions.len();
+    let hinted_lips = mesh.lip_hint.len() == mesh.positions.len();
     for (i, p) in mesh.positions.iter().enumerate() {
         let wgt = match mesh.parts[i] {
             Part::TeethLower | Part::Tongue => 1.0,
@@ -60,20 +61,30 @@ pub(super) fn jaw_setup(
             }
             Part::Skin => {
                 let q = p.as_dvec3();
-                if tags[i] == LipTag::Upper {
-                    0.0
-                } else {
-                    let (_, y, _) = mouth.to_frame(q);
-                    let below = if tags[i] == LipTag::Lower {
-                        1.0
-                    } else {
-                        smoothstep(0.5 * w0, -1.3 * w0, y)
-                    };
-                    // In front of the ear, fading toward it.
-                    let front = smoothstep(pivot.z - 0.1 * w0, pivot.z + 1.2 * w0, q.z);
-                    // Down the neck the skin stays with the body.
-                    let neck = smoothstep(menton.y - 1.2 * w0, menton.y - 0.2 * w0, q.y);
-                    below * front * neck
+                let (x, y, _) = mouth.to_frame(q);
+                // In front of the ear, fading toward it.
+                let front = smoothstep(pivot.z - 0.1 * w0, pivot.z + 1.2 * w0, q.z);
+                // Down the neck the skin stays with the body.
+                let neck = smoothstep(menton.y - 1.2 * w0, menton.y - 0.2 * w0, q.y);
+                let by_height = smoothstep(0.5 * w0, -1.3 * w0, y) * front * neck;
+                let lip = match tags[i] {
+                    LipTag::Upper => Some(0.0),
+                    LipTag::Lower => Some(front * neck),
+                    LipTag::None => None,
+                };
+                match lip {
+                    None => by_height,
+                    // The generator's lips part along their whole width (its corners have
+                    // pockets behind them).
+                    Some(l) if hinted_lips => l,
+                    // A scan's lips part fully in the middle and, toward the corners, go over
+                    // to the skin's share by height, which is one surface across the slit's
+                    // ends: split to the corners and past them, Lee's cheeks tore from each
+                    // corner down to the jaw.
+                    Some(l) => {
+                        let c = smoothstep(1.0 * w0, 0.55 * w0, x.abs());
+                        by_height + (l - by_height) * c
+                    }
                 }
             }
             _ => 0.0,

@@ -195,7 +195,10 @@ impl Rig {
             return Err(RigError::NoSkin);
         }
         let mouth = MouthFrame::from_landmarks(lm);
-        let lip_tags = infer_lip_tags(mesh, &mouth);
+        // The lips' edges as the front sees them, for the seal and the tuck, and which lip
+        // each vertex by the slit belongs to, for the jaw and a scan's lip tags.
+        let edges = LipEdges::new(mesh, lm, &mouth);
+        let lip_tags = infer_lip_tags(mesh, &mouth, edges.sides());
 
         let eyes = eye_setup(mesh);
         let clear_of_eyes = |p: Vec3| {
@@ -313,9 +316,6 @@ impl Rig {
 
         let lining = lining_setup(mesh, lm, &mouth);
         let orbital = orbital_setup(mesh, lm, &eyes, &mouth);
-        // The lips' edges as the front sees them, for the seal and the tuck, and which lip
-        // each vertex by the slit belongs to, for the jaw.
-        let edges = LipEdges::new(mesh, lm, &mouth);
         let (jaw_pivot, jaw_weights) = jaw_setup(mesh, lm, &mouth, &lip_tags, edges.sides());
         let (tongue, tongue_drop) = tongue_setup(mesh, jaw_pivot);
         let lip_loop = crate::lipmap::lip_loop(mesh, &mouth, &lip_tags);
@@ -331,8 +331,9 @@ impl Rig {
             tongue_drop,
             // A head with an inside to its mouth (a cavity part, or teeth behind the lips, as
             // the MakeHuman cast has) opens fully (24°: surprise's jaw 1.5 drops the lips as far
-            // as the faceunits' jawOpen; speech stays within 1); a sealed scan only a little,
-            // or it tears.
+            // as the faceunits' jawOpen; speech stays within 1); a head with nothing behind
+            // its lips only a little, or it tears (the studio gives scans an inside first:
+            // `crate::inside`).
             jaw_limit: if mesh.parts.contains(&Part::Mouth)
                 || (mesh.parts.contains(&Part::TeethUpper)
                     && mesh.parts.contains(&Part::TeethLower))
@@ -481,17 +482,30 @@ fn calibrate_sphincter(s: &mut Sphincter, mouth: &MouthFrame) {
     }
 }
 
-/// Lip side of every vertex: the generator's hint if it gave one, else from the mouth frame.
-fn infer_lip_tags(mesh: &Mesh, mouth: &MouthFrame) -> Vec<LipTag> {
+/// Lip side of every vertex: the generator's hint if it gave one, else from the mouth frame,
+/// and on a head without a jaw hint (a scan, an upload) by the slit's walk (`sides`) round
+/// the mouth where that reaches.
+///
+/// A scan's lips roll inward under each other, the upper lip's inner face below the frame's
+/// y = 0: split there, that face went down with the jaw and the lower lip's muscles, and
+/// every vowel stretched the upper lip into a curtain (Lee). The MakeHuman cast's upper lip
+/// hangs below y = 0 too, but its masks and ring were tuned on the split by height (from the
+/// walk, Amara's f and v showed 7 px of the cavity), and its jaw follows the walk anyway
+/// (`jaw::jaw_setup`).
+fn infer_lip_tags(mesh: &Mesh, mouth: &MouthFrame, sides: &[LipTag]) -> Vec<LipTag> {
     if mesh.lip_hint.len() == mesh.positions.len() {
         return mesh.lip_hint.clone();
     }
+    let walked = mesh.jaw_hint.is_empty() && sides.len() == mesh.positions.len();
     mesh.positions
         .iter()
         .enumerate()
         .map(|(i, p)| {
             if mesh.parts[i] != Part::Skin {
                 return LipTag::None;
+            }
+            if walked && sides[i] != LipTag::None {
+                return sides[i];
             }
             let (x, y, z) = mouth.to_frame(p.as_dvec3());
             let front = z > -0.9 * mouth.w0;
