@@ -8,6 +8,9 @@
 //! mouth frame behind the deepest point of the lips' inner faces, so that nothing of them
 //! passes through the lips. The rig then opens the mouth as far as any other's.
 //!
+//! Lips sculpted as one surface (the statue, `nemetona.glb`) are parted first, between the
+//! corners, where the lips' heights say they meet (`part_lips`).
+//!
 //! Not in the spec (§8 assumes a head with a mouth interior).
 
 use crate::characters::{ellipsoid, teeth};
@@ -44,6 +47,16 @@ pub fn add_mouth_inside(mesh: &mut Mesh, lm: &Landmarks) -> bool {
     }
     let fr = MouthFrame::from_landmarks(lm);
     let w0 = fr.w0;
+    // Lips sculpted as one surface must be parted first, or the jaw only stretches them.
+    if fused(mesh, lm, &fr) {
+        // Parted, the lips must be apart between the corners; where they still join (a way
+        // round that the parting missed) the head is left as it came.
+        let mut parted = mesh.clone();
+        if !part_lips(&mut parted, lm, &fr) || fused(&parted, lm, &fr) {
+            return false;
+        }
+        *mesh = parted;
+    }
     // Depth behind the corners (+ is into the head) of the lips' inner faces: the skin round
     // the slit between the corners, from the upper gum's height to the lower's.
     let deepest = |x_max: f64, y0: f64, y1: f64| {
@@ -97,6 +110,21 @@ pub fn add_mouth_inside(mesh: &mut Mesh, lm: &Landmarks) -> bool {
         Part::Mouth,
         true,
     ));
+    // A pocket behind each corner in the buccal corridor's dark lining, as the generated
+    // heads have: the cavity narrows toward its sides, and a spread or torn corner showed
+    // the backdrop past it (the statue's).
+    for side in [-1.0f32, 1.0] {
+        inside.append(&ellipsoid(
+            Vec3::new(side * 0.95 * GEN_W0, -0.35, -(c_front.max(0.0) + 0.85)),
+            Vec3::new(0.75, 0.95, 0.85),
+            8,
+            12,
+            crate::lipmap::CORRIDOR,
+            0.0,
+            Part::Mouth,
+            true,
+        ));
+    }
     // The tongue on its floor.
     inside.append(&ellipsoid(
         Vec3::new(0.0, -1.1, -(c_front + 1.7)),
@@ -128,6 +156,188 @@ pub fn add_mouth_inside(mesh: &mut Mesh, lm: &Landmarks) -> bool {
     true
 }
 
+/// Skin vertices round the lips (within `x_max`·w₀ across, from `reach`·w₀ below the lower
+/// lip's bottom to as far above the upper lip's top, and in front of (1.2 + `reach`)·w₀
+/// behind the corners) and the skin's edges between them, over welded vertices ([`Mesh::weld_map`]).
+struct Graph {
+    near: Vec<bool>,
+    adj: Vec<Vec<u32>>,
+    weld: Vec<u32>,
+}
+
+impl Graph {
+    fn new(mesh: &Mesh, fr: &MouthFrame, x_max: f64, reach: f64) -> Graph {
+        let w0 = fr.w0;
+        let n = mesh.positions.len();
+        let weld = mesh.weld_map();
+        let near: Vec<bool> = (0..n)
+            .map(|i| {
+                let (x, y, z) = fr.to_frame(mesh.positions[i].as_dvec3());
+                mesh.parts[i] == Part::Skin
+                    && weld[i] as usize == i
+                    && x.abs() < x_max * w0
+                    && (-(fr.h1 + reach * w0)..fr.h2 + reach * w0).contains(&y)
+                    && -z < (1.2 + reach) * w0
+            })
+            .collect();
+        let mut adj: Vec<Vec<u32>> = vec![Vec::new(); n];
+        for t in mesh.indices.chunks_exact(3) {
+            for k in 0..3 {
+                let (a, b) = (
+                    weld[t[k] as usize] as usize,
+                    weld[t[(k + 1) % 3] as usize] as usize,
+                );
+                if near[a] && near[b] && a != b && !adj[a].contains(&(b as u32)) {
+                    adj[a].push(b as u32);
+                    adj[b].push(a as u32);
+                }
+            }
+        }
+        Graph { near, adj, weld }
+    }
+
+    /// Distances over the surface from the vertex nearest `p` (Dijkstra over edge lengths).
+    fn distances(&self, mesh: &Mesh, p: glam::DVec3) -> Vec<f64> {
+        use std::cmp::Reverse;
+        use std::collections::BinaryHeap;
+        let n = self.near.len();
+        let mut dist = vec![f64::INFINITY; n];
+        let seed = (0..n).filter(|&i| self.near[i]).min_by(|&a, &b| {
+            (mesh.positions[a].as_dvec3() - p)
+                .length_squared()
+                .total_cmp(&(mesh.positions[b].as_dvec3() - p).length_squared())
+        });
+        let Some(seed) = seed else {
+            return dist;
+        };
+        dist[seed] = 0.0;
+        // Distances are non-negative: their bits order as the values do.
+        let mut heap = BinaryHeap::from([Reverse((0u64, seed))]);
+        while let Some(Reverse((bits, v))) = heap.pop() {
+            let d = f64::from_bits(bits);
+            if d > dist[v] {
+                continue;
+            }
+            for &u in &self.adj[v] {
+                let u = u as usize;
+                let nd = d + f64::from((mesh.positions[u] - mesh.positions[v]).length());
+                if nd < dist[u] {
+                    dist[u] = nd;
+                    heap.push(Reverse((nd.to_bits(), u)));
+                }
+            }
+        }
+        dist
+    }
+}
+
+/// Whether the lips are one surface between the corners: the skin runs from the upper lip's
+/// top to the lower lip's bottom without going round a corner. (A scan like Lee's has the
+/// lips' inner faces end apart: a slit.)
+fn fused(mesh: &Mesh, lm: &Landmarks, fr: &MouthFrame) -> bool {
+    // Short of the corners by 0.4·w₀: on a coarse mesh, a triangle there reaches past them.
+    let g = Graph::new(mesh, fr, 0.6, 0.3);
+    let d = g.distances(mesh, lm.get("upper_lip_top"));
+    let low = g.distances(mesh, lm.get("lower_lip_bottom"));
+    (0..d.len()).any(|i| low[i] == 0.0 && d[i].is_finite())
+}
+
+/// Part lips that are one surface. Between the corners, each vertex round the lips goes with
+/// the lip whose edge (the upper lip's top, the lower lip's bottom) is nearer over the
+/// surface, in units of that lip's height, so that the parting falls where the lips' heights
+/// say they meet; every triangle goes with most of its vertices, and a vertex that triangles
+/// of both lips use is doubled for the lower lip's. Vertices that the skin beyond (past the
+/// corners) also uses are not: the corners stay joined. Returns whether the lips were parted.
+fn part_lips(mesh: &mut Mesh, lm: &Landmarks, fr: &MouthFrame) -> bool {
+    let w0 = fr.w0;
+    // Wide above, below and behind the lips, so that only the skin past the corners is
+    // beyond.
+    let g = Graph::new(mesh, fr, 1.1, 2.0);
+    let up = g.distances(mesh, lm.get("upper_lip_top"));
+    let low = g.distances(mesh, lm.get("lower_lip_bottom"));
+    let (h_up, h_low) = (fr.h2.max(0.05 * w0), fr.h1.max(0.05 * w0));
+    let w = |v: u32| g.weld[v as usize] as usize;
+    let lower_vertex = |c: usize| low[c] / h_low < up[c] / h_up;
+    // Each triangle: inside the lips' region (all its vertices reached), and which lip.
+    let tris = mesh.indices.len() / 3;
+    let mut lower_tri = vec![None; tris];
+    for (t, lt) in lower_tri.iter_mut().enumerate() {
+        let c = [0, 1, 2].map(|k| w(mesh.indices[3 * t + k]));
+        if c.iter()
+            .all(|&c| g.near[c] && (up[c].is_finite() || low[c].is_finite()))
+        {
+            *lt = Some(c.iter().filter(|&&c| lower_vertex(c)).count() >= 2);
+        }
+    }
+    // Per welded vertex: used by an upper triangle, by a lower one, by one beyond.
+    let n = mesh.positions.len();
+    let (mut by_up, mut by_low, mut beyond) = (vec![false; n], vec![false; n], vec![false; n]);
+    for (t, lt) in lower_tri.iter().enumerate() {
+        for k in 0..3 {
+            let c = w(mesh.indices[3 * t + k]);
+            match lt {
+                Some(true) => by_low[c] = true,
+                Some(false) => by_up[c] = true,
+                None => beyond[c] = true,
+            }
+        }
+    }
+    let split = |c: usize| by_up[c] && by_low[c] && !beyond[c];
+    if !(0..n).any(split) {
+        return false;
+    }
+    let mut copy: std::collections::HashMap<u32, u32> = Default::default();
+    for (t, lt) in lower_tri.iter().enumerate() {
+        if *lt != Some(true) {
+            continue;
+        }
+        for k in 0..3 {
+            let v = mesh.indices[3 * t + k];
+            if !split(w(v)) {
+                continue;
+            }
+            let c = match copy.get(&v) {
+                Some(&c) => c,
+                None => {
+                    let c = duplicate(mesh, v as usize);
+                    // A hair below the upper lip's (10⁻⁴·w₀): at the same point the copy
+                    // would weld back onto it.
+                    mesh.positions[c as usize] -= (fr.y * (1e-4 * w0)).as_vec3();
+                    copy.insert(v, c);
+                    c
+                }
+            };
+            mesh.indices[3 * t + k] = c;
+        }
+    }
+    true
+}
+
+/// Append a copy of vertex `v` with all its attributes; its index.
+fn duplicate(mesh: &mut Mesh, v: usize) -> u32 {
+    fn push<T: Clone>(a: &mut Vec<T>, v: usize) {
+        if let Some(x) = a.get(v).cloned() {
+            a.push(x);
+        }
+    }
+    let n = mesh.positions.len();
+    push(&mut mesh.positions, v);
+    push(&mut mesh.normals, v);
+    push(&mut mesh.colors, v);
+    push(&mut mesh.gloss, v);
+    push(&mut mesh.parts, v);
+    if mesh.lip_hint.len() == n {
+        push(&mut mesh.lip_hint, v);
+    }
+    if mesh.lid_hint.len() == n {
+        push(&mut mesh.lid_hint, v);
+    }
+    if mesh.jaw_hint.len() == n {
+        push(&mut mesh.jaw_hint, v);
+    }
+    n as u32
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -157,6 +367,39 @@ mod tests {
             }
         }
         (m, c.landmarks)
+    }
+
+    #[test]
+    fn lips_sculpted_as_one_surface_are_parted_between_the_corners() {
+        // Ada's lips meet in coincident vertices: welded, they are one surface, as a
+        // sculpt's are.
+        let (mut m, lm) = hollow_ada();
+        let weld = m.weld_map();
+        for i in &mut m.indices {
+            *i = weld[*i as usize];
+        }
+        let fr = MouthFrame::from_landmarks(&lm);
+        assert!(fused(&m, &lm, &fr));
+        let before = m.positions.len();
+        assert!(add_mouth_inside(&mut m, &lm));
+        assert!(
+            !fused(&m, &lm, &fr),
+            "the lips still join between the corners"
+        );
+        // The copies the lower lip took lie on the groove, between the corners.
+        let copies: Vec<_> = m.positions[before..]
+            .iter()
+            .zip(&m.parts[before..])
+            .filter(|(_, p)| **p == Part::Skin)
+            .map(|(p, _)| fr.to_frame(p.as_dvec3()))
+            .collect();
+        assert!(!copies.is_empty());
+        for (x, y, _) in copies {
+            assert!(
+                x.abs() < 1.15 * fr.w0 && y.abs() < 0.5 * fr.w0,
+                "a copy at ({x:.2}, {y:.2})"
+            );
+        }
     }
 
     #[test]

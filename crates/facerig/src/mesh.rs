@@ -112,6 +112,24 @@ impl Mesh {
         self.indices.extend(other.indices.iter().map(|i| i + base));
     }
 
+    /// Each vertex's first vertex at the same position and of the same part. Files split
+    /// vertices along seams of their UVs and normals (the statue's face is all seams), and
+    /// the surface is one across them. (The generated heads' lips meet in coincident vertices
+    /// that are meant to part: the lips' walk in `slit` does not weld.)
+    pub fn weld_map(&self) -> Vec<u32> {
+        let mut first: std::collections::HashMap<([u32; 3], Part), u32> = Default::default();
+        self.positions
+            .iter()
+            .zip(&self.parts)
+            .enumerate()
+            .map(|(i, (p, part))| {
+                *first
+                    .entry((p.to_array().map(f32::to_bits), *part))
+                    .or_insert(i as u32)
+            })
+            .collect()
+    }
+
     /// Recompute smooth normals from the current positions.
     pub fn recompute_normals(&mut self) {
         compute_normals(&self.positions, &self.indices, &mut self.normals);

@@ -249,22 +249,35 @@ fn lip_sides(mesh: &Mesh, lm: &Landmarks, mouth: &MouthFrame) -> Vec<LipTag> {
             mesh.parts[i] == Part::Skin && x.abs() < 1.1 * w0 && y.abs() < 2.0 * h && z > -w0
         })
         .collect();
+    // A scan's surface is walked over welded vertices (a file splits them along its seams;
+    // the statue's face is all seams). Not the generated heads': their lips meet in
+    // coincident vertices that part.
+    let weld: Vec<u32> = if crate::place::is_scan(mesh) {
+        mesh.weld_map()
+    } else {
+        (0..n as u32).collect()
+    };
     let mut adj: Vec<Vec<u32>> = vec![Vec::new(); n];
     for t in mesh.indices.chunks_exact(3) {
         for k in 0..3 {
-            let (a, b) = (t[k] as usize, t[(k + 1) % 3] as usize);
-            if inside[a] && inside[b] {
+            let (a, b) = (
+                weld[t[k] as usize] as usize,
+                weld[t[(k + 1) % 3] as usize] as usize,
+            );
+            if inside[a] && inside[b] && a != b {
                 adj[a].push(b as u32);
                 adj[b].push(a as u32);
             }
         }
     }
     let nearest = |p: DVec3| {
-        (0..n).filter(|&i| inside[i]).min_by(|&a, &b| {
-            (mesh.positions[a].as_dvec3() - p)
-                .length_squared()
-                .total_cmp(&(mesh.positions[b].as_dvec3() - p).length_squared())
-        })
+        (0..n)
+            .filter(|&i| inside[i] && weld[i] as usize == i)
+            .min_by(|&a, &b| {
+                (mesh.positions[a].as_dvec3() - p)
+                    .length_squared()
+                    .total_cmp(&(mesh.positions[b].as_dvec3() - p).length_squared())
+            })
     };
     // Distances over the surface (along the edges) from each lip's seed; each vertex takes
     // the nearer lip. Counting steps instead depends on which way the mesh's quads were cut,
@@ -299,7 +312,8 @@ fn lip_sides(mesh: &Mesh, lm: &Landmarks, mouth: &MouthFrame) -> Vec<LipTag> {
     let tie = 1e-6 * w0;
     (0..n)
         .map(|i| {
-            let (u, l) = (dist[0][i], dist[1][i]);
+            let c = weld[i] as usize;
+            let (u, l) = (dist[0][c], dist[1][c]);
             if !u.is_finite() && !l.is_finite() {
                 LipTag::None
             } else if u < l - tie {

@@ -31,7 +31,7 @@ pub(super) fn jaw_setup(
     let w0 = mouth.w0;
     let mut weights = Vec::new();
     let hinted = mesh.jaw_hint.len() == mesh.positions.len();
-    let hinted_lips = mesh.lip_hint.len() == mesh.positions.len();
+    let scan = super::is_scan(mesh);
     for (i, p) in mesh.positions.iter().enumerate() {
         let wgt = match mesh.parts[i] {
             Part::TeethLower | Part::Tongue => 1.0,
@@ -75,8 +75,8 @@ pub(super) fn jaw_setup(
                 match lip {
                     None => by_height,
                     // The generator's lips part along their whole width (its corners have
-                    // pockets behind them).
-                    Some(l) if hinted_lips => l,
+                    // pockets behind them), and so do lips that have nothing behind them.
+                    Some(l) if !scan => l,
                     // A scan's lips part fully in the middle and, toward the corners, go over
                     // to the skin's share by height, which is one surface across the slit's
                     // ends: split to the corners and past them, Lee's cheeks tore from each

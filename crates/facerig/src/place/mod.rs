@@ -482,9 +482,15 @@ fn calibrate_sphincter(s: &mut Sphincter, mouth: &MouthFrame) {
     }
 }
 
+/// A head from a file, without the cast's jaw hint, whose mouth has an inside: a scan or an
+/// upload whose lips part (`crate::inside` gives one to those that come without).
+pub(super) fn is_scan(mesh: &Mesh) -> bool {
+    mesh.jaw_hint.is_empty() && mesh.lip_hint.is_empty() && crate::inside::has_mouth_inside(mesh)
+}
+
 /// Lip side of every vertex: the generator's hint if it gave one, else from the mouth frame,
-/// and on a head without a jaw hint (a scan, an upload) by the slit's walk (`sides`) round
-/// the mouth where that reaches.
+/// and on a scan ([`is_scan`]) by the slit's walk (`sides`) round the mouth where that
+/// reaches.
 ///
 /// A scan's lips roll inward under each other, the upper lip's inner face below the frame's
 /// y = 0: split there, that face went down with the jaw and the lower lip's muscles, and
@@ -496,7 +502,7 @@ fn infer_lip_tags(mesh: &Mesh, mouth: &MouthFrame, sides: &[LipTag]) -> Vec<LipT
     if mesh.lip_hint.len() == mesh.positions.len() {
         return mesh.lip_hint.clone();
     }
-    let walked = mesh.jaw_hint.is_empty() && sides.len() == mesh.positions.len();
+    let walked = is_scan(mesh) && sides.len() == mesh.positions.len();
     mesh.positions
         .iter()
         .enumerate()
