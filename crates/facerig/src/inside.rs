@@ -16,7 +16,7 @@
 use crate::characters::{ellipsoid, teeth};
 use crate::landmarks::Landmarks;
 use crate::lipmap::MouthFrame;
-use crate::mesh::{Mesh, Part};
+use crate::mesh::{Mesh, Part, SurfaceGraph};
 use glam::Vec3;
 
 /// The generated heads' mouth half-width, the unit their mouth parts are made in.
@@ -158,77 +158,24 @@ pub fn add_mouth_inside(mesh: &mut Mesh, lm: &Landmarks) -> bool {
 
 /// Skin vertices round the lips (within `x_max`·w₀ across, from `reach`·w₀ below the lower
 /// lip's bottom to as far above the upper lip's top, and in front of (1.2 + `reach`)·w₀
-/// behind the corners) and the skin's edges between them, over welded vertices ([`Mesh::weld_map`]).
-struct Graph {
-    near: Vec<bool>,
-    adj: Vec<Vec<u32>>,
-    weld: Vec<u32>,
+/// behind the corners) over welded vertices ([`Mesh::weld_map`]).
+fn lips_graph(mesh: &Mesh, fr: &MouthFrame, x_max: f64, reach: f64) -> SurfaceGraph {
+    let w0 = fr.w0;
+    SurfaceGraph::new(mesh, mesh.weld_map(), |i| {
+        let (x, y, z) = fr.to_frame(mesh.positions[i].as_dvec3());
+        mesh.parts[i] == Part::Skin
+            && x.abs() < x_max * w0
+            && (-(fr.h1 + reach * w0)..fr.h2 + reach * w0).contains(&y)
+            && -z < (1.2 + reach) * w0
+    })
 }
 
-impl Graph {
-    fn new(mesh: &Mesh, fr: &MouthFrame, x_max: f64, reach: f64) -> Graph {
-        let w0 = fr.w0;
-        let n = mesh.positions.len();
-        let weld = mesh.weld_map();
-        let near: Vec<bool> = (0..n)
-            .map(|i| {
-                let (x, y, z) = fr.to_frame(mesh.positions[i].as_dvec3());
-                mesh.parts[i] == Part::Skin
-                    && weld[i] as usize == i
-                    && x.abs() < x_max * w0
-                    && (-(fr.h1 + reach * w0)..fr.h2 + reach * w0).contains(&y)
-                    && -z < (1.2 + reach) * w0
-            })
-            .collect();
-        let mut adj: Vec<Vec<u32>> = vec![Vec::new(); n];
-        for t in mesh.indices.chunks_exact(3) {
-            for k in 0..3 {
-                let (a, b) = (
-                    weld[t[k] as usize] as usize,
-                    weld[t[(k + 1) % 3] as usize] as usize,
-                );
-                if near[a] && near[b] && a != b && !adj[a].contains(&(b as u32)) {
-                    adj[a].push(b as u32);
-                    adj[b].push(a as u32);
-                }
-            }
-        }
-        Graph { near, adj, weld }
-    }
-
-    /// Distances over the surface from the vertex nearest `p` (Dijkstra over edge lengths).
-    fn distances(&self, mesh: &Mesh, p: glam::DVec3) -> Vec<f64> {
-        use std::cmp::Reverse;
-        use std::collections::BinaryHeap;
-        let n = self.near.len();
-        let mut dist = vec![f64::INFINITY; n];
-        let seed = (0..n).filter(|&i| self.near[i]).min_by(|&a, &b| {
-            (mesh.positions[a].as_dvec3() - p)
-                .length_squared()
-                .total_cmp(&(mesh.positions[b].as_dvec3() - p).length_squared())
-        });
-        let Some(seed) = seed else {
-            return dist;
-        };
-        dist[seed] = 0.0;
-        // Distances are non-negative: their bits order as the values do.
-        let mut heap = BinaryHeap::from([Reverse((0u64, seed))]);
-        while let Some(Reverse((bits, v))) = heap.pop() {
-            let d = f64::from_bits(bits);
-            if d > dist[v] {
-                continue;
-            }
-            for &u in &self.adj[v] {
-                let u = u as usize;
-                let nd = d + f64::from((mesh.positions[u] - mesh.positions[v]).length());
-                if nd < dist[u] {
-                    dist[u] = nd;
-                    heap.push(Reverse((nd.to_bits(), u)));
-                }
-            }
-        }
-        dist
-    }
+/// Distances over `g` from the vertex nearest `p` (∞ everywhere if it has none).
+fn from_nearest(g: &SurfaceGraph, mesh: &Mesh, p: glam::DVec3) -> Vec<f64> {
+    g.nearest(mesh, p).map_or_else(
+        || vec![f64::INFINITY; mesh.positions.len()],
+        |seed| g.distances(mesh, seed),
+    )
 }
 
 /// Whether the lips are one surface between the corners: the skin runs from the upper lip's
@@ -236,9 +183,9 @@ impl Graph {
 /// lips' inner faces end apart: a slit.)
 fn fused(mesh: &Mesh, lm: &Landmarks, fr: &MouthFrame) -> bool {
     // Short of the corners by 0.4·w₀: on a coarse mesh, a triangle there reaches past them.
-    let g = Graph::new(mesh, fr, 0.6, 0.3);
-    let d = g.distances(mesh, lm.get("upper_lip_top"));
-    let low = g.distances(mesh, lm.get("lower_lip_bottom"));
+    let g = lips_graph(mesh, fr, 0.6, 0.3);
+    let d = from_nearest(&g, mesh, lm.get("upper_lip_top"));
+    let low = from_nearest(&g, mesh, lm.get("lower_lip_bottom"));
     (0..d.len()).any(|i| low[i] == 0.0 && d[i].is_finite())
 }
 
@@ -252,9 +199,9 @@ fn part_lips(mesh: &mut Mesh, lm: &Landmarks, fr: &MouthFrame) -> bool {
     let w0 = fr.w0;
     // Wide above, below and behind the lips, so that only the skin past the corners is
     // beyond.
-    let g = Graph::new(mesh, fr, 1.1, 2.0);
-    let up = g.distances(mesh, lm.get("upper_lip_top"));
-    let low = g.distances(mesh, lm.get("lower_lip_bottom"));
+    let g = lips_graph(mesh, fr, 1.1, 2.0);
+    let up = from_nearest(&g, mesh, lm.get("upper_lip_top"));
+    let low = from_nearest(&g, mesh, lm.get("lower_lip_bottom"));
     let (h_up, h_low) = (fr.h2.max(0.05 * w0), fr.h1.max(0.05 * w0));
     let w = |v: u32| g.weld[v as usize] as usize;
     let lower_vertex = |c: usize| low[c] / h_low < up[c] / h_up;

@@ -73,6 +73,73 @@ fn append_hint<T: Clone>(dst: &mut Vec<T>, src: &[T], base: usize, total: usize,
     }
 }
 
+/// The skin of a region as a graph for walks over the surface: its vertices (`near`, each
+/// standing for the vertices welded onto it), and the triangles' edges between them.
+pub(crate) struct SurfaceGraph {
+    pub(crate) near: Vec<bool>,
+    pub(crate) adj: Vec<Vec<u32>>,
+    /// Each vertex's stand-in (itself, or the first at its point: [`Mesh::weld_map`]).
+    pub(crate) weld: Vec<u32>,
+}
+
+impl SurfaceGraph {
+    /// The vertices `keep` takes, with `weld` as their stand-ins.
+    pub(crate) fn new(mesh: &Mesh, weld: Vec<u32>, keep: impl Fn(usize) -> bool) -> Self {
+        let n = mesh.positions.len();
+        let near: Vec<bool> = (0..n).map(|i| weld[i] as usize == i && keep(i)).collect();
+        let mut adj: Vec<Vec<u32>> = vec![Vec::new(); n];
+        for t in mesh.indices.chunks_exact(3) {
+            for k in 0..3 {
+                let (a, b) = (
+                    weld[t[k] as usize] as usize,
+                    weld[t[(k + 1) % 3] as usize] as usize,
+                );
+                if near[a] && near[b] && a != b {
+                    adj[a].push(b as u32);
+                    adj[b].push(a as u32);
+                }
+            }
+        }
+        SurfaceGraph { near, adj, weld }
+    }
+
+    /// The graph's vertex nearest `p`.
+    pub(crate) fn nearest(&self, mesh: &Mesh, p: glam::DVec3) -> Option<usize> {
+        (0..self.near.len())
+            .filter(|&i| self.near[i])
+            .min_by(|&a, &b| {
+                (mesh.positions[a].as_dvec3() - p)
+                    .length_squared()
+                    .total_cmp(&(mesh.positions[b].as_dvec3() - p).length_squared())
+            })
+    }
+
+    /// Distances over the surface (along the edges, Dijkstra) from `seed`; ∞ where it does
+    /// not reach.
+    pub(crate) fn distances(&self, mesh: &Mesh, seed: usize) -> Vec<f64> {
+        use std::cmp::Reverse;
+        let mut dist = vec![f64::INFINITY; self.near.len()];
+        dist[seed] = 0.0;
+        // Distances are non-negative: their bits order as the values do.
+        let mut heap = std::collections::BinaryHeap::from([Reverse((0u64, seed))]);
+        while let Some(Reverse((bits, v))) = heap.pop() {
+            let d = f64::from_bits(bits);
+            if d > dist[v] {
+                continue;
+            }
+            for &u in &self.adj[v] {
+                let u = u as usize;
+                let nd = d + f64::from((mesh.positions[u] - mesh.positions[v]).length());
+                if nd < dist[u] {
+                    dist[u] = nd;
+                    heap.push(Reverse((nd.to_bits(), u)));
+                }
+            }
+        }
+        dist
+    }
+}
+
 impl Mesh {
     /// Number of triangles.
     pub fn triangle_count(&self) -> usize {

@@ -5,9 +5,8 @@
 use crate::curve::smoothstep;
 use crate::landmarks::Landmarks;
 use crate::lipmap::MouthFrame;
-use crate::mesh::{LipTag, Mesh, Part};
+use crate::mesh::{LipTag, Mesh, Part, SurfaceGraph};
 use crate::rig::LipMove;
-use glam::DVec3;
 
 /// The lips' free edges as seen from the front, across the mouth in bins: the upper lip's
 /// lowest front-facing vertex and the lower lip's highest (mouth frame), with every vertex's
@@ -257,62 +256,20 @@ fn lip_sides(mesh: &Mesh, lm: &Landmarks, mouth: &MouthFrame) -> Vec<LipTag> {
     } else {
         (0..n as u32).collect()
     };
-    let mut adj: Vec<Vec<u32>> = vec![Vec::new(); n];
-    for t in mesh.indices.chunks_exact(3) {
-        for k in 0..3 {
-            let (a, b) = (
-                weld[t[k] as usize] as usize,
-                weld[t[(k + 1) % 3] as usize] as usize,
-            );
-            if inside[a] && inside[b] && a != b {
-                adj[a].push(b as u32);
-                adj[b].push(a as u32);
-            }
-        }
-    }
-    let nearest = |p: DVec3| {
-        (0..n)
-            .filter(|&i| inside[i] && weld[i] as usize == i)
-            .min_by(|&a, &b| {
-                (mesh.positions[a].as_dvec3() - p)
-                    .length_squared()
-                    .total_cmp(&(mesh.positions[b].as_dvec3() - p).length_squared())
-            })
-    };
+    let g = SurfaceGraph::new(mesh, weld, |i| inside[i]);
     // Distances over the surface (along the edges) from each lip's seed; each vertex takes
     // the nearer lip. Counting steps instead depends on which way the mesh's quads were cut,
     // which differs between the halves of a generated head: a vertex on Kofi's slit went to
     // one lip and its mirror image to the other. A vertex both reach alike (on the slit of
     // lips that meet) takes the upper lip above the frame's y = 0 and the lower below.
-    let mut dist = [vec![f64::INFINITY; n], vec![f64::INFINITY; n]];
-    for (k, name) in ["upper_lip_top", "lower_lip_bottom"]
-        .into_iter()
-        .enumerate()
-    {
-        let Some(seed) = nearest(lm.get(name)) else {
-            continue;
-        };
-        let d = &mut dist[k];
-        d[seed] = 0.0;
-        let mut heap = std::collections::BinaryHeap::from([Near(0.0, seed)]);
-        while let Some(Near(di, i)) = heap.pop() {
-            if di > d[i] {
-                continue;
-            }
-            for &j in &adj[i] {
-                let j = j as usize;
-                let dj = di + (mesh.positions[i] - mesh.positions[j]).length() as f64;
-                if dj < d[j] {
-                    d[j] = dj;
-                    heap.push(Near(dj, j));
-                }
-            }
-        }
-    }
+    let dist = ["upper_lip_top", "lower_lip_bottom"].map(|name| {
+        g.nearest(mesh, lm.get(name))
+            .map_or_else(|| vec![f64::INFINITY; n], |seed| g.distances(mesh, seed))
+    });
     let tie = 1e-6 * w0;
     (0..n)
         .map(|i| {
-            let c = weld[i] as usize;
+            let c = g.weld[i] as usize;
             let (u, l) = (dist[0][c], dist[1][c]);
             if !u.is_finite() && !l.is_finite() {
                 LipTag::None
@@ -327,27 +284,4 @@ fn lip_sides(mesh: &Mesh, lm: &Landmarks, mouth: &MouthFrame) -> Vec<LipTag> {
             }
         })
         .collect()
-}
-
-/// A vertex and its distance, nearest first in a max-heap.
-struct Near(f64, usize);
-
-impl PartialEq for Near {
-    fn eq(&self, o: &Self) -> bool {
-        self.cmp(o) == std::cmp::Ordering::Equal
-    }
-}
-
-impl Eq for Near {}
-
-impl PartialOrd for Near {
-    fn partial_cmp(&self, o: &Self) -> Option<std::cmp::Ordering> {
-        Some(self.cmp(o))
-    }
-}
-
-impl Ord for Near {
-    fn cmp(&self, o: &Self) -> std::cmp::Ordering {
-        o.0.total_cmp(&self.0).then(o.1.cmp(&self.1))
-    }
 }
