@@ -28,6 +28,13 @@ pub fn has_mouth_inside(mesh: &Mesh) -> bool {
         || (mesh.parts.contains(&Part::TeethUpper) && mesh.parts.contains(&Part::TeethLower))
 }
 
+/// A head from a file, without the cast's jaw hint or the generator's lip hint, whose mouth
+/// has an inside: a scan or an upload whose lips part ([`add_mouth_inside`] gives one to those
+/// that come without). The rig walks its lips by the surface.
+pub(crate) fn is_scan(mesh: &Mesh) -> bool {
+    mesh.jaw_hint.is_empty() && mesh.lip_hint.is_empty() && has_mouth_inside(mesh)
+}
+
 /// How far behind the deepest point of the lips' inner faces the teeth's front stands, and
 /// the cavity's front, in mouth half-widths w₀.
 const TEETH_CLEAR: f64 = 0.08;

@@ -137,7 +137,7 @@ pub struct Rig {
     pub(crate) tongue: Vec<u32>,
     pub(crate) tongue_drop: Vec3,
     /// Largest useful jaw opening: 1.5 with a mouth interior; a head with nothing behind its
-    /// lips (a scan before [`crate::inside::add_mouth_inside`]) only stretches them when the
+    /// lips (a scan before `inside::add_mouth_inside` gives it one) only stretches them when the
     /// jaw drops, so it opens a sixth as far.
     pub(crate) jaw_limit: f64,
     pub(crate) eyes: Vec<EyeRig>,

@@ -251,7 +251,7 @@ fn lip_sides(mesh: &Mesh, lm: &Landmarks, mouth: &MouthFrame) -> Vec<LipTag> {
     // A scan's surface is walked over welded vertices (a file splits them along its seams;
     // the statue's face is all seams). Not the generated heads': their lips meet in
     // coincident vertices that part.
-    let weld: Vec<u32> = if crate::place::is_scan(mesh) {
+    let weld: Vec<u32> = if crate::inside::is_scan(mesh) {
         mesh.weld_map()
     } else {
         (0..n as u32).collect()

@@ -31,7 +31,7 @@ pub(super) fn jaw_setup(
     let w0 = mouth.w0;
     let mut weights = Vec::new();
     let hinted = mesh.jaw_hint.len() == mesh.positions.len();
-    let scan = super::is_scan(mesh);
+    let scan = crate::inside::is_scan(mesh);
     for (i, p) in mesh.positions.iter().enumerate() {
         let wgt = match mesh.parts[i] {
             Part::TeethLower | Part::Tongue => 1.0,

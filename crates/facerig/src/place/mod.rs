@@ -332,8 +332,7 @@ impl Rig {
             // A head with an inside to its mouth (a cavity part, or teeth behind the lips, as
             // the MakeHuman cast has) opens fully (24°: surprise's jaw 1.5 drops the lips as far
             // as the faceunits' jawOpen; speech stays within 1); a head with nothing behind
-            // its lips only a little, or it tears (the studio gives scans an inside first:
-            // `crate::inside`).
+            // its lips only a little, or it tears (the studio gives scans an inside first).
             jaw_limit: if mesh.parts.contains(&Part::Mouth)
                 || (mesh.parts.contains(&Part::TeethUpper)
                     && mesh.parts.contains(&Part::TeethLower))
@@ -482,14 +481,8 @@ fn calibrate_sphincter(s: &mut Sphincter, mouth: &MouthFrame) {
     }
 }
 
-/// A head from a file, without the cast's jaw hint, whose mouth has an inside: a scan or an
-/// upload whose lips part (`crate::inside` gives one to those that come without).
-pub(super) fn is_scan(mesh: &Mesh) -> bool {
-    mesh.jaw_hint.is_empty() && mesh.lip_hint.is_empty() && crate::inside::has_mouth_inside(mesh)
-}
-
 /// Lip side of every vertex: the generator's hint if it gave one, else from the mouth frame,
-/// and on a scan ([`is_scan`]) by the slit's walk (`sides`) round the mouth where that
+/// and on a scan ([`crate::inside::is_scan`]) by the slit's walk (`sides`) round the mouth where that
 /// reaches.
 ///
 /// A scan's lips roll inward under each other, the upper lip's inner face below the frame's
@@ -502,7 +495,7 @@ fn infer_lip_tags(mesh: &Mesh, mouth: &MouthFrame, sides: &[LipTag]) -> Vec<LipT
     if mesh.lip_hint.len() == mesh.positions.len() {
         return mesh.lip_hint.clone();
     }
-    let walked = is_scan(mesh) && sides.len() == mesh.positions.len();
+    let walked = crate::inside::is_scan(mesh) && sides.len() == mesh.positions.len();
     mesh.positions
         .iter()
         .enumerate()
