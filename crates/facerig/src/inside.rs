@@ -1,12 +1,12 @@
 //! A mouth's inside for heads that come without one (issue 12: scans and uploads like Lee).
 //!
 //! A scanned head's lips usually meet as two surfaces that roll a little way inward and end:
-//! behind them is the head's culled inside. Held shut (the rig used to open such a mouth a
-//! quarter of the way), its vowels only stretched the lips' inner faces into a skin-coloured
-//! curtain. This adds what the generated heads have (`characters`): a cavity in the
-//! mouth's dark red, a tongue on its floor and a row of teeth above and below, placed in the
-//! mouth frame behind the deepest point of the lips' inner faces, so that nothing of them
-//! passes through the lips. The rig then opens the mouth as far as any other's.
+//! behind them is the head's culled inside. Held shut (the rig opens a mouth with nothing
+//! behind its lips a sixth of the way), its vowels only stretched the lips' inner faces into
+//! a skin-coloured curtain. This adds what the generated heads have (`characters`): a cavity
+//! in the mouth's dark red, a tongue on its floor and a row of teeth above and below, placed
+//! in the mouth frame behind the deepest point of the lips' inner faces, so that nothing of
+//! them passes through the lips. The rig then opens the mouth as far as any other's.
 //!
 //! Lips sculpted as one surface (the statue, `nemetona.glb`) are parted first, between the
 //! corners, where the lips' heights say they meet (`part_lips`).
@@ -40,7 +40,7 @@ pub(crate) fn is_scan(mesh: &Mesh) -> bool {
 const TEETH_CLEAR: f64 = 0.08;
 const CAVITY_CLEAR: f64 = 0.12;
 
-/// Linear RGB of the cavity and the tongue (the generated heads' colours, in sRGB 0.28, 0.06,
+/// Linear RGB of the cavity and the tongue, close to the generated heads' (sRGB 0.28, 0.06,
 /// 0.07 and 0.75, 0.33, 0.35).
 const CAVITY: Vec3 = Vec3::new(0.0648, 0.0052, 0.0060);
 const TONGUE: Vec3 = Vec3::new(0.5225, 0.0887, 0.1000);

@@ -482,8 +482,8 @@ fn calibrate_sphincter(s: &mut Sphincter, mouth: &MouthFrame) {
 }
 
 /// Lip side of every vertex: the generator's hint if it gave one, else from the mouth frame,
-/// and on a scan ([`crate::inside::is_scan`]) by the slit's walk (`sides`) round the mouth where that
-/// reaches.
+/// and on a scan ([`crate::inside::is_scan`]) by the slit's walk (`sides`) round the mouth
+/// where that reaches.
 ///
 /// A scan's lips roll inward under each other, the upper lip's inner face below the frame's
 /// y = 0: split there, that face went down with the jaw and the lower lip's muscles, and
