@@ -13,7 +13,7 @@
 //!
 //! Not in the spec (§8 assumes a head with a mouth interior).
 
-use crate::characters::{ellipsoid, teeth};
+use crate::characters::{corner_pocket, ellipsoid, mouth_cavity, teeth_rows, CAVITY_RADII};
 use crate::landmarks::Landmarks;
 use crate::lipmap::MouthFrame;
 use crate::mesh::{Mesh, Part, SurfaceGraph};
@@ -103,34 +103,20 @@ pub fn add_mouth_inside(mesh: &mut Mesh, lm: &Landmarks) -> bool {
     };
     let g = |d_w0: f64| (d_w0 * f64::from(GEN_W0)) as f32;
     let mut inside = Mesh::default();
-    // The cavity (seen from within), as the generated heads' (2.5 x 1.9 x 2.4 round, 0.7
-    // below the slit), its front just behind the lips' inner faces.
-    let radii = Vec3::new(2.5, 1.9, 2.4);
+    // The cavity, as the generated heads', its front just behind the lips' inner faces, and a
+    // pocket behind each corner (a spread or torn corner showed the backdrop past the
+    // cavity: the statue's).
     let c_front = g(lining + CAVITY_CLEAR);
-    inside.append(&ellipsoid(
-        Vec3::new(0.0, -0.7, -(c_front + radii.z)),
-        radii,
-        14,
-        24,
+    inside.append(&mouth_cavity(
+        Vec3::new(0.0, -0.7, -(c_front + CAVITY_RADII.z)),
         CAVITY,
-        0.05,
-        Part::Mouth,
-        true,
     ));
-    // A pocket behind each corner in the buccal corridor's dark lining, as the generated
-    // heads have: the cavity narrows toward its sides, and a spread or torn corner showed
-    // the backdrop past it (the statue's).
     for side in [-1.0f32, 1.0] {
-        inside.append(&ellipsoid(
-            Vec3::new(side * 0.95 * GEN_W0, -0.35, -(c_front.max(0.0) + 0.85)),
-            Vec3::new(0.75, 0.95, 0.85),
-            8,
-            12,
-            crate::lipmap::CORRIDOR,
-            0.0,
-            Part::Mouth,
-            true,
-        ));
+        inside.append(&corner_pocket(Vec3::new(
+            side * 0.95 * GEN_W0,
+            -0.35,
+            -(c_front.max(0.0) + 0.85),
+        )));
     }
     // The tongue on its floor.
     inside.append(&ellipsoid(
@@ -146,15 +132,7 @@ pub fn add_mouth_inside(mesh: &mut Mesh, lm: &Landmarks) -> bool {
     // Teeth: the generated heads' rows, their front clear of the lips' inner faces where
     // they stand.
     let t_front = g(deepest(0.6, -0.5, 0.25).max(front) + TEETH_CLEAR);
-    let centre = Vec3::new(0.0, 0.0, -(t_front + 2.0));
-    inside.append(&teeth(centre, 2.0, 0.35, -0.32, Part::TeethUpper));
-    inside.append(&teeth(
-        centre + Vec3::new(0.0, 0.0, -0.12),
-        1.85,
-        -0.4,
-        -1.0,
-        Part::TeethLower,
-    ));
+    inside.append(&teeth_rows(Vec3::new(0.0, 0.0, -(t_front + 2.0)), 0.0));
     for p in &mut inside.positions {
         *p = to_model(*p);
     }
@@ -191,9 +169,13 @@ fn from_nearest(g: &SurfaceGraph, mesh: &Mesh, p: glam::DVec3) -> Vec<f64> {
 fn fused(mesh: &Mesh, lm: &Landmarks, fr: &MouthFrame) -> bool {
     // Short of the corners by 0.4·w₀: on a coarse mesh, a triangle there reaches past them.
     let g = lips_graph(mesh, fr, 0.6, 0.3);
-    let d = from_nearest(&g, mesh, lm.get("upper_lip_top"));
-    let low = from_nearest(&g, mesh, lm.get("lower_lip_bottom"));
-    (0..d.len()).any(|i| low[i] == 0.0 && d[i].is_finite())
+    let (Some(up), Some(low)) = (
+        g.nearest(mesh, lm.get("upper_lip_top")),
+        g.nearest(mesh, lm.get("lower_lip_bottom")),
+    ) else {
+        return false;
+    };
+    g.distances(mesh, up)[low].is_finite()
 }
 
 /// Part lips that are one surface. Between the corners, each vertex round the lips goes with

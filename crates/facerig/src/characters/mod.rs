@@ -20,7 +20,7 @@ use crate::surface::Surface;
 use glam::{DVec3, Vec3};
 use head::*;
 use parts::*;
-pub(crate) use parts::{ellipsoid, teeth};
+pub(crate) use parts::{corner_pocket, ellipsoid, mouth_cavity, teeth_rows, CAVITY_RADII};
 use std::collections::BTreeMap;
 use std::f32::consts::PI;
 
@@ -153,17 +153,10 @@ pub fn generate(sp: &CharacterSpec) -> Character {
         mesh.append(&lid(centre, er * 1.05, -1.45, -0.52, 1.35, skin * 0.95, lo));
     }
     // Mouth interior: cavity, teeth, tongue.
-    let cav = ellipsoid(
+    mesh.append(&mouth_cavity(
         Vec3::new(0.0, MOUTH_Y - 0.7, zm - 2.6),
-        Vec3::new(2.5, 1.9, 2.4),
-        14,
-        24,
         srgb_to_linear([0.28, 0.06, 0.07]),
-        0.05,
-        Part::Mouth,
-        true,
-    );
-    mesh.append(&cav);
+    ));
     // The cavity narrows toward its sides, and the corners of a spread mouth ("E", "ih") part
     // in front of it: the backdrop showed through them (the head's inside is culled;
     // `studio/tests/mouth_shapes.rs` counts it). A pocket behind each corner closes them, in
@@ -171,32 +164,13 @@ pub fn generate(sp: &CharacterSpec) -> Character {
     // Widening the cavity instead pushed it out of the far cheek of a turned head.
     for side in [-1.0f32, 1.0] {
         let c = front(side * W0, MOUTH_Y);
-        mesh.append(&ellipsoid(
-            Vec3::new(side * 0.95 * W0, MOUTH_Y - 0.35, c.z as f32 - 1.0),
-            Vec3::new(0.75, 0.95, 0.85),
-            8,
-            12,
-            crate::lipmap::CORRIDOR,
-            0.0,
-            Part::Mouth,
-            true,
-        ));
+        mesh.append(&corner_pocket(Vec3::new(
+            side * 0.95 * W0,
+            MOUTH_Y - 0.35,
+            c.z as f32 - 1.0,
+        )));
     }
-    let tc = Vec3::new(0.0, 0.0, zm - 2.35);
-    mesh.append(&teeth(
-        tc,
-        2.0,
-        MOUTH_Y + 0.35,
-        MOUTH_Y - 0.32,
-        Part::TeethUpper,
-    ));
-    mesh.append(&teeth(
-        tc + Vec3::new(0.0, 0.0, -0.12),
-        1.85,
-        MOUTH_Y - 0.4,
-        MOUTH_Y - 1.0,
-        Part::TeethLower,
-    ));
+    mesh.append(&teeth_rows(Vec3::new(0.0, 0.0, zm - 2.35), MOUTH_Y));
     mesh.append(&ellipsoid(
         Vec3::new(0.0, MOUTH_Y - 1.1, zm - 2.5),
         Vec3::new(1.45, 0.55, 1.9),

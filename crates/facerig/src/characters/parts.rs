@@ -150,8 +150,45 @@ pub(super) fn lid(
     m
 }
 
+/// The mouth's cavity (seen from within) round `centre`, in the generated heads' units.
+pub(crate) const CAVITY_RADII: Vec3 = Vec3::new(2.5, 1.9, 2.4);
+
+/// The mouth's cavity: an ellipsoid of [`CAVITY_RADII`] seen from within.
+pub(crate) fn mouth_cavity(centre: Vec3, color: Vec3) -> Mesh {
+    ellipsoid(centre, CAVITY_RADII, 14, 24, color, 0.05, Part::Mouth, true)
+}
+
+/// A pocket behind a mouth corner (centred at `centre`), in the buccal corridor's dark
+/// lining: the cavity narrows toward its sides, and a spread corner showed the backdrop.
+pub(crate) fn corner_pocket(centre: Vec3) -> Mesh {
+    ellipsoid(
+        centre,
+        Vec3::new(0.75, 0.95, 0.85),
+        8,
+        12,
+        crate::lipmap::CORRIDOR,
+        0.0,
+        Part::Mouth,
+        true,
+    )
+}
+
+/// The upper and lower rows of teeth, the arch's centre at `centre` (the upper row's front
+/// 2 in front of it), the slit at height `slit_y`: generated heads' units.
+pub(crate) fn teeth_rows(centre: Vec3, slit_y: f32) -> Mesh {
+    let mut m = teeth(centre, 2.0, slit_y + 0.35, slit_y - 0.32, Part::TeethUpper);
+    m.append(&teeth(
+        centre + Vec3::new(0.0, 0.0, -0.12),
+        1.85,
+        slit_y - 0.4,
+        slit_y - 1.0,
+        Part::TeethLower,
+    ));
+    m
+}
+
 /// A curved row of teeth: front, bottom/top edge and back surfaces on an arc.
-pub(crate) fn teeth(centre: Vec3, radius: f32, y_top: f32, y_bot: f32, part: Part) -> Mesh {
+fn teeth(centre: Vec3, radius: f32, y_top: f32, y_bot: f32, part: Part) -> Mesh {
     let white = srgb_to_linear([0.95, 0.93, 0.86]);
     let gum = srgb_to_linear([0.75, 0.35, 0.38]);
     let n = 40;
