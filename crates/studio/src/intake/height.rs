@@ -62,13 +62,13 @@ impl HeightField {
         view: View,
         cells_tall: usize,
     ) -> Option<Self> {
+        // Each vertex is asked and projected once (a triangle list names each about six
+        // times).
+        let kept: Vec<bool> = (0..positions.len()).map(keep).collect();
+        let proj: Vec<(f32, f32, f32)> = positions.iter().map(|p| view.project(*p)).collect();
         let mut lo = (f32::MAX, f32::MAX);
         let mut hi = (f32::MIN, f32::MIN);
-        for (i, p) in positions.iter().enumerate() {
-            if !keep(i) {
-                continue;
-            }
-            let (a, b, _) = view.project(*p);
+        for (&(a, b, _), _) in proj.iter().zip(&kept).filter(|(_, k)| **k) {
             lo = (lo.0.min(a), lo.1.min(b));
             hi = (hi.0.max(a), hi.1.max(b));
         }
@@ -84,37 +84,49 @@ impl HeightField {
             .min(4 * cells_tall);
         let h = cells_tall + 1;
         let mut depth = vec![f32::NAN; w * h];
+        let grid: Vec<(f32, f32, f32)> = proj
+            .iter()
+            .map(|&(a, b, d)| ((a - lo.0) / cell, (b - lo.1) / cell, d))
+            .collect();
         for t in indices.chunks_exact(3) {
             let (i0, i1, i2) = (t[0] as usize, t[1] as usize, t[2] as usize);
-            if !(keep(i0) && keep(i1) && keep(i2)) {
+            if !(kept[i0] && kept[i1] && kept[i2]) {
                 continue;
             }
-            let v = [
-                view.project(positions[i0]),
-                view.project(positions[i1]),
-                view.project(positions[i2]),
-            ];
-            let to_g = |(a, b, d): (f32, f32, f32)| ((a - lo.0) / cell, (b - lo.1) / cell, d);
-            let g = [to_g(v[0]), to_g(v[1]), to_g(v[2])];
+            let g = [grid[i0], grid[i1], grid[i2]];
             let area =
                 (g[1].0 - g[0].0) * (g[2].1 - g[0].1) - (g[2].0 - g[0].0) * (g[1].1 - g[0].1);
             if area.abs() < 1e-12 {
                 continue;
             }
-            let x0 = g
-                .iter()
-                .map(|p| p.0)
-                .fold(f32::MAX, f32::min)
-                .floor()
-                .max(0.0) as usize;
-            let x1 = (g.iter().map(|p| p.0).fold(f32::MIN, f32::max).ceil() as usize).min(w - 1);
-            let y0 = g
-                .iter()
-                .map(|p| p.1)
-                .fold(f32::MAX, f32::min)
-                .floor()
-                .max(0.0) as usize;
-            let y1 = (g.iter().map(|p| p.1).fold(f32::MIN, f32::max).ceil() as usize).min(h - 1);
+            // The grid points (cell corners) inside the triangle's box: a triangle smaller
+            // than a cell usually holds none and costs nothing more (a 96-cell view of a
+            // 300k-triangle scan is mostly such).
+            let (mut lo_x, mut hi_x, mut lo_y, mut hi_y) = (g[0].0, g[0].0, g[0].1, g[0].1);
+            for p in &g[1..] {
+                lo_x = lo_x.min(p.0);
+                hi_x = hi_x.max(p.0);
+                lo_y = lo_y.min(p.1);
+                hi_y = hi_y.max(p.1);
+            }
+            // Integer ceil and floor (f32::ceil is a libm call without SSE4.1).
+            let ceil = |v: f32| {
+                let t = v as i64;
+                t + i64::from((t as f32) < v)
+            };
+            let floor = |v: f32| {
+                let t = v as i64;
+                t - i64::from((t as f32) > v)
+            };
+            let (x0, y0) = (ceil(lo_x - 1e-3).max(0), ceil(lo_y - 1e-3).max(0));
+            let (x1, y1) = (
+                floor(hi_x + 1e-3).min(w as i64 - 1),
+                floor(hi_y + 1e-3).min(h as i64 - 1),
+            );
+            if x0 > x1 || y0 > y1 {
+                continue;
+            }
+            let (x0, x1, y0, y1) = (x0 as usize, x1 as usize, y0 as usize, y1 as usize);
             for yy in y0..=y1 {
                 for xx in x0..=x1 {
                     let (px, py) = (xx as f32, yy as f32);

@@ -17,24 +17,33 @@ pub(super) fn orient(
     changes: &mut Vec<String>,
     warnings: &mut Vec<String>,
 ) -> Result<(), Refusal> {
-    // A face the detector sees wins; else the most nose-like midline.
-    let mut best: Option<(f32, u32, f32, f32)> = None;
+    // A face the detector sees wins, the surest of them if it sees more than one; else the
+    // most nose-like midline. The detector also fires on the profile of a face turned a
+    // quarter of the way (scores 3.6–7 where the face's own view scores 14–43 on the cast
+    // turned 24°), which the nose-and-symmetry score preferred: that head was rigged from
+    // the side.
+    let coarse = Coarse::of(s, keep_face);
+    let mut best: Option<(f32, u32, f32, f32, Option<FaceRows>)> = None;
     let mut seen = false;
     for q in 0..4u32 {
         let r = yaw(q);
-        let pts: Vec<Vec3> = s.positions.iter().map(|p| r * *p).collect();
-        let Some(f) = HeightField::new(&pts, &s.indices, keep_face, View::Front, 96) else {
+        let pts: Vec<Vec3> = coarse.positions.iter().map(|p| r * *p).collect();
+        let Some(f) = coarse.field(&pts) else {
             continue;
         };
         let (nose, asym) = nose_score(&f);
-        let face = face_on(&f, finder).is_some();
-        let score = nose - 0.5 * asym + if face { 10.0 } else { 0.0 };
-        seen |= face;
-        if best.is_none_or(|b| score > b.0) {
-            best = Some((score, q, nose, asym));
+        let seen_here = face_on_scored(&f, finder);
+        let score = match seen_here {
+            Some((_, sure)) => 100.0 + sure as f32,
+            None => nose - 0.5 * asym,
+        };
+        let face = seen_here.map(|(rows, _)| rows);
+        seen |= face.is_some();
+        if best.as_ref().is_none_or(|b| score > b.0) {
+            best = Some((score, q, nose, asym, face));
         }
     }
-    let Some((_, q, nose, asym)) = best else {
+    let Some((_, q, nose, asym, face)) = best else {
         return Err(Refusal::NotAFace("the surface is flat or empty".into()));
     };
     if nose < 0.035 && !seen {
@@ -59,7 +68,7 @@ pub(super) fn orient(
     // most symmetric about its own midline. The landmarks come from a mean face laid on
     // the front view symmetrically, so a face turned 15° got its far mouth corner and brow
     // on the cheek and smiled lopsidedly.
-    let turn = fine_yaw(s, keep_face, finder);
+    let turn = fine_yaw(s, &coarse, finder, face);
     let turned = turn.is_some();
     if let Some(deg) = turn {
         s.positions = turned_about_centroid(&s.positions, deg);
@@ -87,7 +96,15 @@ pub(super) fn orient(
 pub(super) fn face_on(
     f: &HeightField,
     finder: &mut Option<vision::face::FaceFinder>,
-) -> Option<(f32, f32, f32)> {
+) -> Option<FaceRows> {
+    face_on_scored(f, finder).map(|(rows, _)| rows)
+}
+
+/// [`face_on`] with the detector's score (how sure it is).
+fn face_on_scored(
+    f: &HeightField,
+    finder: &mut Option<vision::face::FaceFinder>,
+) -> Option<(FaceRows, f64)> {
     let finder = finder.as_mut()?;
     // About 200–250 pixels tall: a face of a fifth of the model is still 40 pixels.
     let scale = (240 / f.h).clamp(1, 3);
@@ -110,11 +127,17 @@ pub(super) fn face_on(
     // Picture rows count down from the top; field rows up from the bottom.
     let to_row = |py: f64| f.h as f32 - (py as f32) / scale as f32;
     Some((
-        to_row(b.y + b.h),
-        to_row(b.y),
-        (b.x + 0.5 * b.w) as f32 / scale as f32,
+        (
+            to_row(b.y + b.h),
+            to_row(b.y),
+            (b.x + 0.5 * b.w) as f32 / scale as f32,
+        ),
+        b.score,
     ))
 }
+
+/// Where a detector saw the face on a height field: bottom and top rows, centre column.
+pub(super) type FaceRows = (f32, f32, f32);
 
 /// Rotation making `front` of the four turns the +z one.
 fn yaw(quarter: u32) -> Mat3 {
@@ -186,22 +209,58 @@ fn nose_score(f: &HeightField) -> (f32, f32) {
 /// How far a face is turned about the vertical, in degrees to turn it by, when it is more
 /// than 4°: of turns within ±30° the one whose front view is most symmetric about the
 /// nose, over the face (the detector's box when it sees one, else the middle of the head).
+///
+/// The detector looks once (`seen`: its box on the unturned view, else a few turns out), and
+/// its box is carried to every other turn by turning the surface point at its middle: the
+/// rows do not move with a turn about the vertical, the column does. One box for every turn
+/// also compares like with like (with a box per turn, the turns the detector missed were
+/// measured over the head's middle instead). Looking at every turn made validation five
+/// times slower (25 detector passes).
 fn fine_yaw(
     s: &Scene,
-    keep: &dyn Fn(usize) -> bool,
+    coarse: &Coarse,
     finder: &mut Option<vision::face::FaceFinder>,
+    seen: Option<FaceRows>,
 ) -> Option<f32> {
-    let mut asym = |deg: f32| -> Option<f32> {
-        let pts = turned_about_centroid(&s.positions, deg);
-        let f = HeightField::new(&pts, &s.indices, keep, View::Front, 96)?;
-        let (r0, r1, c0, c1, half) = match face_on(&f, finder) {
-            Some((bottom, top, cx)) => {
+    // Turned about the whole scene's centroid, the one the chosen turn is applied about.
+    let c = s.positions.iter().copied().sum::<Vec3>() / s.positions.len().max(1) as f32;
+    let field = |deg: f32| {
+        let r = Mat3::from_rotation_y(deg.to_radians());
+        let pts: Vec<Vec3> = coarse.positions.iter().map(|p| c + r * (*p - c)).collect();
+        coarse.field(&pts)
+    };
+    // The face's box and the surface point at its middle, at the turn it was seen from.
+    let mut anchor: Option<(FaceRows, Vec3, f32)> = None;
+    let mid_point = |f: &HeightField, b: FaceRows| {
+        let a = f.origin.0 + b.2 * f.cell;
+        let y = f.origin.1 + 0.5 * (b.0 + b.1) * f.cell;
+        f.point(a, y)
+    };
+    if let Some(b) = seen {
+        if let Some(p) = field(0.0).and_then(|f| mid_point(&f, b)) {
+            anchor = Some((b, p, 0.0));
+        }
+    } else {
+        for deg in [12.0, -12.0, 24.0, -24.0] {
+            let Some(f) = field(deg) else { continue };
+            if let Some(p) = face_on(&f, finder).and_then(|b| Some((b, mid_point(&f, b)?))) {
+                anchor = Some((p.0, p.1, deg));
+                break;
+            }
+        }
+    }
+    let asym = |deg: f32| -> Option<f32> {
+        let f = field(deg)?;
+        let (r0, r1, c0, c1, half) = match anchor {
+            Some(((bottom, top, _), p, at)) => {
+                let q = c + Mat3::from_rotation_y((deg - at).to_radians()) * (p - c);
+                let cx = (q.x - f.origin.0) / f.cell;
                 let span = top - bottom;
                 (
                     (bottom + 0.15 * span).max(0.0) as usize,
                     ((top - 0.15 * span) as usize).min(f.h - 1),
                     (cx - 0.2 * span).max(0.0) as usize,
-                    ((cx + 0.2 * span) as usize).min(f.w - 1),
+                    ((cx + 0.2 * span).max(0.0) as usize).min(f.w - 1),
                     (0.4 * span) as usize,
                 )
             }
@@ -240,6 +299,87 @@ fn fine_yaw(
         }
     }
     (best.1.abs() > 4.0).then_some(best.1)
+}
+
+/// The surface the 96-cell views of the front search are drawn from. A scan's triangles are
+/// far smaller than those cells (the statue: 130k triangles where a view has about 7k
+/// cells), so above [`Coarse::CLUSTER_ABOVE`] triangles the surface is clustered to a grid
+/// of one cell: each cluster's first vertex stands for it, so every point kept is on the
+/// surface, and a triangle whose corners fall in fewer than three clusters is dropped (the
+/// statue: 63k left, 0.06 s of its 0.7 s saved, the same turn found). Below it, the views
+/// see the scene as it is.
+struct Coarse {
+    positions: Vec<Vec3>,
+    indices: Vec<u32>,
+    kept: Vec<bool>,
+}
+
+impl Coarse {
+    /// Three times the cells of a view's grid (97 × ~100).
+    const CLUSTER_ABOVE: usize = 30_000;
+
+    fn of(s: &Scene, keep: &dyn Fn(usize) -> bool) -> Self {
+        let kept: Vec<bool> = (0..s.positions.len()).map(keep).collect();
+        if s.indices.len() / 3 <= Self::CLUSTER_ABOVE {
+            return Self {
+                positions: s.positions.clone(),
+                indices: s.indices.clone(),
+                kept,
+            };
+        }
+        let (mut lo, mut hi) = (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN));
+        for (p, _) in s.positions.iter().zip(&kept).filter(|(_, k)| **k) {
+            lo = lo.min(*p);
+            hi = hi.max(*p);
+        }
+        // A cell of the views (their cell is the height over 96); a turn about the
+        // vertical keeps the height, so one grid serves every view.
+        let size = (hi.y - lo.y) / 96.0;
+        if !(size.is_finite() && size > 0.0) {
+            return Self {
+                positions: s.positions.clone(),
+                indices: s.indices.clone(),
+                kept,
+            };
+        }
+        let mut cluster = std::collections::HashMap::new();
+        let mut positions = Vec::new();
+        let map: Vec<u32> = s
+            .positions
+            .iter()
+            .zip(&kept)
+            .map(|(p, &k)| {
+                if !k {
+                    return u32::MAX;
+                }
+                let g = ((*p - lo) / size).floor();
+                *cluster
+                    .entry((g.x as i32, g.y as i32, g.z as i32))
+                    .or_insert_with(|| {
+                        positions.push(*p);
+                        (positions.len() - 1) as u32
+                    })
+            })
+            .collect();
+        let mut indices = Vec::new();
+        for t in s.indices.chunks_exact(3) {
+            let [a, b, c] = [0, 1, 2].map(|k| map[t[k] as usize]);
+            if a != u32::MAX && b != u32::MAX && c != u32::MAX && a != b && b != c && a != c {
+                indices.extend([a, b, c]);
+            }
+        }
+        let kept = vec![true; positions.len()];
+        Self {
+            positions,
+            indices,
+            kept,
+        }
+    }
+
+    /// The front view of `pts` (these positions, turned).
+    fn field(&self, pts: &[Vec3]) -> Option<HeightField> {
+        HeightField::new(pts, &self.indices, &|i| self.kept[i], View::Front, 96)
+    }
 }
 
 /// The points turned by `deg` about the vertical through their centroid.

@@ -109,7 +109,14 @@ fn a_face_turned_away_or_scaled_is_turned_back_and_scaled_and_the_report_says_so
 fn a_face_turned_part_of_the_way_is_turned_to_face_ahead_before_its_landmarks() {
     // A sculptor's pose: the head looking 15° to its left. The mean face is laid on the
     // front view symmetrically, so a turned face got its far mouth corner on the cheek.
-    for (id, deg) in [("amara", 15.0f32), ("walter", -12.0)] {
+    // Amara at 24° was rigged from the side (the detector also sees her profile there), and
+    // Rosa at 15° was refused as not a face.
+    for (id, deg) in [
+        ("amara", 15.0f32),
+        ("walter", -12.0),
+        ("amara", 24.0),
+        ("rosa", 15.0),
+    ] {
         let (_, mut mesh, truth) = cast::load_mesh(id).expect("cast");
         let r = glam::Mat3::from_rotation_y(deg.to_radians());
         for p in &mut mesh.positions {
