@@ -211,8 +211,9 @@ pub fn target_delta(t: &LipTarget, mouth: &MouthFrame) -> LipDelta {
 /// The orbicularis oris increments of a narrowing, per unit: §8.6's ω₂, ω₀ = ω₄ at half of
 /// it, and ω₁ = ω₃ lowered as much as ω₂ rises. The spec's row alone (ω₀ = ω₄ = ω₂) drew the
 /// lips to a diamond and gathered the upper lip into a peak under P₀; ω₁ = ω₃ alone narrowed
-/// no further than 0.92 of the width (their weights reach ω_min). Together: "ou" at 0.73–0.80
-/// of the rest width on the human cast, where the ring inside the head left Kwame at 0.94.
+/// no further than 0.92 of the width (their weights reach ω_min). Together: "ou" at 0.63–0.79
+/// of the rest width on the human cast (Lin the 0.63), where the ring inside the head left
+/// Kwame at 0.94.
 pub const NARROW: [f64; 5] = [0.25, -0.5, 0.5, -0.5, 0.25];
 
 /// Eq. 16 with the routing table of §8.6, and three departures from it. Returns increments

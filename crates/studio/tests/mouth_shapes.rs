@@ -9,7 +9,7 @@
 //! * p, b and m show none of it: the lips meet (at most 4 pixels of it in the mouth, at the
 //!   corners where the lips' surfaces fold into each other).
 //! * o and u round the lips: the lip model's width at `ou` at most 95 % of rest (the mouth is
-//!   35-40 px wide there, so 2 px narrower; the humans reach 73-80 % since the mouth ring lies
+//!   35-40 px wide there, so 2 px narrower; the humans reach 63-79 % since the mouth ring lies
 //!   on the lips), `oh` at most 97 %.
 //! * f and v put the upper teeth on the lower lip: at least 10 pixels of the teeth show and at
 //!   most 4 of the tongue or the cavity (the rig's tuck lifts the upper lip off the incisors,
@@ -399,6 +399,71 @@ fn the_seal_and_the_tuck_move_both_halves_of_the_lips_alike() {
                         x / m.w0,
                         y / m.w0,
                         d
+                    ));
+                }
+            }
+        }
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+/// Rounding the lips (o, u) draws both lips' ends in alike. Measured on the deformed mesh: of
+/// the lip vertices whose rest place is 0.8–1.0 w₀ out from the middle (the last fifth of each
+/// lip, beside the corner), the mean distance out after `oh` and `ou`, upper lip against lower,
+/// each side. The mouth ring's pull on its lateral control points was measured from above the
+/// corner line (their height), so the upper lip's ends came in further than the lower lip's:
+/// Lin's by 0.13–0.14 w₀, Kenji's by 0.06, and Lin's upper lip hung over the opening's sides
+/// as hooks with skin below them. Measured from the corner line, no head's gap is over
+/// 0.025 w₀; the bar, 0.05 w₀, is a pixel at 320×240 (w₀ is about 19 px there).
+#[test]
+fn rounding_the_lips_draws_both_lips_ends_in_alike() {
+    let mut failures = Vec::new();
+    for (id, _) in studio::cast::list() {
+        let head = studio::cast::load(&id).unwrap();
+        let m = &head.rig.mouth;
+        let tags = head.rig.lip_tags();
+        let (mut disp, mut out) = (Vec::new(), Vec::new());
+        for v in [Viseme::Oh, Viseme::Ou] {
+            let pose = compose(
+                &Drive::holding(v.target(), true),
+                &head.rig.mouth,
+                &head.rig.lip_gains,
+            );
+            head.rig.deform(&pose, &mut disp, &mut out);
+            for side in [1.0, -1.0] {
+                let mean = |want: facerig::LipTag| {
+                    let xs: Vec<f64> = head
+                        .rig
+                        .rest()
+                        .iter()
+                        .enumerate()
+                        .filter(|&(i, p)| {
+                            let (x, y, z) = m.to_frame(p.as_dvec3());
+                            let xf = side * x / m.w0;
+                            head.mesh.parts[i] == Part::Skin
+                                && tags[i] == want
+                                && (0.8..=1.0).contains(&xf)
+                                && y.abs() < 0.6 * m.w0
+                                && z > -0.3 * m.w0
+                        })
+                        .map(|(i, _)| side * m.to_frame(out[i].as_dvec3()).0 / m.w0)
+                        .collect();
+                    (!xs.is_empty()).then(|| xs.iter().sum::<f64>() / xs.len() as f64)
+                };
+                let (Some(up), Some(lo)) =
+                    (mean(facerig::LipTag::Upper), mean(facerig::LipTag::Lower))
+                else {
+                    continue;
+                };
+                println!(
+                    "{id} {} {}: ends at {up:.3} w0 (upper) and {lo:.3} w0 (lower)",
+                    v.name(),
+                    if side > 0.0 { "left" } else { "right" }
+                );
+                if (up - lo).abs() > 0.05 {
+                    failures.push(format!(
+                        "{id} {}: the upper lip's end comes in to {up:.3} w0, the lower's to {lo:.3} w0",
+                        v.name()
                     ));
                 }
             }

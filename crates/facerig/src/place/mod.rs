@@ -392,7 +392,15 @@ fn ring_on_skin(
         .map(|(&(x, y), z)| mouth.to_model(x, y) + mouth.z * z)
         .collect();
     let lips = [z0, zc, zb, zc];
-    let centres = std::array::from_fn(|g| mouth.to_model(ring[g].0, ring[g].1) + mouth.z * lips[g]);
+    // The lateral groups' centres sit on the corner line, not at their control points'
+    // height (3b − 4a/3 above it): measured from there, Eq. (10)'s ball pulled the upper
+    // lip's ends in harder than the lower lip's (Lin's "oh": rest x = w₀ went to 0.66 w₀
+    // above the corner and 0.80–0.92 w₀ below), and the upper lip hung over the opening's
+    // sides as hooks.
+    let centres = std::array::from_fn(|g| {
+        let y = if g == 1 || g == 3 { 0.0 } else { ring[g].1 };
+        mouth.to_model(ring[g].0, y) + mouth.z * lips[g]
+    });
     (cps, centres)
 }
 
