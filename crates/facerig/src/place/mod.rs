@@ -370,7 +370,8 @@ impl Rig {
 /// in-plane place at the depth of the lip it governs (P₀ the upper lip's middle, P₁ and P₃ the
 /// corners, P₂ the lower lip's middle). The off-curve points themselves are up to 9 cm in
 /// front of the lips or behind them, and P₂ lifted onto the skin lands on the chin or the
-/// neck, beyond d₂ of the lower lip on some heads.
+/// neck, beyond d₂ of the lower lip on some heads. P₁'s and P₃'s are also brought down to the
+/// corner line (the spec's ball is round the control point itself): see below.
 fn ring_on_skin(
     mouth: &MouthFrame,
     a: f64,
