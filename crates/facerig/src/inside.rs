@@ -178,12 +178,18 @@ fn fused(mesh: &Mesh, lm: &Landmarks, fr: &MouthFrame) -> bool {
     g.distances(mesh, up)[low].is_finite()
 }
 
+/// How far out from the middle fused lips are parted, in w₀.
+const PARTED_TO: f64 = 0.8;
+/// Passes of the majority filter that straightens the parting.
+const SMOOTHING_PASSES: usize = 3;
+
 /// Part lips that are one surface. Between the corners, each vertex round the lips goes with
 /// the lip whose edge (the upper lip's top, the lower lip's bottom) is nearer over the
 /// surface, in units of that lip's height, so that the parting falls where the lips' heights
 /// say they meet; every triangle goes with most of its vertices, and a vertex that triangles
 /// of both lips use is doubled for the lower lip's. Vertices that the skin beyond (past the
-/// corners) also uses are not: the corners stay joined. Returns whether the lips were parted.
+/// corners) also uses are not, nor those past [`PARTED_TO`]: the corners stay joined. Returns
+/// whether the lips were parted.
 fn part_lips(mesh: &mut Mesh, lm: &Landmarks, fr: &MouthFrame) -> bool {
     let w0 = fr.w0;
     // Wide above, below and behind the lips, so that only the skin past the corners is
@@ -205,6 +211,47 @@ fn part_lips(mesh: &mut Mesh, lm: &Landmarks, fr: &MouthFrame) -> bool {
             *lt = Some(c.iter().filter(|&&c| lower_vertex(c)).count() >= 2);
         }
     }
+    // A parting along triangle edges is a saw where the triangles are coarse (the statue's
+    // left corner: its teeth stretched into spikes as the mouth opened, with the backdrop
+    // between them): a triangle whose neighbours across two or three of its edges went with
+    // the other lip goes too.
+    {
+        let mut by_edge: std::collections::HashMap<(usize, usize), Vec<usize>> = Default::default();
+        for (t, lt) in lower_tri.iter().enumerate() {
+            if lt.is_none() {
+                continue;
+            }
+            let c = [0, 1, 2].map(|k| w(mesh.indices[3 * t + k]));
+            for k in 0..3 {
+                let (a, b) = (c[k], c[(k + 1) % 3]);
+                by_edge.entry((a.min(b), a.max(b))).or_default().push(t);
+            }
+        }
+        for _ in 0..SMOOTHING_PASSES {
+            let mut flip = Vec::new();
+            for (t, lt) in lower_tri.iter().enumerate() {
+                let Some(side) = *lt else { continue };
+                let c = [0, 1, 2].map(|k| w(mesh.indices[3 * t + k]));
+                let other = (0..3)
+                    .filter(|&k| {
+                        let (a, b) = (c[k], c[(k + 1) % 3]);
+                        by_edge.get(&(a.min(b), a.max(b))).is_some_and(|ts| {
+                            ts.iter().any(|&u| u != t && lower_tri[u] == Some(!side))
+                        })
+                    })
+                    .count();
+                if other >= 2 {
+                    flip.push(t);
+                }
+            }
+            if flip.is_empty() {
+                break;
+            }
+            for t in flip {
+                lower_tri[t] = lower_tri[t].map(|s| !s);
+            }
+        }
+    }
     // Per welded vertex: used by an upper triangle, by a lower one, by one beyond.
     let n = mesh.positions.len();
     let (mut by_up, mut by_low, mut beyond) = (vec![false; n], vec![false; n], vec![false; n]);
@@ -218,7 +265,14 @@ fn part_lips(mesh: &mut Mesh, lm: &Landmarks, fr: &MouthFrame) -> bool {
             }
         }
     }
-    let split = |c: usize| by_up[c] && by_low[c] && !beyond[c];
+    // The last fifth of each lip stays joined: parted up to the corner, the lips tore into the
+    // skin beside it as they opened.
+    let inner: Vec<bool> = mesh
+        .positions
+        .iter()
+        .map(|p| fr.to_frame(p.as_dvec3()).0.abs() < PARTED_TO * w0)
+        .collect();
+    let split = |c: usize| by_up[c] && by_low[c] && !beyond[c] && inner[c];
     if !(0..n).any(split) {
         return false;
     }

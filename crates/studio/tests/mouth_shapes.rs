@@ -471,3 +471,64 @@ fn rounding_the_lips_draws_both_lips_ends_in_alike() {
     }
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
+
+/// The statue's lips are one sculpted surface, parted by `facerig::inside::part_lips` along
+/// its triangles' edges. Where they are coarse (her left corner) the parting was a saw whose
+/// teeth stretched into spikes as the mouth opened, with the backdrop showing between them:
+/// drawn matte black over a cyan backdrop at 960×720, 89 pixels of it in fear, 6 in surprise,
+/// 69 in disgust and 3 in anger. Straightened by a majority filter over the triangles and kept
+/// joined over each lip's last fifth: 2, 1, 0 and 0. The bar is 3 pixels (a sliver 17 px in
+/// from one corner stays in fear and surprise, where the pocket behind the corner does not
+/// quite reach; at the pc movie's 640×480 it is a pixel).
+#[test]
+fn the_statues_parted_lips_open_without_holes() {
+    let Some(path) = studio::cast::testdata_dir()
+        .map(|d| d.join("heads/nemetona.glb"))
+        .filter(|p| p.exists())
+    else {
+        assert!(
+            std::env::var_os("FACEGREET_REQUIRE_TESTDATA").is_none(),
+            "../shared/testdata/heads/nemetona.glb is required (FACEGREET_REQUIRE_TESTDATA is set)"
+        );
+        eprintln!("SKIPPED: ../shared/testdata/heads/nemetona.glb is not beside the checkout");
+        return;
+    };
+    let head =
+        studio::cast::load_source("statue", studio::cast::HeadFile::Upload(&path, "[]"), None)
+            .unwrap();
+    let (w, h) = (960usize, 720usize);
+    let mut black = Lod::full(&head.mesh);
+    black.colors.iter_mut().for_each(|c| *c = Vec3::ZERO);
+    let mut st = Studio::new(&head, w, h, 4, 1)
+        .unwrap()
+        .with_lod(&black)
+        .with_background(raster::Background::Solid(Vec3::new(0.0, 1.0, 1.0)));
+    let lm = &head.landmarks;
+    let at = |st: &Studio, n: &str| st.project(lm.get(n).as_vec3(), HeadMotion::default(), w, h);
+    let (cl, cr) = (at(&st, "mouth_corner_l"), at(&st, "mouth_corner_r"));
+    let (top, bottom) = (at(&st, "nose_tip").1, at(&st, "menton").1);
+    let (x0, x1) = (cl.0.min(cr.0), cl.0.max(cr.0));
+    let reach = (x1 - x0) / 4.0;
+    let mut failures = Vec::new();
+    for e in ["fear", "surprise", "disgust", "anger", "happiness"] {
+        let spec: facerig::ExpressionSpec = e.parse().unwrap();
+        let f = st
+            .still(&FacePose::expression(spec), HeadMotion::default())
+            .unwrap();
+        let mut holes = 0;
+        for y in top as usize..=(bottom as usize).min(h - 1) {
+            for x in (x0 - reach).max(0.0) as usize..=((x1 + reach) as usize).min(w - 1) {
+                let p = &f.rgba[(y * w + x) * 4..][..3];
+                let (r, g, b) = (p[0] as f32, p[1] as f32, p[2] as f32);
+                holes += (g > 1.5 * r + 20.0 && b > 1.5 * r + 20.0) as usize;
+            }
+        }
+        println!("statue {e}: {holes} px of the backdrop through the mouth");
+        if holes > 3 {
+            failures.push(format!(
+                "{e}: {holes} px of the backdrop show through the mouth"
+            ));
+        }
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
