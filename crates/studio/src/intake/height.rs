@@ -112,11 +112,11 @@ impl HeightField {
             // Integer ceil and floor (f32::ceil is a libm call without SSE4.1).
             let ceil = |v: f32| {
                 let t = v as i64;
-                t + i64::from((t as f32) < v)
+                t.saturating_add(i64::from((t as f32) < v))
             };
             let floor = |v: f32| {
                 let t = v as i64;
-                t - i64::from((t as f32) > v)
+                t.saturating_sub(i64::from((t as f32) > v))
             };
             let (x0, y0) = (ceil(lo_x - 1e-3).max(0), ceil(lo_y - 1e-3).max(0));
             let (x1, y1) = (

@@ -256,16 +256,23 @@ fn fine_yaw(
                 let q = c + Mat3::from_rotation_y((deg - at).to_radians()) * (p - c);
                 let cx = (q.x - f.origin.0) / f.cell;
                 let span = top - bottom;
+                // Clamped into the field: a damaged file's point can turn to anywhere (the
+                // fuzz test found an overflow here).
+                let col = |v: f32| (v.max(0.0) as usize).min(f.w - 1);
+                let row = |v: f32| (v.max(0.0) as usize).min(f.h - 1);
                 (
-                    (bottom + 0.15 * span).max(0.0) as usize,
-                    ((top - 0.15 * span) as usize).min(f.h - 1),
-                    (cx - 0.2 * span).max(0.0) as usize,
-                    ((cx + 0.2 * span).max(0.0) as usize).min(f.w - 1),
-                    (0.4 * span) as usize,
+                    row(bottom + 0.15 * span),
+                    row(top - 0.15 * span),
+                    col(cx - 0.2 * span),
+                    col(cx + 0.2 * span),
+                    ((0.4 * span).max(0.0) as usize).min(f.w),
                 )
             }
             None => (f.h / 4, 3 * f.h / 4, f.w / 3, 2 * f.w / 3, f.w / 8),
         };
+        if r0 > r1 || c0 > c1 {
+            return None;
+        }
         // The nose: the most prominent cell of the middle of the face.
         let mut tip = (f32::MIN, (c0 + c1) / 2);
         for y in r0..=r1 {
