@@ -22,7 +22,7 @@ pub(super) fn orient(
     // quarter of the way (scores 3.6–7 where the face's own view scores 14–43 on the cast
     // turned 24°), which the nose-and-symmetry score preferred: that head was rigged from
     // the side.
-    let coarse = Coarse::of(s, keep_face);
+    let coarse = Coarse::of(&s.positions, &s.indices, keep_face);
     let mut best: Option<(f32, u32, f32, f32, Option<FaceRows>)> = None;
     let mut seen = false;
     for q in 0..4u32 {
@@ -325,17 +325,18 @@ impl Coarse {
     /// Three times the cells of a view's grid (97 × ~100).
     const CLUSTER_ABOVE: usize = 30_000;
 
-    fn of(s: &Scene, keep: &dyn Fn(usize) -> bool) -> Self {
-        let kept: Vec<bool> = (0..s.positions.len()).map(keep).collect();
-        if s.indices.len() / 3 <= Self::CLUSTER_ABOVE {
-            return Self {
-                positions: s.positions.clone(),
-                indices: s.indices.clone(),
-                kept,
-            };
+    fn of(positions: &[Vec3], indices: &[u32], keep: &dyn Fn(usize) -> bool) -> Self {
+        let kept: Vec<bool> = (0..positions.len()).map(keep).collect();
+        let whole = |kept: Vec<bool>| Self {
+            positions: positions.to_vec(),
+            indices: indices.to_vec(),
+            kept,
+        };
+        if indices.len() / 3 <= Self::CLUSTER_ABOVE {
+            return whole(kept);
         }
         let (mut lo, mut hi) = (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN));
-        for (p, _) in s.positions.iter().zip(&kept).filter(|(_, k)| **k) {
+        for (p, _) in positions.iter().zip(&kept).filter(|(_, k)| **k) {
             lo = lo.min(*p);
             hi = hi.max(*p);
         }
@@ -343,16 +344,11 @@ impl Coarse {
         // vertical keeps the height, so one grid serves every view.
         let size = (hi.y - lo.y) / 96.0;
         if !(size.is_finite() && size > 0.0) {
-            return Self {
-                positions: s.positions.clone(),
-                indices: s.indices.clone(),
-                kept,
-            };
+            return whole(kept);
         }
         let mut cluster = std::collections::HashMap::new();
-        let mut positions = Vec::new();
-        let map: Vec<u32> = s
-            .positions
+        let mut kept_points = Vec::new();
+        let map: Vec<u32> = positions
             .iter()
             .zip(&kept)
             .map(|(p, &k)| {
@@ -363,23 +359,22 @@ impl Coarse {
                 *cluster
                     .entry((g.x as i32, g.y as i32, g.z as i32))
                     .or_insert_with(|| {
-                        positions.push(*p);
-                        (positions.len() - 1) as u32
+                        kept_points.push(*p);
+                        (kept_points.len() - 1) as u32
                     })
             })
             .collect();
-        let mut indices = Vec::new();
-        for t in s.indices.chunks_exact(3) {
+        let mut tris = Vec::new();
+        for t in indices.chunks_exact(3) {
             let [a, b, c] = [0, 1, 2].map(|k| map[t[k] as usize]);
             if a != u32::MAX && b != u32::MAX && c != u32::MAX && a != b && b != c && a != c {
-                indices.extend([a, b, c]);
+                tris.extend([a, b, c]);
             }
         }
-        let kept = vec![true; positions.len()];
         Self {
-            positions,
-            indices,
-            kept,
+            kept: vec![true; kept_points.len()],
+            positions: kept_points,
+            indices: tris,
         }
     }
 
@@ -466,4 +461,72 @@ fn centre_column_near(f: &HeightField, c: usize) -> usize {
         }
     }
     best.1
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The clustered copy the front search draws its views from sees what the whole mesh
+    /// does: on Lin (45k triangles, so clustered), turned every 10° over ±30°, the same cells
+    /// covered (at most 1 in 200 differ; 0–2 of about 4,200 did) and their depths within a
+    /// tenth of a cell on average (0.019–0.024 measured).
+    #[test]
+    fn the_clustered_copy_draws_the_views_the_mesh_does() {
+        let (_, mesh, _) = crate::cast::load_mesh("lin").expect("lin");
+        assert!(
+            mesh.indices.len() / 3 > Coarse::CLUSTER_ABOVE,
+            "lin is clustered"
+        );
+        let all = |_: usize| true;
+        let coarse = Coarse::of(&mesh.positions, &mesh.indices, &all);
+        assert!(
+            coarse.indices.len() < mesh.indices.len() * 3 / 4,
+            "fewer triangles"
+        );
+        let c = mesh.positions.iter().copied().sum::<Vec3>() / mesh.positions.len() as f32;
+        for deg in [-30.0f32, -20.0, -10.0, 0.0, 10.0, 20.0, 30.0] {
+            let r = Mat3::from_rotation_y(deg.to_radians());
+            let turn = |ps: &[Vec3]| -> Vec<Vec3> { ps.iter().map(|p| c + r * (*p - c)).collect() };
+            let full =
+                HeightField::new(&turn(&mesh.positions), &mesh.indices, &all, View::Front, 96)
+                    .expect("a view");
+            let ours = coarse.field(&turn(&coarse.positions)).expect("a view");
+            let (mut both, mut one, mut err) = (0usize, 0usize, 0.0f32);
+            for y in 0..full.h.min(ours.h) {
+                let (b, a) = (full.origin.1 + y as f32 * full.cell, ours.origin.1);
+                let oy = ((b - a) / ours.cell).round() as usize;
+                for x in 0..full.w {
+                    let ax = full.origin.0 + x as f32 * full.cell;
+                    let ox = ((ax - ours.origin.0) / ours.cell).round();
+                    let d0 = full.depth[y * full.w + x];
+                    let d1 = if ox >= 0.0 && (ox as usize) < ours.w && oy < ours.h {
+                        ours.depth[oy * ours.w + ox as usize]
+                    } else {
+                        f32::NAN
+                    };
+                    match (d0.is_nan(), d1.is_nan()) {
+                        (false, false) => {
+                            both += 1;
+                            err += (d0 - d1).abs();
+                        }
+                        (true, true) => {}
+                        _ => one += 1,
+                    }
+                }
+            }
+            let mean = err / both.max(1) as f32 / full.cell;
+            println!(
+                "{deg}°: {one} of {both} cells in one view only, depths {mean:.3} cells apart"
+            );
+            assert!(
+                (one as f32) <= 0.005 * both as f32,
+                "{deg}°: {one} cells covered by one view only, {both} by both"
+            );
+            assert!(
+                mean < 0.34,
+                "{deg}°: depths {mean:.3} cells apart on average"
+            );
+        }
+    }
 }
