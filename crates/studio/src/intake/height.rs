@@ -84,9 +84,10 @@ impl HeightField {
             .min(4 * cells_tall);
         let h = cells_tall + 1;
         let mut depth = vec![f32::NAN; w * h];
+        // Into grid units, in place.
         let grid: Vec<(f32, f32, f32)> = proj
-            .iter()
-            .map(|&(a, b, d)| ((a - lo.0) / cell, (b - lo.1) / cell, d))
+            .into_iter()
+            .map(|(a, b, d)| ((a - lo.0) / cell, (b - lo.1) / cell, d))
             .collect();
         for t in indices.chunks_exact(3) {
             let (i0, i1, i2) = (t[0] as usize, t[1] as usize, t[2] as usize);

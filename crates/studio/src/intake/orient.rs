@@ -7,6 +7,7 @@ use super::height::{HeightField, View};
 use super::scene::Scene;
 use super::Refusal;
 use glam::{Mat3, Vec3};
+use std::borrow::Cow;
 
 /// Turn the scene so its face looks down +z, saying what was done in `changes` (and in
 /// `warnings` when the face is not symmetric); refuse a scene with no face or nose.
@@ -22,7 +23,7 @@ pub(super) fn orient(
     // quarter of the way (scores 3.6–7 where the face's own view scores 14–43 on the cast
     // turned 24°), which the nose-and-symmetry score preferred: that head was rigged from
     // the side.
-    let coarse = Coarse::of(&s.positions, &s.indices, keep_face);
+    let mut coarse = Coarse::of(&s.positions, &s.indices, keep_face);
     let mut best: Option<(f32, u32, f32, f32, Option<FaceRows>)> = None;
     let mut seen = false;
     for q in 0..4u32 {
@@ -56,6 +57,10 @@ pub(super) fn orient(
     if q != 0 {
         let r = yaw(q);
         for p in &mut s.positions {
+            *p = r * *p;
+        }
+        // The fine turn looks at the copy: it turns with the scene.
+        for p in &mut coarse.positions {
             *p = r * *p;
         }
         changes.push(format!(
@@ -224,11 +229,8 @@ fn fine_yaw(
 ) -> Option<f32> {
     // Turned about the whole scene's centroid, the one the chosen turn is applied about.
     let c = s.positions.iter().copied().sum::<Vec3>() / s.positions.len().max(1) as f32;
-    let field = |deg: f32| {
-        let r = Mat3::from_rotation_y(deg.to_radians());
-        let pts: Vec<Vec3> = coarse.positions.iter().map(|p| c + r * (*p - c)).collect();
-        coarse.field(&pts)
-    };
+    let field = |deg: f32| coarse.field(&turned_about(&coarse.positions, c, deg));
+    let front = field(0.0)?;
     // The face's box and the surface point at its middle, at the turn it was seen from.
     let mut anchor: Option<(FaceRows, Vec3, f32)> = None;
     let mid_point = |f: &HeightField, b: FaceRows| {
@@ -237,7 +239,7 @@ fn fine_yaw(
         f.point(a, y)
     };
     if let Some(b) = seen {
-        if let Some(p) = field(0.0).and_then(|f| mid_point(&f, b)) {
+        if let Some(p) = mid_point(&front, b) {
             anchor = Some((b, p, 0.0));
         }
     } else {
@@ -249,8 +251,7 @@ fn fine_yaw(
             }
         }
     }
-    let asym = |deg: f32| -> Option<f32> {
-        let f = field(deg)?;
+    let asym = |f: &HeightField, deg: f32| -> Option<f32> {
         let (r0, r1, c0, c1, half) = match anchor {
             Some(((bottom, top, _), p, at)) => {
                 let q = c + Mat3::from_rotation_y((deg - at).to_radians()) * (p - c);
@@ -283,15 +284,15 @@ fn fine_yaw(
                 }
             }
         }
-        let m = face_symmetry(&f, tip.1, r0, r1, half.max(3));
-        let (err, cnt) = mirror_error(&f, m, r0, r1, half.max(3));
+        let m = face_symmetry(f, tip.1, r0, r1, half.max(3));
+        let (err, cnt) = mirror_error(f, m, r0, r1, half.max(3));
         (cnt > 20).then(|| err / cnt as f32 / f.cell)
     };
-    let mut best = (asym(0.0)?, 0.0f32);
+    let mut best = (asym(&front, 0.0)?, 0.0f32);
     // Every 3° first, then the degrees either side of the best.
-    let coarse = (-10..=10).filter(|&k| k != 0).map(|k| 3.0 * k as f32);
-    for deg in coarse {
-        if let Some(e) = asym(deg) {
+    let every_3 = (-10..=10).filter(|&k| k != 0).map(|k| 3.0 * k as f32);
+    for deg in every_3 {
+        if let Some(e) = field(deg).and_then(|f| asym(&f, deg)) {
             if e < best.0 {
                 best = (e, deg);
             }
@@ -299,7 +300,7 @@ fn fine_yaw(
     }
     let centre = best.1;
     for deg in [-2.0, -1.0, 1.0, 2.0].map(|d| centre + d) {
-        if let Some(e) = asym(deg) {
+        if let Some(e) = field(deg).and_then(|f| asym(&f, deg)) {
             if e < best.0 {
                 best = (e, deg);
             }
@@ -308,28 +309,29 @@ fn fine_yaw(
     (best.1.abs() > 4.0).then_some(best.1)
 }
 
-/// The surface the 96-cell views of the front search are drawn from. A scan's triangles are
+/// The surface the 96-cell views of the front search are drawn from (its own positions, which
+/// the chosen quarter turn turns too; the scene's triangles unless clustered). A scan's triangles are
 /// far smaller than those cells (the statue: 130k triangles where a view has about 7k
 /// cells), so above [`Coarse::CLUSTER_ABOVE`] triangles the surface is clustered to a grid
 /// of one cell: each cluster's first vertex stands for it, so every point kept is on the
 /// surface, and a triangle whose corners fall in fewer than three clusters is dropped (the
 /// statue: 63k left, 0.06 s of its 0.7 s saved, the same turn found). Below it, the views
 /// see the scene as it is.
-struct Coarse {
+struct Coarse<'a> {
     positions: Vec<Vec3>,
-    indices: Vec<u32>,
+    indices: Cow<'a, [u32]>,
     kept: Vec<bool>,
 }
 
-impl Coarse {
+impl<'a> Coarse<'a> {
     /// Three times the cells of a view's grid (97 × ~100).
     const CLUSTER_ABOVE: usize = 30_000;
 
-    fn of(positions: &[Vec3], indices: &[u32], keep: &dyn Fn(usize) -> bool) -> Self {
+    fn of(positions: &[Vec3], indices: &'a [u32], keep: &dyn Fn(usize) -> bool) -> Self {
         let kept: Vec<bool> = (0..positions.len()).map(keep).collect();
         let whole = |kept: Vec<bool>| Self {
             positions: positions.to_vec(),
-            indices: indices.to_vec(),
+            indices: Cow::Borrowed(indices),
             kept,
         };
         if indices.len() / 3 <= Self::CLUSTER_ABOVE {
@@ -374,7 +376,7 @@ impl Coarse {
         Self {
             kept: vec![true; kept_points.len()],
             positions: kept_points,
-            indices: tris,
+            indices: Cow::Owned(tris),
         }
     }
 
@@ -386,8 +388,13 @@ impl Coarse {
 
 /// The points turned by `deg` about the vertical through their centroid.
 fn turned_about_centroid(ps: &[Vec3], deg: f32) -> Vec<Vec3> {
-    let r = Mat3::from_rotation_y(deg.to_radians());
     let c = ps.iter().copied().sum::<Vec3>() / ps.len().max(1) as f32;
+    turned_about(ps, c, deg)
+}
+
+/// The points turned by `deg` about the vertical through `c`.
+fn turned_about(ps: &[Vec3], c: Vec3, deg: f32) -> Vec<Vec3> {
+    let r = Mat3::from_rotation_y(deg.to_radians());
     ps.iter().map(|p| c + r * (*p - c)).collect()
 }
 

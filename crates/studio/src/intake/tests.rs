@@ -158,6 +158,48 @@ fn a_face_turned_part_of_the_way_is_turned_to_face_ahead_before_its_landmarks() 
     }
 }
 
+/// A face turned a quarter and part of the way more (here 90° + 15° and −90° − 12°) is turned
+/// back by both: the fine turn is measured on views that have taken the quarter turn.
+#[test]
+fn a_face_turned_a_quarter_and_more_is_turned_back_by_both() {
+    for (id, deg) in [("kenji", 105.0f32), ("walter", -102.0)] {
+        let (_, mut mesh, truth) = cast::load_mesh(id).expect("cast");
+        let r = glam::Mat3::from_rotation_y(deg.to_radians());
+        for p in &mut mesh.positions {
+            *p = r * *p;
+        }
+        let got = inspect(
+            &export_glb(&mesh, id),
+            &Limits::default(),
+            &Corrections::default(),
+        )
+        .expect("accepted");
+        let c = got.report.changes.join("; ");
+        assert!(
+            c.contains("turned 90°") || c.contains("turned 270°"),
+            "{id}: {c}"
+        );
+        let fine = got
+            .report
+            .changes
+            .iter()
+            .filter(|c| c.contains("looked that far"))
+            .find_map(|c| {
+                c.strip_prefix("turned ")
+                    .and_then(|r| r.split('°').next())
+                    .and_then(|v| v.parse::<f32>().ok())
+            })
+            .unwrap_or_else(|| panic!("{id}: no fine turn: {c}"));
+        let want = deg.abs() - 90.0;
+        assert!(
+            (fine - want).abs() <= 3.0,
+            "{id}: turned {fine}° for {want}°: {c}"
+        );
+        let (mean, _, _) = errors(&got.landmarks, &truth);
+        assert!(mean < 0.25, "{id}: mean error {mean:.3} IOD");
+    }
+}
+
 #[test]
 fn a_sphere_with_a_skeleton_is_refused_as_not_a_face() {
     let Some(bytes) = head("sphere.vrm") else {
