@@ -74,6 +74,9 @@ struct Buffers {
     vlit: Vec<Vec3A>,
     /// Per triangle, its lit colour as a plane over pixel centres (matte triangles only).
     lit_plane: Vec<[Vec3A; 3]>,
+    /// Per source triangle, whether it owned a sample of the last 4× frame: the others are
+    /// drawn late in the next one (a guess only: the late test keeps the picture exact).
+    shown: Vec<bool>,
 }
 
 impl Renderer {
@@ -155,7 +158,13 @@ impl Renderer {
             lit_mark,
             vlit,
             lit_plane,
+            shown,
         } = guard.as_deref_mut().unwrap_or(&mut local);
+        // Last frame's visibility, if it was of meshes with as many triangles.
+        let sources: usize = meshes.iter().map(|m| m.indices.len() / 3).sum();
+        let prev =
+            (self.samples == 4 && shown.len() == sources && sources > 0).then_some(&shown[..]);
+        let mut first_src = 0u32;
         vary.clear();
         clip.clear();
         scr.clear();
@@ -247,15 +256,19 @@ impl Renderer {
             let first_tri = tris.len();
             let tchunk = (m.indices.len() / 3).div_ceil(self.threads).max(2048) * 3;
             let base = base as u32;
-            let results: Vec<(Vec<Tri>, Vec<[u32; 3]>, RenderStats)> = if m.indices.len() <= tchunk
-            {
+            let late = |first| Lateness {
+                flags: m.late,
+                first,
+                shown: prev,
+            };
+            let results: Vec<Setup> = if m.indices.len() <= tchunk {
                 vec![self.setup(
                     m.indices,
                     base,
                     clip,
                     scr,
                     matte.then_some(&vary[..]),
-                    m.late,
+                    late(first_src),
                 )]
             } else {
                 let (clip, scr) = (&*clip, &*scr);
@@ -264,7 +277,11 @@ impl Renderer {
                     let hs: Vec<_> = m
                         .indices
                         .chunks(tchunk)
-                        .map(|ix| sc.spawn(move || self.setup(ix, base, clip, scr, mv, m.late)))
+                        .enumerate()
+                        .map(|(k, ix)| {
+                            let l = late(first_src + (k * tchunk / 3) as u32);
+                            sc.spawn(move || self.setup(ix, base, clip, scr, mv, l))
+                        })
                         .collect();
                     hs.into_iter()
                         .map(|h| h.join().unwrap_or_else(|e| std::panic::resume_unwind(e)))
@@ -279,6 +296,7 @@ impl Renderer {
                 stats.culled += st.culled;
             }
             self.clip_near(&pending, clip, scr, vary, matte, tris, &mut stats);
+            first_src += (m.indices.len() / 3) as u32;
             if textured {
                 tex_of.resize(first_tri, None);
                 tex_of.resize(tris.len(), m.texture);
@@ -363,6 +381,8 @@ impl Renderer {
         scratch.resize_with(workers, Scratch::default);
         for s in scratch.iter_mut() {
             s.hidden = 0;
+            s.vis.clear();
+            s.vis.resize(tris.len(), false);
         }
         let bins = &*bins;
         if workers <= 1 {
@@ -394,6 +414,15 @@ impl Renderer {
             });
         }
         stats.hidden = scratch.iter().map(|s| s.hidden).sum();
+        shown.clear();
+        if self.samples == 4 {
+            shown.resize(sources, false);
+            for s in scratch.iter() {
+                for (t, _) in tris.iter().zip(&s.vis).filter(|(_, &v)| v) {
+                    shown[t.src as usize] = true;
+                }
+            }
+        }
         Ok(stats)
     }
 }

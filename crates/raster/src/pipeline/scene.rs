@@ -132,7 +132,8 @@ pub struct MeshRef<'a> {
     /// Per vertex: the triangles starting at such a vertex are usually hidden behind the rest
     /// (a mouth's inside, eyeballs under the lids). They are drawn after the others in each
     /// strip and skipped where what is already drawn lies nearer everywhere they could reach,
-    /// which is exact: the picture does not change, only the work.
+    /// which is exact: the picture does not change, only the work. (A renderer also draws
+    /// late, in its next 4× frame, every triangle that owned no sample of its last one.)
     pub late: Option<&'a [bool]>,
     /// Model → world.
     pub model: Mat4,
@@ -160,6 +161,7 @@ pub struct RenderStats {
     pub clipped: usize,
     /// Triangles rasterized.
     pub drawn: usize,
-    /// Late triangles ([`MeshRef::late`]) skipped as hidden, counted once per strip they reach.
+    /// Late triangles ([`MeshRef::late`], or unseen in the renderer's last frame) skipped as
+    /// hidden, counted once per strip they reach.
     pub hidden: usize,
 }

@@ -23,6 +23,8 @@ pub(super) struct Scratch {
     pub(super) hiz: Vec<f32>,
     /// Late triangles found hidden this frame.
     pub(super) hidden: usize,
+    /// Per triangle of the frame, whether it owns a sample of this worker's strips.
+    pub(super) vis: Vec<bool>,
 }
 
 /// Side of the square tiles late triangles are tested against, in pixels: eyeball triangles
@@ -234,6 +236,7 @@ impl Ctx<'_> {
                     // Interior pixels (one triangle under all four samples) are the common
                     // case; their centre lies inside the samples' hull, so inside the triangle.
                     if ids[1] == ids[0] && ids[2] == ids[0] && ids[3] == ids[0] {
+                        sc.vis[ids[0] as usize] = true;
                         let t = &self.tris[ids[0] as usize];
                         if t.matte {
                             // Final already: straight to the frame, with the pixels after it
@@ -263,6 +266,11 @@ impl Ctx<'_> {
                             weight: 1.0,
                         });
                         continue;
+                    }
+                    for id in ids {
+                        if id != NONE {
+                            sc.vis[id as usize] = true;
+                        }
                     }
                     // The common edge pixel: two triangles of one matte surface. (The general
                     // path below gives the same; this one skips its groups.)
@@ -405,14 +413,17 @@ impl Ctx<'_> {
                 let k = ty * tx + txi;
                 let mut far = sc.hiz[k];
                 if far.is_nan() {
-                    far = f32::NEG_INFINITY;
+                    // A pixel's four samples are one f32x4: the lanes' maxima, then theirs.
+                    let mut m = wide::f32x4::splat(f32::NEG_INFINITY);
                     let (d4, _) = sc.depth.as_chunks::<4>();
                     let cols = txi * HIZ..((txi + 1) * HIZ).min(bw);
                     for r in ty * HIZ..((ty + 1) * HIZ).min(win.rows) {
                         for d in &d4[r * bw + cols.start..r * bw + cols.end] {
-                            far = far.max(d[0].max(d[1]).max(d[2].max(d[3])));
+                            m = m.fast_max(wide::f32x4::new(*d));
                         }
                     }
+                    let l = m.to_array();
+                    far = l[0].max(l[1]).max(l[2].max(l[3]));
                     sc.hiz[k] = far;
                 }
                 // An empty sample (∞) never hides anything.

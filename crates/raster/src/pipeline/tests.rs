@@ -151,8 +151,9 @@ fn late_triangles_are_skipped_where_hidden_and_the_picture_does_not_change() {
     let late: Vec<bool> = (0..p.len()).map(|i| i >= base as usize).collect();
     let cam = ball_camera();
     let bg = Background::Solid(Vec3::splat(0.1));
-    let r = Renderer::new(320, 240, 4, 2).expect("renderer");
+    // A fresh renderer each: no visibility carried from the frame before.
     let draw = |late: Option<&[bool]>, tris: &[u32]| {
+        let r = Renderer::new(320, 240, 4, 2).expect("renderer");
         let mesh = ball_mesh((&p, &n, &c, &g), tris, late);
         r.render(&cam, &[mesh], &Shading::Studio(Lights::default()), &bg)
             .expect("renders")
@@ -171,6 +172,44 @@ fn late_triangles_are_skipped_where_hidden_and_the_picture_does_not_change() {
         plain == culled,
         "skipping hidden triangles changed the picture"
     );
+}
+
+/// A renderer carries which triangles showed to the next frame and draws the others late.
+/// Here an inner ball comes forward through the outer one frame by frame, so triangles hidden
+/// in one frame show in the next: every frame of the sequence must be the picture a fresh
+/// renderer draws of it, and the carried visibility must have skipped work.
+#[test]
+fn triangles_hidden_last_frame_are_drawn_late_and_the_frames_do_not_change() {
+    let (mut p, mut n, mut c, mut g, mut ix) = ball();
+    let (q, m, _, h, jx) = ball();
+    let base = p.len();
+    p.extend(q.iter().map(|v| *v * 0.8));
+    n.extend(m);
+    c.extend(q.iter().map(|_| Vec3::new(0.9, 0.9, 0.85)));
+    g.extend(h);
+    ix.extend(jx.iter().map(|i| i + base as u32));
+    let cam = ball_camera();
+    let bg = Background::Solid(Vec3::splat(0.1));
+    let seq = Renderer::new(320, 240, 4, 2).expect("renderer");
+    let (mut carried, mut fresh) = (0, 0);
+    let mut q = p.clone();
+    for k in 0..6 {
+        let forward = Vec3::new(0.02, 0.02, 0.06 * k as f32);
+        for (i, v) in q.iter_mut().enumerate().skip(base) {
+            *v = p[i] + forward;
+        }
+        let mesh = ball_mesh((&q, &n, &c, &g), &ix, None);
+        let light = Shading::Studio(Lights::default());
+        let (a, sa) = seq.render(&cam, &[mesh], &light, &bg).expect("renders");
+        let alone = Renderer::new(320, 240, 4, 2).expect("renderer");
+        let (b, sb) = alone.render(&cam, &[mesh], &light, &bg).expect("renders");
+        assert!(a == b, "frame {k} differs from the same frame drawn alone");
+        carried += sa.hidden;
+        fresh += sb.hidden;
+    }
+    assert_eq!(fresh, 0, "no mesh flags, no history: nothing is late");
+    // The inner ball's front (~2k triangles) stays hidden for most frames.
+    assert!(carried > 4000, "only {carried} triangle-strips skipped");
 }
 
 #[test]

@@ -19,6 +19,9 @@ pub(super) struct Tri {
     /// Drawn after the rest of its strip, and only where the rest does not hide it
     /// ([`MeshRef::late`]).
     pub(super) late: bool,
+    /// The source triangle (its index among all the frame's meshes' triangles), for the
+    /// visibility carried to the next frame.
+    pub(super) src: u32,
     /// Screen barycentrics as planes over pixel centres relative to (`minx`, `miny`):
     /// `b_j = p[j][0]·u + p[j][1]·v + p[j][2]` (float: only shading reads them).
     pub(super) plane: [[f32; 3]; 3],
@@ -130,6 +133,23 @@ pub(super) fn project(c: Vec4, wf: f32, hf: f32) -> Scr {
     }
 }
 
+/// A triangle crossing the near plane: its vertex slots and its source triangle.
+pub(super) type Pending = ([u32; 3], u32);
+
+/// What `setup` gives: the triangles, those left for `clip_near`, and the counts.
+pub(super) type Setup = (Vec<Tri>, Vec<Pending>, RenderStats);
+
+/// Which of a run of source triangles are drawn late.
+#[derive(Clone, Copy)]
+pub(super) struct Lateness<'a> {
+    /// The mesh's per-vertex flags ([`MeshRef::late`]).
+    pub(super) flags: Option<&'a [bool]>,
+    /// The source index of the run's first triangle.
+    pub(super) first: u32,
+    /// Per source triangle, whether it showed last frame (none: no history).
+    pub(super) shown: Option<&'a [bool]>,
+}
+
 impl Renderer {
     /// Cull and emit screen-space triangles; those crossing the near plane are returned for
     /// `clip_near`.
@@ -140,13 +160,14 @@ impl Renderer {
         clip: &[Vec4],
         scr: &[Scr],
         matte: Option<&[Varying]>,
-        late: Option<&[bool]>,
-    ) -> (Vec<Tri>, Vec<[u32; 3]>, RenderStats) {
+        late: Lateness<'_>,
+    ) -> Setup {
         let mut out = Vec::with_capacity(indices.len() / 6);
         let mut pending = Vec::new();
         let mut stats = RenderStats::default();
-        for t in indices.chunks_exact(3) {
+        for (k, t) in indices.chunks_exact(3).enumerate() {
             stats.submitted += 1;
+            let src = late.first + k as u32;
             let t0 = t[0];
             let v = [t[0] + base, t[1] + base, t[2] + base];
             let c = [
@@ -172,11 +193,18 @@ impl Renderer {
             if inside.iter().all(|&b| b) {
                 let n = out.len();
                 self.emit(v, scr, matte, &mut out, &mut stats);
-                if let (Some(t), Some(l)) = (out.get_mut(n), late) {
-                    t.late = l[t0 as usize];
+                if let Some(t) = out.get_mut(n) {
+                    t.src = src;
+                    // Drawn late: a hidden part, or a triangle no sample showed last frame
+                    // (most stay behind what hid them: hair over the scalp, the chin over the
+                    // neck), so the late test skips them rather than rasterizing them.
+                    t.late = late.flags.is_some_and(|l| l[t0 as usize])
+                        || late
+                            .shown
+                            .is_some_and(|s| !s.get(src as usize).copied().unwrap_or(true));
                 }
             } else {
-                pending.push(v);
+                pending.push((v, src));
             }
         }
         (out, pending, stats)
@@ -186,7 +214,7 @@ impl Renderer {
     #[allow(clippy::too_many_arguments)]
     pub(super) fn clip_near(
         &self,
-        pending: &[[u32; 3]],
+        pending: &[Pending],
         clip: &mut Vec<Vec4>,
         scr: &mut Vec<Scr>,
         vary: &mut Vec<Varying>,
@@ -195,7 +223,7 @@ impl Renderer {
         stats: &mut RenderStats,
     ) {
         let (wf, hf) = (self.width as f32, self.height as f32);
-        for &v in pending {
+        for &(v, src) in pending {
             let mut poly: Vec<u32> = Vec::with_capacity(4);
             for k in 0..3 {
                 let (a, b) = (v[k], v[(k + 1) % 3]);
@@ -224,7 +252,11 @@ impl Renderer {
             for k in 1..poly.len().saturating_sub(1) {
                 stats.clipped += 1;
                 let matte = matte.then_some(&vary[..]);
+                let n = out.len();
                 self.emit([poly[0], poly[k], poly[k + 1]], scr, matte, out, stats);
+                if let Some(t) = out.get_mut(n) {
+                    t.src = src;
+                }
             }
         }
     }
@@ -274,6 +306,7 @@ impl Renderer {
             v,
             plane: [[0.0; 3]; 3],
             late: false,
+            src: 0,
             matte: matte.is_some_and(|va| {
                 v.iter()
                     .all(|&i| va.get(i as usize).is_some_and(|a| a.gloss < MATTE_GLOSS))
