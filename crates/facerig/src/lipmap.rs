@@ -80,8 +80,8 @@ impl MouthFrame {
     /// does not reach down a mouth, and a lit tongue read as a red ball held between the lips
     /// (issue 12's "aa"). Teeth, tongue and the mouth's lining take
     /// 1 − 0.75·smoothstep(0.3·w₀, 1.2·w₀, d), d the depth behind the corners; the tongue a
-    /// further 0.6, the teeth past the lateral incisors down to 0.03 and tinted with the
-    /// corridor's lining; gloss falls with the square of the shade; the front teeth keep
+    /// further 0.6, the teeth past the lateral incisors down to none of their own colour and
+    /// tinted with the corridor's lining; gloss falls with the square of the shade; the front teeth keep
     /// their colour.
     pub fn shade_cavity(&self, mesh: &mut Mesh) {
         let w0 = self.w0.max(1e-9);
@@ -96,7 +96,9 @@ impl MouthFrame {
                 // the open lips at the corners; lit, they showed as fangs (Rosa), and at ×0.3
                 // from 0.9 w₀ they were still light grey walls. Past the lateral incisors
                 // (0.42 w₀) they are dark; the canines' edges, lit, still stood up as strips.
-                Part::TeethUpper | Part::TeethLower => 1.0 - 0.97 * smoothstep(0.22, 0.42, x),
+                // Past 0.42 w₀ they keep none of their own colour: at 3 % they were brown-grey
+                // wedges between the open lips' corners (Rosa, Amara, "aa").
+                Part::TeethUpper | Part::TeethLower => 1.0 - smoothstep(0.22, 0.42, x),
                 Part::Mouth => 1.0,
                 // The lining of a mouth modelled as skin (the MakeHuman cast, scans): well
                 // behind the lips, between the corners, from under the tongue to the palate.
@@ -362,10 +364,10 @@ mod tests {
         // Deep in the mouth: down to a quarter.
         let deep = shaded(Part::TeethLower, Vec3::new(0.0, -0.3, -3.0));
         assert!((deep - 0.25).abs() < 1e-6, "{deep}");
-        // Teeth at the corners stand in the cheeks' shadow even at the front.
-        // (The corridor's red lining adds what light reaches them.)
+        // Teeth at the corners stand in the cheeks' shadow even at the front: they take the
+        // corridor's red lining's colour, none of their own.
         let side = shaded(Part::TeethUpper, Vec3::new(1.9, 0.3, -0.4));
-        assert!((side - (0.03 + 0.97 * 0.05)).abs() < 1e-6, "{side}");
+        assert!((side - CORRIDOR.x).abs() < 1e-6, "{side}");
         // The tongue lies under the palate: its tip, at the front, already at 0.6.
         assert!((shaded(Part::Tongue, Vec3::new(0.0, 0.0, -0.5)) - 0.6).abs() < 1e-6);
         // The mouth's lining when it is skin: deep and between the corners only.

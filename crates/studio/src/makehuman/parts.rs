@@ -507,6 +507,7 @@ fn hair_cap(
     let mut positions = Vec::new();
     let mut colors = Vec::new();
     let mut indices = Vec::new();
+    let mut curls = Vec::new();
     for f in &skin.faces {
         // Faces touching the hair: the cap's edge lies on the skin in the skin's colour.
         if f.iter().all(|&v| m[v as usize] < 0.02) {
@@ -519,11 +520,9 @@ fn hair_cap(
                     let p = skin.positions[v as usize];
                     let mv = m[v as usize];
                     let top = smoothstep(fr.eye_y + 0.3 * up, fr.top_y, p.y);
-                    let mut t = (base_t + top_t * top) * smoothstep(0.0, 1.0, mv);
-                    if r.hair == Hair::Curly {
-                        t *= 0.8 + 0.4 * smooth_noise(p, 0.6);
-                    }
+                    let t = (base_t + top_t * top) * smoothstep(0.0, 1.0, mv);
                     positions.push(p + normals[v as usize] * (t + 0.04));
+                    curls.push((p, normals[v as usize], smoothstep(0.0, 1.0, mv)));
                     let shade = 0.75 + 0.4 * smooth_noise(p, 3.0);
                     let k = smoothstep(HAIR_EDGE.0, HAIR_EDGE.1, mv);
                     colors.push(under[v as usize].lerp(colour * shade, k));
@@ -533,6 +532,20 @@ fn hair_cap(
             .collect();
         for i in 1..ids.len() - 1 {
             indices.extend_from_slice(&[ids[0], ids[i], ids[i + 1]]);
+        }
+    }
+    // Offset a long way along the normals, the scalp's hollows fold the cap over itself
+    // (behind the ears, over the occiput), and the folds' normals lit it in grey blotches
+    // (Amara's curls). Taubin smoothing (a shrink-free Laplacian) irons them out; the cap's
+    // edge, on the skin, stays where it is.
+    if base_t + top_t > 1.0 {
+        smooth_cap(&mut positions, &indices, 12);
+    }
+    // Curls: small bumps (±0.08 dm, 4 mm across) on the smoothed cap; large ones (±20 %
+    // of the thickness), before the smoothing, were lit as grey blotches.
+    if r.hair == Hair::Curly {
+        for (q, &(p, n, k)) in positions.iter_mut().zip(&curls) {
+            *q += n * (0.08 * k * (2.0 * smooth_noise(p, 2.5) - 1.0));
         }
     }
     if r.hair == Hair::Bun {
@@ -554,6 +567,43 @@ fn hair_cap(
         lid: None,
         jaw: None,
     })
+}
+
+/// Taubin λ|μ smoothing of a triangle mesh's interior vertices (`rounds` pairs of passes);
+/// vertices on its boundary (an edge with one triangle) stay.
+fn smooth_cap(positions: &mut [Vec3], indices: &[u32], rounds: usize) {
+    let n = positions.len();
+    // Ordered, so that the sums (and the committed GLBs) are the same on every run.
+    let mut edges: BTreeMap<(u32, u32), u32> = BTreeMap::new();
+    for t in indices.chunks_exact(3) {
+        for (a, b) in [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])] {
+            *edges.entry((a.min(b), a.max(b))).or_insert(0) += 1;
+        }
+    }
+    let mut nb: Vec<Vec<u32>> = vec![Vec::new(); n];
+    let mut fixed = vec![false; n];
+    for (&(a, b), &k) in &edges {
+        nb[a as usize].push(b);
+        nb[b as usize].push(a);
+        if k == 1 {
+            fixed[a as usize] = true;
+            fixed[b as usize] = true;
+        }
+    }
+    let mut next = positions.to_vec();
+    for _ in 0..rounds {
+        for f in [0.5f32, -0.53] {
+            for i in 0..n {
+                if fixed[i] || nb[i].is_empty() {
+                    continue;
+                }
+                let mean =
+                    nb[i].iter().map(|&j| positions[j as usize]).sum::<Vec3>() / nb[i].len() as f32;
+                next[i] = positions[i] + f * (mean - positions[i]);
+            }
+            positions.copy_from_slice(&next);
+        }
+    }
 }
 
 /// A UV sphere (ellipsoid radii `r`) round `c`: (positions, triangles).
