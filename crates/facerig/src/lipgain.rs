@@ -24,6 +24,9 @@ pub fn measure(rig: &Rig, positions: &[Vec3]) -> LipShape {
     fit_points(&pts(u), &pts(l), &m.rest_shape(), (0.0, 0.0)).0
 }
 
+/// The largest gain a calibration gives (a weight 40 times the parameter's change).
+const MAX_GAIN: f64 = 40.0;
+
 /// §8.6 calibration: each routed group at +0.5, measure Δp̂, S = 0.5/Δp̂.
 pub fn calibrate(rig: &Rig) -> LipGains {
     let mut gains = LipGains {
@@ -117,8 +120,12 @@ pub fn calibrate(rig: &Rig) -> LipGains {
         let delta = lip_delta(&measure(rig, &pos), &rest);
         for (name, slot, k, sign) in rows {
             let d = delta[k] * sign;
-            if d > 1e-3 {
-                *slot(&mut gains) = (0.5 / d).clamp(0.1, 40.0);
+            // A group that moves its parameter by less than 0.5/MAX_GAIN at +0.5 does not make
+            // it on this head; its gain stays the default. Clamped to MAX_GAIN instead, Lin's
+            // OO.ω₁ = ω₃ (x, moved 0.004) was driven to its limit in every rounding and
+            // narrowed her mouth to 0.68 at CH for 0.85 asked.
+            if d > 0.5 / MAX_GAIN {
+                *slot(&mut gains) = (0.5 / d).max(0.1);
             } else {
                 gains.uncalibrated.push(name.to_string());
             }

@@ -472,6 +472,41 @@ fn rounding_the_lips_draws_both_lips_ends_in_alike() {
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
 
+/// Rounding narrows the mouth about as far as the viseme asks: the lip model's width (fitted to
+/// the deformed lip loop, over its rest width) at CH, RR, oh and ou is at most 0.1 narrower
+/// than asked (4 px of a ~38 px mouth at 320×240) and narrower than rest by at least half of
+/// what is asked. Lin's OO.ω₁ = ω₃ moved her lips' peaks by 0.004 at +0.5, so its calibrated
+/// gain sat at the clamp (40) and drove that group to its limit in every rounding: 0.68 at CH
+/// and RR for 0.85 asked, 0.66 at oh for 0.80. Such a group now keeps the default gain.
+#[test]
+fn rounding_narrows_the_mouth_about_as_far_as_asked() {
+    let mut failures = Vec::new();
+    for (id, _) in studio::cast::list() {
+        let head = studio::cast::load(&id).unwrap();
+        let (mut disp, mut rest, mut out) = (Vec::new(), Vec::new(), Vec::new());
+        head.rig.deform(&FacePose::default(), &mut disp, &mut rest);
+        let w0 = facerig::lipgain::measure(&head.rig, &rest).w;
+        for v in [Viseme::CH, Viseme::RR, Viseme::Oh, Viseme::Ou] {
+            let asked = v.target().0[0];
+            let pose = compose(
+                &Drive::holding(v.target(), true),
+                &head.rig.mouth,
+                &head.rig.lip_gains,
+            );
+            head.rig.deform(&pose, &mut disp, &mut out);
+            let w = facerig::lipgain::measure(&head.rig, &out).w / w0;
+            println!("{id} {}: width {w:.3} of rest, {asked:.2} asked", v.name());
+            if w < asked - 0.1 || w > 1.0 - 0.5 * (1.0 - asked) {
+                failures.push(format!(
+                    "{id} {}: width {w:.3} of rest for {asked:.2} asked",
+                    v.name()
+                ));
+            }
+        }
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
 /// The statue's lips are one sculpted surface, parted by `facerig::inside::part_lips` along
 /// its triangles' edges. Where they are coarse (her left corner) the parting was a saw whose
 /// teeth stretched into spikes as the mouth opened, with the backdrop showing between them:
