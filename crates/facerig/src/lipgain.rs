@@ -2,11 +2,12 @@
 //! the deformed lip loop, gain S = 0.5/Δp̂. Separate from `lipmap` (the routing, which knows
 //! nothing of rigs) so that the modules form no cycle: place → lipgain → rig → lipmap.
 
-use crate::lipmap::{lip_delta, LipGains, NARROW};
+use crate::lipmap::{lip_delta, lip_weights, target_delta, LipGains, NARROW};
 use crate::lips::{fit_points, LipShape};
 use crate::muscles::MuscleId::*;
 use crate::muscles::MuscleWeights;
 use crate::rig::{FacePose, Rig};
+use crate::viseme::Viseme;
 use glam::Vec3;
 
 /// Fit the lip model to the loop vertices of `positions` (frontal projection, §8.6).
@@ -131,5 +132,46 @@ pub fn calibrate(rig: &Rig) -> LipGains {
             }
         }
     }
+    bring_back_the_deepest_rounding(rig, &rest, &mut gains);
     gains
+}
+
+/// §8.6 calibrates the narrowing at +0.5, but "ou" (0.70 of the width) drives it three to
+/// seven times as hard, where a head's response is no longer linear. Where "ou" then narrows
+/// the mouth by more than asked (Lin: 0.63 for 0.70), the narrowing's gain is lowered until it
+/// does what is asked (bisection on the deformed, fitted mouth); a head that narrows less is
+/// left as it is (a higher gain would only saturate its ring). Not in the spec.
+fn bring_back_the_deepest_rounding(rig: &Rig, rest: &LipShape, gains: &mut LipGains) {
+    if gains.uncalibrated.iter().any(|n| n == "w_narrow") || rest.w <= 0.0 {
+        return;
+    }
+    let target = Viseme::Ou.target();
+    let asked = target.0[0];
+    let delta = target_delta(&target, &rig.mouth);
+    let (mut disp, mut pos) = (Vec::new(), Vec::new());
+    let mut width = |g: &LipGains| {
+        let (muscles, jaw) = lip_weights(&delta, g);
+        let pose = FacePose {
+            muscles,
+            jaw: jaw.clamp(0.0, 1.0),
+            ..Default::default()
+        };
+        rig.deform(&pose, &mut disp, &mut pos);
+        measure(rig, &pos).w / rest.w
+    };
+    if width(gains) >= asked - 0.02 {
+        return;
+    }
+    let full = gains.w_narrow;
+    let (mut lo, mut hi) = (0.2, 1.0);
+    for _ in 0..8 {
+        let mid = 0.5 * (lo + hi);
+        gains.w_narrow = full * mid;
+        if width(gains) < asked {
+            hi = mid;
+        } else {
+            lo = mid;
+        }
+    }
+    gains.w_narrow = full * lo;
 }

@@ -473,11 +473,13 @@ fn rounding_the_lips_draws_both_lips_ends_in_alike() {
 }
 
 /// Rounding narrows the mouth about as far as the viseme asks: the lip model's width (fitted to
-/// the deformed lip loop, over its rest width) at CH, RR, oh and ou is at most 0.1 narrower
-/// than asked (4 px of a ~38 px mouth at 320×240) and narrower than rest by at least half of
+/// the deformed lip loop, over its rest width) at CH, RR, oh and ou is at most 0.05 narrower
+/// than asked (2 px of a ~38 px mouth at 320×240) and narrower than rest by at least half of
 /// what is asked. Lin's OO.ω₁ = ω₃ moved her lips' peaks by 0.004 at +0.5, so its calibrated
 /// gain sat at the clamp (40) and drove that group to its limit in every rounding: 0.68 at CH
-/// and RR for 0.85 asked, 0.66 at oh for 0.80. Such a group now keeps the default gain.
+/// and RR for 0.85 asked, 0.66 at oh for 0.80. Such a group now keeps the default gain. Her
+/// narrowing, calibrated at +0.5, still took "ou" to 0.63 for 0.70; it is now brought back
+/// to what "ou" asks (`lipgain`).
 #[test]
 fn rounding_narrows_the_mouth_about_as_far_as_asked() {
     let mut failures = Vec::new();
@@ -496,7 +498,7 @@ fn rounding_narrows_the_mouth_about_as_far_as_asked() {
             head.rig.deform(&pose, &mut disp, &mut out);
             let w = facerig::lipgain::measure(&head.rig, &out).w / w0;
             println!("{id} {}: width {w:.3} of rest, {asked:.2} asked", v.name());
-            if w < asked - 0.1 || w > 1.0 - 0.5 * (1.0 - asked) {
+            if w < asked - 0.05 || w > 1.0 - 0.5 * (1.0 - asked) {
                 failures.push(format!(
                     "{id} {}: width {w:.3} of rest for {asked:.2} asked",
                     v.name()
