@@ -149,6 +149,8 @@ fn bring_back_the_deepest_rounding(rig: &Rig, rest: &LipShape, gains: &mut LipGa
     let asked = target.0[0];
     let delta = target_delta(&target, &rig.mouth);
     let (mut disp, mut pos) = (Vec::new(), Vec::new());
+    // "ou" held as `tracks::compose` poses a held viseme (that crate stands above this one;
+    // "ou" opens the lips, so neither the seal nor the tuck takes part).
     let mut width = |g: &LipGains| {
         let (muscles, jaw) = lip_weights(&delta, g);
         let pose = FacePose {

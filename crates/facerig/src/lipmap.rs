@@ -81,8 +81,8 @@ impl MouthFrame {
     /// (issue 12's "aa"). Teeth, tongue and the mouth's lining take
     /// 1 − 0.75·smoothstep(0.3·w₀, 1.2·w₀, d), d the depth behind the corners; the tongue a
     /// further 0.6, the teeth past the lateral incisors down to none of their own colour and
-    /// tinted with the corridor's lining; gloss falls with the square of the shade; the front teeth keep
-    /// their colour.
+    /// tinted with the corridor's lining; gloss falls with the square of the shade; the front
+    /// teeth keep their colour.
     pub fn shade_cavity(&self, mesh: &mut Mesh) {
         let w0 = self.w0.max(1e-9);
         for (i, p) in mesh.positions.iter().enumerate() {

@@ -105,6 +105,30 @@ fn a_face_turned_away_or_scaled_is_turned_back_and_scaled_and_the_report_says_so
     );
 }
 
+/// A cast head turned `deg` about the vertical, taken in as an upload; its true landmarks.
+fn inspect_turned(id: &str, deg: f32) -> (Intake, Landmarks) {
+    let (_, mut mesh, truth) = cast::load_mesh(id).expect("cast");
+    let r = glam::Mat3::from_rotation_y(deg.to_radians());
+    for p in &mut mesh.positions {
+        *p = r * *p;
+    }
+    let got = inspect(
+        &export_glb(&mesh, id),
+        &Limits::default(),
+        &Corrections::default(),
+    )
+    .expect("accepted");
+    (got, truth)
+}
+
+/// The degrees of a report line "turned N° …".
+fn turned_degrees(change: &str) -> Option<f32> {
+    change
+        .strip_prefix("turned ")
+        .and_then(|r| r.split('°').next())
+        .and_then(|v| v.parse::<f32>().ok())
+}
+
 #[test]
 fn a_face_turned_part_of_the_way_is_turned_to_face_ahead_before_its_landmarks() {
     // A sculptor's pose: the head looking 15° to its left. The mean face is laid on the
@@ -117,27 +141,13 @@ fn a_face_turned_part_of_the_way_is_turned_to_face_ahead_before_its_landmarks() 
         ("amara", 24.0),
         ("rosa", 15.0),
     ] {
-        let (_, mut mesh, truth) = cast::load_mesh(id).expect("cast");
-        let r = glam::Mat3::from_rotation_y(deg.to_radians());
-        for p in &mut mesh.positions {
-            *p = r * *p;
-        }
-        let got = inspect(
-            &export_glb(&mesh, id),
-            &Limits::default(),
-            &Corrections::default(),
-        )
-        .expect("accepted");
+        let (got, truth) = inspect_turned(id, deg);
         let c = got.report.changes.join("; ");
         let turn = got
             .report
             .changes
             .iter()
-            .find_map(|c| {
-                c.strip_prefix("turned ")
-                    .and_then(|r| r.split('°').next())
-                    .and_then(|v| v.parse::<f32>().ok())
-            })
+            .find_map(|c| turned_degrees(c))
             .unwrap_or_else(|| panic!("{id}: not turned: {c}"));
         assert!(
             (turn - deg.abs()).abs() <= 3.0,
@@ -163,17 +173,7 @@ fn a_face_turned_part_of_the_way_is_turned_to_face_ahead_before_its_landmarks() 
 #[test]
 fn a_face_turned_a_quarter_and_more_is_turned_back_by_both() {
     for (id, deg) in [("kenji", 105.0f32), ("walter", -102.0)] {
-        let (_, mut mesh, truth) = cast::load_mesh(id).expect("cast");
-        let r = glam::Mat3::from_rotation_y(deg.to_radians());
-        for p in &mut mesh.positions {
-            *p = r * *p;
-        }
-        let got = inspect(
-            &export_glb(&mesh, id),
-            &Limits::default(),
-            &Corrections::default(),
-        )
-        .expect("accepted");
+        let (got, truth) = inspect_turned(id, deg);
         let c = got.report.changes.join("; ");
         assert!(
             c.contains("turned 90°") || c.contains("turned 270°"),
@@ -184,11 +184,7 @@ fn a_face_turned_a_quarter_and_more_is_turned_back_by_both() {
             .changes
             .iter()
             .filter(|c| c.contains("looked that far"))
-            .find_map(|c| {
-                c.strip_prefix("turned ")
-                    .and_then(|r| r.split('°').next())
-                    .and_then(|v| v.parse::<f32>().ok())
-            })
+            .find_map(|c| turned_degrees(c))
             .unwrap_or_else(|| panic!("{id}: no fine turn: {c}"));
         let want = deg.abs() - 90.0;
         assert!(
