@@ -36,6 +36,13 @@ impl Running {
 /// Start everything; returns once listening.
 pub async fn start(cfg: Config) -> anyhow::Result<Running> {
     let store = Store::open(&cfg.database_url(), &cfg.data_dir).await?;
+    if !movie::h264_uses_simd() {
+        tracing::warn!(
+            "openh264 was built without its assembly (nasm was not on the PATH at build time): \
+             H.264 encoding runs about 2x slower; install nasm, then \
+             `cargo clean -p openh264-sys2` and rebuild"
+        );
+    }
     let tmp = cfg.data_dir.join("tmp");
     let t2 = tmp.clone();
     let cleaned = tokio::task::spawn_blocking(move || crate::tempfiles::clean(&t2)).await??;

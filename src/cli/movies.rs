@@ -59,8 +59,9 @@ pub(super) fn bench_movie(
     let best = reps[0];
     let median = reps[reps.len() / 2];
     let ms = |d: std::time::Duration| d.as_secs_f64() * 1e3;
+    let simd = movie::h264_uses_simd();
     println!(
-    "{{\"format\":\"{format}\",\"character\":\"{character}\",\"seconds_of_video\":{:.3},\"frames\":{},\"bytes\":{},\"threads\":{threads},\"wall_s_best\":{:.4},\"wall_s_median\":{:.4},\"realtime_x\":{:.2},\"deform_ms\":{:.1},\"raster_ms\":{:.1},\"encode_ms\":{:.1},\"mux_ms\":{:.1},\"cpu_s_per_video_s\":{:.3},\"rig_setup_s\":{setup:.3}}}",
+    "{{\"format\":\"{format}\",\"character\":\"{character}\",\"seconds_of_video\":{:.3},\"frames\":{},\"bytes\":{},\"threads\":{threads},\"wall_s_best\":{:.4},\"wall_s_median\":{:.4},\"realtime_x\":{:.2},\"deform_ms\":{:.1},\"raster_ms\":{:.1},\"encode_ms\":{:.1},\"mux_ms\":{:.1},\"cpu_s_per_video_s\":{:.3},\"rig_setup_s\":{setup:.3},\"h264_simd\":{simd}}}",
     best.duration,
     best.frames,
     best.bytes,

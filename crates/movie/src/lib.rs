@@ -6,11 +6,13 @@ pub mod gif_out;
 mod isobmff;
 pub mod mp4;
 pub mod profile;
+mod simd;
 
 pub use audio::{read_wav, Voice};
 pub use gif_out::GifWriter;
 pub use mp4::{Mp4Stats, Mp4Writer};
 pub use profile::{Format, VideoProfile};
+pub use simd::{h264_simd_flags, h264_uses_simd};
 
 /// Encoding failed.
 #[derive(Debug, thiserror::Error)]
