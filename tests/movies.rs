@@ -146,6 +146,33 @@ fn pc_and_mobile_mp4s_decode_with_the_right_streams_and_durations() {
     assert_eq!(left.len(), 2, "{left:?}");
 }
 
+/// The same greeting gives the same bytes however its two workers are scheduled. Each
+/// renderer draws late what its last frame hid, so exact depth ties may resolve either way;
+/// with frames taken first come first served, Lin's phone movie differed in one run of four
+/// (4 pixels at a lid in frame 62, then every P-frame after). Four renders of it all agreed
+/// in fewer than half of such runs.
+#[test]
+fn a_greeting_rendered_again_on_two_threads_is_the_same_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let msg = demo("anniversary-en");
+    let head = studio::cast::load("lin").unwrap();
+    let files: Vec<Vec<u8>> = (0..4)
+        .map(|k| {
+            let out = dir.path().join(format!("{k}.mp4"));
+            greeting::render(&head, &msg, None, Format::Mobile, &out, 2, &|_, _| true).unwrap();
+            std::fs::read(&out).unwrap()
+        })
+        .collect();
+    for (k, f) in files.iter().enumerate().skip(1) {
+        assert!(
+            f == &files[0],
+            "render {k} differs from the first ({} and {} bytes)",
+            f.len(),
+            files[0].len()
+        );
+    }
+}
+
 #[test]
 fn a_ten_second_mobile_greeting_fits_in_300_kb_and_a_five_second_gif_too() {
     let dir = tempfile::tempdir().unwrap();

@@ -9,7 +9,6 @@ use movie::{Format, Voice};
 use raster::Frame;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Condvar, Mutex};
 use std::time::{Duration, Instant};
 use tracks::{
@@ -199,23 +198,23 @@ pub fn render_frames(
         return Ok(times);
     }
     let window = 2 * threads;
-    let next = AtomicUsize::new(0);
     let state = Mutex::new((0usize, BTreeMap::<usize, Frame>::new(), false));
     let cv = Condvar::new();
     let times = Mutex::new((Duration::ZERO, Duration::ZERO));
     let failure: Mutex<Option<anyhow::Error>> = Mutex::new(None);
     let spare: Mutex<Vec<Frame>> = Mutex::new(Vec::new());
     std::thread::scope(|sc| -> anyhow::Result<()> {
-        for _ in 0..threads {
-            sc.spawn(|| {
+        for worker in 0..threads {
+            let (state, cv, times, failure, spare) = (&state, &cv, &times, &failure, &spare);
+            sc.spawn(move || {
                 let res = (|| -> anyhow::Result<()> {
                     let mut st = Studio::new(head, w, h, SAMPLES, 1)?;
                     let mut dr = (Duration::ZERO, Duration::ZERO);
-                    loop {
-                        let i = next.fetch_add(1, Ordering::SeqCst);
-                        if i >= n {
-                            break;
-                        }
+                    // Worker k draws frames k, k + threads, …: a renderer draws the triangles
+                    // its last frame hid late, so exact depth ties may fall either way, and
+                    // frames taken first come first served made the same greeting's bytes
+                    // differ from run to run (Lin's phone movie, one run in four).
+                    for i in (worker..n).step_by(threads) {
                         // Wait until the encoder is within the window of this frame.
                         {
                             let mut g = state.lock().map_err(|_| anyhow::anyhow!("poisoned"))?;
