@@ -187,45 +187,86 @@ pub(crate) fn teeth_rows(centre: Vec3, slit_y: f32) -> Mesh {
     m
 }
 
-/// A curved row of teeth: front, bottom/top edge and back surfaces on an arc.
+/// A curved row of teeth: front, biting edge, back and gum-side surfaces on an arc.
+///
+/// Each face has its own vertices, so the corners stay sharp: with the four corners shared,
+/// the normals rounded the band into a tube and its colour ran from the gum's to white over the
+/// whole front, and the teeth read as a chrome band (dark, a bright stripe along the middle;
+/// issue 12). The front bulges a little (a tooth's labial face is convex) and the gum is a
+/// strip along its root edge.
 fn teeth(centre: Vec3, radius: f32, y_top: f32, y_bot: f32, part: Part) -> Mesh {
     let white = srgb_to_linear([0.95, 0.93, 0.86]);
     let gum = srgb_to_linear([0.75, 0.35, 0.38]);
     let n = 40;
     let th = 0.35;
-    let mut m = Mesh::default();
-    // Cross-section corners (radial offset, y), walked around the band.
     let upper = part == Part::TeethUpper;
-    let section = [(0.0, y_top), (0.0, y_bot), (-th, y_bot), (-th, y_top)];
-    for k in 0..=n {
-        let psi = -1.25 + 2.5 * k as f32 / n as f32;
-        let gap = ((psi * 7.0).sin().abs()).powf(0.3);
-        for &(dr, y) in &section {
-            let rr = radius + dr + 0.04 * gap;
-            let depth_fall = 0.6 * psi * psi;
-            m.positions.push(Vec3::new(
-                centre.x + rr * psi.sin(),
-                y,
-                centre.z + rr * psi.cos() - depth_fall,
-            ));
-            let near_gum = if upper { y == y_top } else { y == y_bot };
-            m.colors.push(if near_gum {
-                gum
-            } else {
-                white * (0.75 + 0.25 * gap)
-            });
-            m.gloss.push(0.5);
-            m.parts.push(part);
+    // The front's rows from top to bottom as (fraction down, outward bulge, at the root?):
+    // the gum is the strip at the root, the top of the upper row and the foot of the lower.
+    let rows: [(f32, f32); 6] = [
+        (0.0, 0.0),
+        (0.22, 0.02),
+        (0.27, 0.03),
+        (0.55, 0.045),
+        (0.85, 0.03),
+        (1.0, 0.0),
+    ];
+    let root = |f: f32| if upper { f < 0.25 } else { f > 0.75 };
+    let y_at = |f: f32| y_top + (y_bot - y_top) * f;
+    // Faces as rows of (radial offset, y, gum?), walked round the band's section in one
+    // sense (front downward, under, back upward, over) so that every face winds alike.
+    let faces: [Vec<(f32, f32, bool)>; 4] = [
+        if upper {
+            rows.iter().map(|&(f, b)| (b, y_at(f), root(f))).collect()
+        } else {
+            rows.iter()
+                .rev()
+                .map(|&(f, b)| (b, y_at(1.0 - f), root(1.0 - f)))
+                .collect()
+        },
+        vec![(0.0, y_bot, !upper), (-th, y_bot, !upper)],
+        vec![(-th, y_bot, !upper), (-th, y_top, upper)],
+        vec![(-th, y_top, upper), (0.0, y_top, upper)],
+    ];
+    let mut m = Mesh::default();
+    for face in &faces {
+        let first = m.positions.len() as u32;
+        let rows = face.len() as u32;
+        for k in 0..=n {
+            let psi = -1.25 + 2.5 * k as f32 / n as f32;
+            let gap = ((psi * 7.0).sin().abs()).powf(0.3);
+            for &(dr, y, is_gum) in face {
+                // The bulge (dr > 0) fades into the gaps between the teeth; the back stays put.
+                let rr = radius + if dr > 0.0 { dr * gap } else { dr } + 0.04 * gap;
+                let depth_fall = 0.6 * psi * psi;
+                // Each tooth's biting corners are rounded: at a gap the edge draws back toward
+                // the root, so the row's edge is scalloped tooth by tooth.
+                let (root_y, edge_y) = if upper {
+                    (y_top, y_bot)
+                } else {
+                    (y_bot, y_top)
+                };
+                let e = (y - root_y) / (edge_y - root_y);
+                let y = y + (root_y - edge_y) * 0.2 * e * e * (1.0 - gap);
+                m.positions.push(Vec3::new(
+                    centre.x + rr * psi.sin(),
+                    y,
+                    centre.z + rr * psi.cos() - depth_fall,
+                ));
+                m.colors.push(if is_gum {
+                    gum
+                } else {
+                    white * (0.75 + 0.25 * gap)
+                });
+                m.gloss.push(0.5);
+                m.parts.push(part);
+            }
         }
-    }
-    for k in 0..n {
-        for s in 0..4 {
-            let s2 = (s + 1) % 4;
-            let a = (k * 4 + s) as u32;
-            let b = (k * 4 + s2) as u32;
-            let c = ((k + 1) * 4 + s) as u32;
-            let d = ((k + 1) * 4 + s2) as u32;
-            m.indices.extend_from_slice(&[a, b, c, b, d, c]);
+        for k in 0..n as u32 {
+            for r in 0..rows - 1 {
+                let a = first + k * rows + r;
+                let (b, c, d) = (a + 1, a + rows, a + rows + 1);
+                m.indices.extend_from_slice(&[a, b, c, b, d, c]);
+            }
         }
     }
     m.normals = vec![Vec3::Z; m.positions.len()];
@@ -256,4 +297,47 @@ pub(super) fn ear(centre: Vec3, side: f32, skin: Vec3) -> Mesh {
         p.z -= 0.25 * d.y;
     }
     e
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The teeth read as teeth, not a chrome band: the front faces outward over its height
+    /// (its corners are not rounded into a tube) and is white but for the gum at its root.
+    #[test]
+    fn a_row_of_teeth_has_a_flat_white_front_and_the_gum_at_its_root() {
+        for part in [Part::TeethUpper, Part::TeethLower] {
+            let (y_top, y_bot) = (0.35, -0.32);
+            let mut m = teeth(Vec3::ZERO, 2.0, y_top, y_bot, part);
+            m.recompute_normals();
+            let gum = srgb_to_linear([0.75, 0.35, 0.38]);
+            let mut front = 0;
+            // The front face is built first: 41 points along the arc, 6 rows each.
+            for (i, p) in m.positions.iter().enumerate().take(41 * 6) {
+                if p.x.abs() > 0.8 {
+                    continue;
+                }
+                front += 1;
+                let out = Vec3::new(p.x, 0.0, p.z).normalize();
+                assert!(
+                    m.normals[i].dot(out) > 0.9,
+                    "{part:?}: front normal {:?} at {p:?}",
+                    m.normals[i]
+                );
+                let f = (y_top - p.y) / (y_top - y_bot);
+                let at_root = if part == Part::TeethUpper {
+                    f < 0.25
+                } else {
+                    f > 0.75
+                };
+                assert_eq!(
+                    m.colors[i] == gum,
+                    at_root,
+                    "{part:?}: colour at {f:.2} down"
+                );
+            }
+            assert!(front > 40, "{part:?}: {front} front vertices");
+        }
+    }
 }
