@@ -426,6 +426,11 @@ pub(crate) fn gather(c: &Container, limits: &Limits) -> Result<Scene, Refusal> {
                     kind.default_colour()
                 }
                 Some(f) if !(textured && f.min_element() > 0.99) => f,
+                // COLOR_0 with no factor is the colour itself: glTF's default material is
+                // white. Multiplied by the part's usual colour, every vertex-coloured head came
+                // out darker and redder than its file (the cast's skins orange, Rosa's and
+                // Walter's white hair brown, the tongue near black).
+                None if vcol.is_some() && !textured => Vec3::ONE,
                 _ => kind.default_colour(),
             };
             let base_i = s.positions.len() as u32;

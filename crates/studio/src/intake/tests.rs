@@ -675,3 +675,24 @@ fn vrm_1_metadata_is_read_too() {
     assert!(vrm.licence.contains("vrm.dev"));
     assert!(vrm.notes.iter().any(|n| n.contains("personalNonProfit")));
 }
+
+/// glTF's default material is white, so COLOR_0 with no material is the colour itself. The
+/// intake multiplied it by the part's default colour, and every vertex-coloured head (the
+/// whole human cast) came out darker and redder than its file: Rosa's white hair brown.
+#[test]
+fn vertex_colours_without_a_material_are_the_colours_themselves() {
+    let (_, mesh, _) = cast::load_mesh("kofi").expect("cast");
+    let glb = export_glb(&mesh, "kofi");
+    let (json, _) = split(&glb);
+    assert!(
+        json.get("materials").is_none(),
+        "the export writes no material"
+    );
+    let got = inspect(&glb, &Limits::default(), &Corrections::default()).expect("accepted");
+    let mean = |c: &[glam::Vec3]| c.iter().copied().sum::<glam::Vec3>() / c.len() as f32;
+    let (want, have) = (mean(&mesh.colors), mean(&got.mesh.colors));
+    assert!(
+        (want - have).abs().max_element() < 0.01 * want.max_element(),
+        "mean colour {have} for the file's {want}"
+    );
+}

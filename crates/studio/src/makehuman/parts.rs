@@ -175,7 +175,10 @@ pub(super) fn assemble(
     let ears = assets.mask("ears")?;
     let c_skin = linear(r.skin);
     let c_lips = linear(r.lips);
-    let c_mouth = linear([0.35, 0.10, 0.10]);
+    // The colours of the inside, the teeth, tongue and eyes are what these heads showed while
+    // the intake multiplied every vertex colour by its part's default (fixed in session 31):
+    // the mouth's shading by depth was tuned on them.
+    let c_mouth = linear([0.31, 0.07, 0.05]);
     // The lids: how far each vertex moves in MakeHuman's CC0 eyeBlink faceunits (upper lid
     // down, lower lid up), as weights for the rig's lid rotation (1 at each margin).
     let lid_of = lid_weights(assets, base)?;
@@ -302,16 +305,16 @@ pub(super) fn assemble(
         (
             "helper-upper-teeth",
             "teeth_upper",
-            linear([0.93, 0.91, 0.84]),
+            linear([0.87, 0.83, 0.73]),
             1,
         ),
         (
             "helper-lower-teeth",
             "teeth_lower",
-            linear([0.90, 0.88, 0.80]),
+            linear([0.84, 0.81, 0.69]),
             1,
         ),
-        ("helper-tongue", "tongue", linear([0.78, 0.38, 0.40]), 1),
+        ("helper-tongue", "tongue", linear([0.60, 0.16, 0.17]), 1),
     ] {
         let (mut p, _) = sub_poly(base, pos, |_| true, group(g)?);
         for _ in 0..steps {
@@ -343,7 +346,8 @@ pub(super) fn assemble(
             let (p, orig) = sub_poly(base, pos, |_| true, group(&g)?);
             prims.push(Prim {
                 name: format!("eyelashes_{side}"),
-                colors: vec![c_brow * 0.6; p.positions.len()],
+                // Nearly black whatever the brows: a lash line.
+                colors: vec![c_brow * Vec3::new(0.05, 0.03, 0.02); p.positions.len()],
                 indices: p.triangles(),
                 lid: Some(orig.iter().map(|&v| lid_of[v as usize]).collect()),
                 jaw: None,
@@ -473,7 +477,7 @@ fn eyeball(name: &str, (c, r): (Vec3, f32), iris: Vec3) -> Prim {
     const AROUND: usize = 36;
     let mut positions = Vec::new();
     let mut colors = Vec::new();
-    let sclera = linear([0.93, 0.91, 0.88]);
+    let sclera = linear([0.87, 0.85, 0.81]);
     for &a in &RINGS {
         let ar = a.to_radians();
         let bulge = if a < 30.0 {
@@ -489,7 +493,7 @@ fn eyeball(name: &str, (c, r): (Vec3, f32), iris: Vec3) -> Prim {
         } else if a < 30.0 {
             iris * 0.35
         } else {
-            sclera.lerp(linear([0.85, 0.70, 0.68]), smoothstep(60.0, 120.0, a))
+            sclera.lerp(linear([0.79, 0.65, 0.62]), smoothstep(60.0, 120.0, a))
         };
         for j in 0..AROUND {
             let b = std::f32::consts::TAU * j as f32 / AROUND as f32;
