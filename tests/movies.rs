@@ -290,3 +290,90 @@ fn the_mouth_opens_with_the_voice() {
         assert!(r >= 0.5, "{id}: r = {r:.2}");
     }
 }
+
+/// Hue in degrees (HSV) of an sRGB colour.
+fn hue(r: i32, g: i32, b: i32) -> f64 {
+    let (max, min) = (r.max(g).max(b), r.min(g).min(b));
+    if max == min {
+        return 0.0;
+    }
+    let c = (max - min) as f64;
+    let h = if max == r {
+        ((g - b) as f64 / c).rem_euclid(6.0)
+    } else if max == g {
+        (b - r) as f64 / c + 2.0
+    } else {
+        (r - g) as f64 / c + 4.0
+    };
+    60.0 * h
+}
+
+/// The share of a picture's face middle (forehead to mouth) that is coloured skin (not dark,
+/// not grey, red above blue) of an olive hue (past 36 degrees): none in a rendered frame.
+fn olive_share(rgb: &[u8], w: usize, h: usize, stride: usize) -> f64 {
+    let (mut n, mut olive) = (0, 0);
+    for y in h * 3 / 20..h * 3 / 5 {
+        for x in w * 2 / 5..w * 3 / 5 {
+            let p = &rgb[(y * w + x) * stride..];
+            let (r, g, b) = (p[0] as i32, p[1] as i32, p[2] as i32);
+            let (max, min) = (r.max(g).max(b), r.min(g).min(b));
+            if max < 40 || (max - min) * 8 < max || r <= b {
+                continue;
+            }
+            n += 1;
+            if hue(r, g, b) > 36.0 {
+                olive += 1;
+            }
+        }
+    }
+    olive as f64 / n.max(1) as f64
+}
+
+/// A dark face keeps its browns in a GIF. Its palette was learned from the first frame as it
+/// is, where the backdrop's gradient and the shirt took most of the 255 entries: Kwame's skin
+/// got 11, and his lit forehead and cheeks turned olive (14 % of them) on every category
+/// thumbnail he drew.
+#[test]
+fn a_dark_face_keeps_its_browns_in_a_gif() {
+    let head = studio::cast::load("kwame").unwrap();
+    let (w, h) = (240, 180);
+    let mut st = studio::stage::Studio::new(&head, w, h, 4, 2).unwrap();
+    let still = st
+        .still(
+            &facerig::FacePose::default(),
+            studio::stage::HeadMotion::default(),
+        )
+        .unwrap();
+    assert_eq!(olive_share(&still.rgba, w, h, 4), 0.0, "the rendered skin");
+    let dir = tempfile::tempdir().unwrap();
+    let gif = greeting_gif(&head, dir.path());
+    let out = Command::new("ffmpeg")
+        .args(["-loglevel", "error", "-i"])
+        .arg(&gif)
+        .args(["-frames:v", "1", "-f", "rawvideo", "-pix_fmt", "rgb24", "-"])
+        .output()
+        .expect("ffmpeg");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_eq!(out.stdout.len(), w * h * 3);
+    let share = olive_share(&out.stdout, w, h, 3);
+    assert!(share < 0.01, "{:.1} % of the skin is olive", share * 100.0);
+}
+
+fn greeting_gif(head: &studio::cast::Head, dir: &Path) -> PathBuf {
+    let out = dir.join("greeting.gif");
+    greeting::render(
+        head,
+        &demo("anniversary-en"),
+        None,
+        Format::Gif,
+        &out,
+        2,
+        &|_, _| true,
+    )
+    .unwrap();
+    out
+}

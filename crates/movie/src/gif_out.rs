@@ -46,6 +46,22 @@ impl Palette {
     }
 }
 
+/// The pixels the palette is learned from: the whole frame once, and the middle half of it
+/// (where the face is) four times more. Learned from the frame as it is, the backdrop's
+/// gradient and the shirt took most of the 255 entries: Kwame's skin got 11, and his
+/// forehead and cheeks turned olive in the GIF. The backdrop needs few, because it is dithered.
+fn palette_sample(rgba: &[u8], w: usize, h: usize) -> Vec<u8> {
+    let mut v = Vec::with_capacity(rgba.len() * 2);
+    v.extend_from_slice(rgba);
+    let (x0, x1, y0, y1) = (w / 4, w - w / 4, h / 8, h - h / 8);
+    for _ in 0..4 {
+        for y in y0..y1 {
+            v.extend_from_slice(&rgba[(y * w + x0) * 4..(y * w + x1) * 4]);
+        }
+    }
+    v
+}
+
 impl<W: Write> GifWriter<W> {
     /// Start a GIF; the palette is learned from the first frame (the face and background are
     /// all there).
@@ -72,7 +88,7 @@ impl<W: Write> GifWriter<W> {
         }
         let first = self.enc.is_none();
         let pal = self.palette.get_or_insert_with(|| Palette {
-            quant: color_quant::NeuQuant::new(10, 255, rgba),
+            quant: color_quant::NeuQuant::new(10, 255, &palette_sample(rgba, w, h)),
             cache: vec![0xFFFF; 1 << 15],
         });
         let mut idx: Vec<u8> = rgba
