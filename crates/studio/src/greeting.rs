@@ -404,7 +404,7 @@ pub fn render(
             }
             Format::Poster => {
                 // A moment into the greeting: mid-word, eyes open.
-                let t = (perf.duration * 0.35).min(1.2);
+                let t = perf.eyes_open_near((perf.duration * 0.35).min(1.2));
                 let mut shot = None;
                 // Two frames at a rate that puts the second at t.
                 let rate = 1.0 / t.max(1e-3);

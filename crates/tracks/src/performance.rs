@@ -131,6 +131,45 @@ impl Performance {
         ((self.duration * fps).round() as usize).max(1)
     }
 
+    /// How far a blink has the lids closed at `t` (0 open, 1 shut), before any expression's.
+    fn blinking(&self, t: f64) -> f64 {
+        if !self.life.blinks {
+            return 0.0;
+        }
+        self.blinks
+            .iter()
+            .map(|&b| {
+                let d = t - b;
+                if !(0.0..=BLINK_CLOSE + BLINK_HOLD + BLINK_OPEN).contains(&d) {
+                    0.0
+                } else if d < BLINK_CLOSE {
+                    d / BLINK_CLOSE
+                } else if d < BLINK_CLOSE + BLINK_HOLD {
+                    1.0
+                } else {
+                    1.0 - (d - BLINK_CLOSE - BLINK_HOLD) / BLINK_OPEN
+                }
+            })
+            .fold(0.0, f64::max)
+    }
+
+    /// The time nearest `t` (within the greeting) at which no blink is under way: a still
+    /// taken from the greeting (its poster, a character's thumbnail) must not catch the eyes
+    /// shut. Kenji's thumbnail did: his first blink fell on the poster's moment.
+    pub fn eyes_open_near(&self, t: f64) -> f64 {
+        let t = t.clamp(0.0, self.duration);
+        // Blinks are 0.22 s long and at least 2 s apart: one step past either end is enough.
+        let step = 0.02;
+        for k in 0..=60 {
+            for c in [t + k as f64 * step, t - k as f64 * step] {
+                if (0.0..=self.duration).contains(&c) && self.blinking(c) == 0.0 {
+                    return c;
+                }
+            }
+        }
+        t
+    }
+
     /// Sample everything at time `t` (seconds).
     pub fn at(&self, t: f64) -> Drive {
         let (lips, speaking) = match &self.lips {
@@ -155,25 +194,7 @@ impl Performance {
             .as_ref()
             .map(|e| e.at(t))
             .unwrap_or_default();
-        let blink = if self.life.blinks {
-            self.blinks
-                .iter()
-                .map(|&b| {
-                    let d = t - b;
-                    if !(0.0..=BLINK_CLOSE + BLINK_HOLD + BLINK_OPEN).contains(&d) {
-                        0.0
-                    } else if d < BLINK_CLOSE {
-                        d / BLINK_CLOSE
-                    } else if d < BLINK_CLOSE + BLINK_HOLD {
-                        1.0
-                    } else {
-                        1.0 - (d - BLINK_CLOSE - BLINK_HOLD) / BLINK_OPEN
-                    }
-                })
-                .fold(0.0, f64::max)
-        } else {
-            0.0
-        };
+        let blink = self.blinking(t);
         let gaze = if self.life.gaze {
             let i = self.gazes.iter().rposition(|g| g.0 <= t).unwrap_or(0);
             let cur = self.gazes[i];

@@ -132,6 +132,34 @@ fn life_blinks_every_two_to_six_seconds_and_is_reproducible() {
 }
 
 /// A mouth frame on the axes, one unit wide.
+#[test]
+fn a_still_taken_near_a_blink_moves_to_open_eyes() {
+    let mut m = msg(vec![], "viseme");
+    m.duration = 30.0;
+    for seed in 0..200 {
+        m.life.seed = seed;
+        let p = Performance::new(&m, None).unwrap();
+        for &b in p.blinks.iter().filter(|&&b| b + 1.0 < m.duration) {
+            // Into each blink (shut, half open) and just before it.
+            for t in [b + 0.08, b + 0.15, b - 0.01, b + 1.0] {
+                let s = p.eyes_open_near(t);
+                assert!(
+                    p.at(s).blink == 0.0,
+                    "seed {seed}: {t:.2} s -> {s:.2} s still blinks"
+                );
+                assert!(
+                    (s - t).abs() <= 0.24,
+                    "seed {seed}: {t:.2} s moved to {s:.2} s"
+                );
+                // Open eyes are left where they are.
+                if p.at(t.clamp(0.0, m.duration)).blink == 0.0 {
+                    assert_eq!(s, t.clamp(0.0, m.duration));
+                }
+            }
+        }
+    }
+}
+
 fn unit_mouth() -> MouthFrame {
     MouthFrame {
         origin: glam::DVec3::ZERO,
