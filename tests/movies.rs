@@ -216,20 +216,33 @@ fn psnr(a: &[u8], b: &[u8]) -> f64 {
     10.0 * (255.0f64 * 255.0 / mse.max(1e-12)).log10()
 }
 
+/// A movie's frames (the first `frames`, or all) decoded by ffmpeg, RGB24 one after another.
+fn decoded_rgb(path: &Path, frames: Option<usize>) -> Vec<u8> {
+    let mut cmd = Command::new("ffmpeg");
+    cmd.args(["-v", "error", "-i"]).arg(path);
+    if let Some(n) = frames {
+        cmd.args(["-frames:v", &n.to_string()]);
+    }
+    let out = cmd
+        .args(["-f", "rawvideo", "-pix_fmt", "rgb24", "-"])
+        .output()
+        .expect("ffmpeg");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out.stdout
+}
+
 #[test]
 fn decoded_pc_frames_match_our_rendered_frames_above_35_db() {
     let dir = tempfile::tempdir().unwrap();
     let msg = demo("thanks-en");
     let path = render(&msg, "ada", Format::Pc, dir.path());
-    let out = Command::new("ffmpeg")
-        .args(["-v", "error", "-i"])
-        .arg(&path)
-        .args(["-f", "rawvideo", "-pix_fmt", "rgb24", "-"])
-        .output()
-        .expect("ffmpeg");
-    assert!(out.status.success());
+    let rgb = decoded_rgb(&path, None);
     let fsz = 640 * 480 * 3;
-    let decoded: Vec<&[u8]> = out.stdout.chunks_exact(fsz).collect();
+    let decoded: Vec<&[u8]> = rgb.chunks_exact(fsz).collect();
     let head = studio::cast::load("ada").unwrap();
     let perf = Performance::new(&msg.message, None).unwrap();
     let n = perf.frames(25.0);
@@ -347,19 +360,9 @@ fn a_dark_face_keeps_its_browns_in_a_gif() {
     assert_eq!(olive_share(&still.rgba, w, h, 4), 0.0, "the rendered skin");
     let dir = tempfile::tempdir().unwrap();
     let gif = greeting_gif(&head, dir.path());
-    let out = Command::new("ffmpeg")
-        .args(["-loglevel", "error", "-i"])
-        .arg(&gif)
-        .args(["-frames:v", "1", "-f", "rawvideo", "-pix_fmt", "rgb24", "-"])
-        .output()
-        .expect("ffmpeg");
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    assert_eq!(out.stdout.len(), w * h * 3);
-    let share = olive_share(&out.stdout, w, h, 3);
+    let first = decoded_rgb(&gif, Some(1));
+    assert_eq!(first.len(), w * h * 3);
+    let share = olive_share(&first, w, h, 3);
     assert!(share < 0.01, "{:.1} % of the skin is olive", share * 100.0);
 }
 
