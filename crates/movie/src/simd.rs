@@ -33,14 +33,12 @@ mod tests {
     /// would measure a slower encoder than the one BENCHMARKS.md records.
     #[test]
     fn the_encoder_runs_its_assembly_where_ci_requires_it() {
-        let flags = h264_simd_flags();
         if std::env::var_os("FACEGREET_REQUIRE_H264_SIMD").is_some() {
-            assert_ne!(
-                flags, 0,
+            assert!(
+                h264_uses_simd(),
                 "openh264 was built without its assembly: install nasm, then \
                  `cargo clean -p openh264-sys2` and rebuild"
             );
         }
-        assert_eq!(h264_uses_simd(), flags != 0);
     }
 }

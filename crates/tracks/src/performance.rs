@@ -158,9 +158,10 @@ impl Performance {
     /// shut. Kenji's thumbnail did: his first blink fell on the poster's moment.
     pub fn eyes_open_near(&self, t: f64) -> f64 {
         let t = t.clamp(0.0, self.duration);
-        // Blinks are 0.22 s long and at least 2 s apart: one step past either end is enough.
+        // Blinks are at least 2 s apart, so one blink's length away either way is enough.
         let step = 0.02;
-        for k in 0..=60 {
+        let steps = ((BLINK_CLOSE + BLINK_HOLD + BLINK_OPEN) / step).ceil() as usize + 1;
+        for k in 0..=steps {
             for c in [t + k as f64 * step, t - k as f64 * step] {
                 if (0.0..=self.duration).contains(&c) && self.blinking(c) == 0.0 {
                     return c;

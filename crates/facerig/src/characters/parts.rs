@@ -200,8 +200,8 @@ fn teeth(centre: Vec3, radius: f32, y_top: f32, y_bot: f32, part: Part) -> Mesh 
     let n = 40;
     let th = 0.35;
     let upper = part == Part::TeethUpper;
-    // The front's rows from top to bottom as (fraction down, outward bulge, at the root?):
-    // the gum is the strip at the root, the top of the upper row and the foot of the lower.
+    // The front's rows from top to bottom as (fraction down, outward bulge); the gum is the
+    // strip at the root, the top of the upper row and the foot of the lower.
     let rows: [(f32, f32); 6] = [
         (0.0, 0.0),
         (0.22, 0.02),
@@ -211,6 +211,11 @@ fn teeth(centre: Vec3, radius: f32, y_top: f32, y_bot: f32, part: Part) -> Mesh 
         (1.0, 0.0),
     ];
     let root = |f: f32| if upper { f < 0.25 } else { f > 0.75 };
+    let (root_y, edge_y) = if upper {
+        (y_top, y_bot)
+    } else {
+        (y_bot, y_top)
+    };
     let y_at = |f: f32| y_top + (y_bot - y_top) * f;
     // Faces as rows of (radial offset, y, gum?), walked round the band's section in one
     // sense (front downward, under, back upward, over) so that every face winds alike.
@@ -234,17 +239,12 @@ fn teeth(centre: Vec3, radius: f32, y_top: f32, y_bot: f32, part: Part) -> Mesh 
         for k in 0..=n {
             let psi = -1.25 + 2.5 * k as f32 / n as f32;
             let gap = ((psi * 7.0).sin().abs()).powf(0.3);
+            let depth_fall = 0.6 * psi * psi;
             for &(dr, y, is_gum) in face {
                 // The bulge (dr > 0) fades into the gaps between the teeth; the back stays put.
                 let rr = radius + if dr > 0.0 { dr * gap } else { dr } + 0.04 * gap;
-                let depth_fall = 0.6 * psi * psi;
                 // Each tooth's biting corners are rounded: at a gap the edge draws back toward
                 // the root, so the row's edge is scalloped tooth by tooth.
-                let (root_y, edge_y) = if upper {
-                    (y_top, y_bot)
-                } else {
-                    (y_bot, y_top)
-                };
                 let e = (y - root_y) / (edge_y - root_y);
                 let y = y + (root_y - edge_y) * 0.2 * e * e * (1.0 - gap);
                 m.positions.push(Vec3::new(
