@@ -257,7 +257,11 @@ impl Outbox {
                 if *stop.borrow() {
                     break;
                 }
-                match self.store.claim_delivery(&self.owner, LEASE).await {
+                match self
+                    .store
+                    .claim_delivery(&self.owner, LEASE, self.cfg.max_attempts)
+                    .await
+                {
                     Ok(Some(d)) => {
                         if let Err(e) = self.deliver(&d).await {
                             tracing::error!(delivery = %d.id, "outbox: {e:#}");
@@ -391,7 +395,8 @@ impl Outbox {
                     .await
             }
             Err((why, false)) => {
-                let attempts = d.attempts + 1;
+                // The claim counted this try already.
+                let attempts = d.attempts;
                 if attempts >= self.cfg.max_attempts {
                     return self
                         .store

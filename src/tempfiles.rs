@@ -53,6 +53,51 @@ pub fn temp_name(what: &str) -> String {
     format!("p{}-{what}", std::process::id())
 }
 
+/// A temp file of one request or job, unique to it (`p<pid>-<128 random bits>-<what>`,
+/// created with `O_EXCL`), and removed when the guard is dropped, however the request ends:
+/// an answer, an error, or a client that hung up mid-upload. Once the media store has renamed
+/// it into place, the removal finds nothing and does nothing (issue 32: one name per process
+/// let overlapping uploads write into each other's files).
+#[derive(Debug)]
+pub struct TempFile {
+    path: std::path::PathBuf,
+}
+
+impl TempFile {
+    /// A new empty file in `dir` (created if missing), its name ending in `what`.
+    pub fn new_in(dir: &std::path::Path, what: &str) -> std::io::Result<Self> {
+        std::fs::create_dir_all(dir)?;
+        loop {
+            let path = dir.join(temp_name(&format!("{}-{what}", random_hex())));
+            match std::fs::OpenOptions::new()
+                .write(true)
+                .create_new(true)
+                .open(&path)
+            {
+                Ok(_) => return Ok(Self { path }),
+                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => continue,
+                Err(e) => return Err(e),
+            }
+        }
+    }
+
+    /// Where it is.
+    pub fn path(&self) -> &std::path::Path {
+        &self.path
+    }
+}
+
+impl Drop for TempFile {
+    fn drop(&mut self) {
+        // One unlink; NotFound once the store has taken the file.
+        let _ = std::fs::remove_file(&self.path);
+    }
+}
+
+fn random_hex() -> String {
+    uuid::Uuid::new_v4().simple().to_string()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -73,5 +118,24 @@ mod tests {
         assert!(d.path().join(&live).exists());
         assert_eq!(temp_owner(".x.mp4.tmp42"), Some(42));
         assert_eq!(temp_owner("junk"), None);
+    }
+
+    #[test]
+    fn each_temp_file_has_its_own_name_and_is_gone_when_dropped() {
+        let d = tempfile::tempdir().unwrap();
+        let a = TempFile::new_in(d.path(), "character.glb").unwrap();
+        let b = TempFile::new_in(d.path(), "character.glb").unwrap();
+        assert_ne!(a.path(), b.path());
+        assert_eq!(
+            temp_owner(&a.path().file_name().unwrap().to_string_lossy()),
+            Some(std::process::id())
+        );
+        let (pa, pb) = (a.path().to_path_buf(), b.path().to_path_buf());
+        assert!(pa.exists() && pb.exists());
+        drop(a);
+        assert!(!pa.exists() && pb.exists());
+        std::fs::rename(&pb, d.path().join("kept")).unwrap();
+        drop(b);
+        assert!(d.path().join("kept").exists());
     }
 }

@@ -97,9 +97,28 @@ pub struct Session {
     pub admin: AdminId,
 }
 
+/// Password checks at once, across all sign-ins: argon2id takes 19 MiB a check, and 40 parallel
+/// wrong passwords raised the server by 640 MB that it never gave back (issue 32).
+pub const CONCURRENT_CHECKS: usize = 2;
+/// How long a sign-in waits for a free check before it is answered 429.
+pub const CHECK_WAIT: std::time::Duration = std::time::Duration::from_secs(3);
+static CHECKS: tokio::sync::Semaphore = tokio::sync::Semaphore::const_new(CONCURRENT_CHECKS);
+
+/// How long this attempt must wait, from what came before it. The address's own failures
+/// always count. The account's count only against an address that has failed itself: an
+/// attacker elsewhere can slow the account down for every address that guesses, but never
+/// lock its admin out of a right password from an address that has not failed.
+fn wait_for(a: &crate::store::admins::LoginAttempt, t: i64) -> i64 {
+    let ((na, la), (ne, le)) = (a.by_address, a.by_account);
+    let by_address = la + delay_after(na) - t;
+    let by_account = if na > 0 { le + delay_after(ne) - t } else { 0 };
+    by_address.max(by_account)
+}
+
 /// Sign in: refused with a delay after repeated failures, from this address or for this
-/// account; every attempt is recorded. A new random session id each time (nothing from
-/// before sign-in is ever promoted).
+/// account. Every attempt is recorded before its password is checked, so a parallel burst is
+/// slowed like a serial one; at most [`CONCURRENT_CHECKS`] checks run at once. A new random
+/// session id each time (nothing from before sign-in is ever promoted).
 pub async fn login(
     store: &Store,
     email: &str,
@@ -109,10 +128,11 @@ pub async fn login(
 ) -> Result<Session> {
     let key = email.trim().to_lowercase();
     let t = crate::store::now();
-    let ((na, la), (ne, le)) = store.recent_failures(address, &key, t - WINDOW).await?;
-    let wait = (la + delay_after(na) - t).max(le + delay_after(ne) - t);
+    let attempt = store.begin_login(address, &key, t - WINDOW).await?;
+    let wait = wait_for(&attempt, t);
     if wait > 0 {
-        store.record_login(address, &key, false).await?;
+        // Not a failure: it checked nothing, and must not push the delay further out.
+        store.settle_login(attempt.id, "throttled").await?;
         store
             .audit(
                 &key,
@@ -126,6 +146,18 @@ pub async fn login(
             "Too many failed sign-ins; wait {wait} s and try again."
         )));
     }
+    let permit = match tokio::time::timeout(CHECK_WAIT, CHECKS.acquire()).await {
+        Ok(Ok(p)) => p,
+        _ => {
+            store.settle_login(attempt.id, "busy").await?;
+            store
+                .audit(&key, "login.busy", "", "no free password check", address)
+                .await?;
+            return Err(Error::TooMany(
+                "Too many sign-ins at once; try again in a few seconds.".into(),
+            ));
+        }
+    };
     let found = store.admin_credentials(&key).await?;
     let ok = match &found {
         Some((_, hash)) => verify_password(password.to_string(), hash.clone()).await?,
@@ -134,7 +166,10 @@ pub async fn login(
             false
         }
     };
-    store.record_login(address, &key, ok).await?;
+    drop(permit);
+    store
+        .settle_login(attempt.id, if ok { "ok" } else { "failed" })
+        .await?;
     let admin = match (ok, found) {
         (true, Some((admin, _))) => admin,
         _ => {
@@ -150,6 +185,26 @@ pub async fn login(
         .await?;
     store.audit(&admin.email, "login", "", "", address).await?;
     Ok(Session { id, admin })
+}
+
+/// Forgive an account's failed sign-ins, from the machine that runs facegreet (`facegreet
+/// admin unlock EMAIL`): its admin can sign in at once from anywhere. How many were cleared.
+pub async fn unlock(store: &Store, email: &str) -> Result<u64> {
+    let key = parse_email(email)?;
+    if store.admin_credentials(&key).await?.is_none() {
+        return Err(Error::NotFound(format!("There is no admin {key}.")));
+    }
+    let n = store.clear_login_failures(&key).await?;
+    store
+        .audit(
+            "cli",
+            "admin.unlock",
+            &key,
+            &format!("{n} failures cleared"),
+            "",
+        )
+        .await?;
+    Ok(n)
 }
 
 /// The admin of a session cookie value, if the session is live.

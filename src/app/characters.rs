@@ -7,6 +7,7 @@ use crate::domain::{CharacterState, HeadSource};
 use crate::jobs::Jobs;
 use crate::store::uploads::{NewUpload, UploadRow};
 use crate::store::Store;
+use crate::tempfiles::TempFile;
 use facerig::Landmarks;
 use std::path::PathBuf;
 use studio::intake::{self, Corrections, Kind, Limits, Refusal, View};
@@ -35,7 +36,11 @@ pub struct UploadMeta {
 }
 
 fn field(v: &str, what: &str, max: usize) -> Result<String> {
-    let t: String = v.trim().chars().filter(|c| !c.is_control()).collect();
+    let t: String = v
+        .trim()
+        .chars()
+        .filter(|c| crate::domain::kept(*c))
+        .collect();
     if t.is_empty() {
         return Err(Error::Invalid(format!("The {what} is required.")));
     }
@@ -90,7 +95,6 @@ async fn take_in(
     match taken {
         Ok(i) => Ok(i),
         Err(e) => {
-            let _ = tokio::fs::remove_file(tmp).await;
             let msg = refusal_message(&e);
             store
                 .audit(&who.actor, "character.refused", subject, &msg, &who.address)
@@ -105,7 +109,7 @@ async fn take_in(
 pub async fn upload(
     store: &Store,
     who: &Who,
-    tmp: PathBuf,
+    tmp: TempFile,
     meta: UploadMeta,
     max_bytes: u64,
 ) -> Result<Uploaded> {
@@ -118,13 +122,12 @@ pub async fn upload(
     })();
     let (name, licence, attribution) = match checked {
         Ok(v) => v,
-        Err(e) => {
-            let _ = tokio::fs::remove_file(&tmp).await;
-            return Err(e);
-        }
+        Err(e) => return Err(e),
     };
-    let intake = take_in(store, who, &tmp, max_bytes, &name).await?;
-    let key = store.put_media_file(tmp, "model/gltf-binary").await?;
+    let intake = take_in(store, who, tmp.path(), max_bytes, &name).await?;
+    let key = store
+        .put_media_file(tmp.path().to_path_buf(), "model/gltf-binary")
+        .await?;
     let report = serde_json::to_value(&intake.report).map_err(anyhow::Error::from)?;
     let id = store
         .add_upload(&NewUpload {
@@ -155,21 +158,12 @@ pub async fn replace_file(
     store: &Store,
     who: &Who,
     id: i64,
-    tmp: PathBuf,
+    tmp: TempFile,
     max_bytes: u64,
 ) -> Result<i64> {
-    let row = match get(store, id).await {
-        Ok(r) => r,
-        Err(e) => {
-            let _ = tokio::fs::remove_file(&tmp).await;
-            return Err(e);
-        }
-    };
-    if let Err(e) = uploaded_file(store, &row) {
-        let _ = tokio::fs::remove_file(&tmp).await;
-        return Err(e);
-    }
-    let intake = take_in(store, who, &tmp, max_bytes, &id.to_string()).await?;
+    let row = get(store, id).await?;
+    uploaded_file(store, &row)?;
+    let intake = take_in(store, who, tmp.path(), max_bytes, &id.to_string()).await?;
     let mut points = intake.landmarks.points().clone();
     if let Some(old) = row
         .landmarks
@@ -184,7 +178,9 @@ pub async fn replace_file(
     }
     let lm = Landmarks::new(intake.landmarks.source().to_string(), points)
         .map_err(|e| Error::Invalid(format!("{e}.")))?;
-    let key = store.put_media_file(tmp, "model/gltf-binary").await?;
+    let key = store
+        .put_media_file(tmp.path().to_path_buf(), "model/gltf-binary")
+        .await?;
     let report = serde_json::to_string(&intake.report).map_err(anyhow::Error::from)?;
     let version = store
         .replace_upload(

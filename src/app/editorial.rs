@@ -13,7 +13,11 @@ use std::collections::BTreeMap;
 use tracks::{Ease, ExpressionKey, ExpressionTrack};
 
 fn field(v: &str, what: &str, max: usize, required: bool) -> Result<String> {
-    let t: String = v.trim().chars().filter(|c| !c.is_control()).collect();
+    let t: String = v
+        .trim()
+        .chars()
+        .filter(|c| crate::domain::kept(*c))
+        .collect();
     if required && t.is_empty() {
         return Err(Error::Invalid(format!("The {what} is required.")));
     }

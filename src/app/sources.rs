@@ -9,7 +9,7 @@ use crate::domain::MessageText;
 use crate::jobs::Jobs;
 use crate::store::editorial::NewTts;
 use crate::store::Store;
-use std::path::PathBuf;
+use crate::tempfiles::TempFile;
 
 /// Largest recording upload (a minute of 48 kHz 24-bit stereo WAV is 17 MB).
 pub const MAX_VOICE_BYTES: u64 = 32 << 20;
@@ -56,17 +56,10 @@ pub async fn message_from_upload(
     who: &Who,
     ask: &SourceAsk,
     upload: Upload,
-    tmp: PathBuf,
+    tmp: TempFile,
 ) -> Result<i64> {
-    let checked = check_ask(store, ask).await;
-    let (category, text, voice) = match checked {
-        Ok(v) => v,
-        Err(e) => {
-            let _ = tokio::fs::remove_file(&tmp).await;
-            return Err(e);
-        }
-    };
-    let (check, kind) = (tmp.clone(), upload.clone());
+    let (category, text, voice) = check_ask(store, ask).await?;
+    let (check, kind) = (tmp.path().to_path_buf(), upload.clone());
     let verdict = tokio::task::spawn_blocking(move || -> std::result::Result<String, String> {
         match kind {
             Upload::Voice { ext } => {
@@ -94,7 +87,6 @@ pub async fn message_from_upload(
     let what = match verdict {
         Ok(w) => w,
         Err(why) => {
-            let _ = tokio::fs::remove_file(&tmp).await;
             store
                 .audit(&who.actor, "message.refused", "", &why, &who.address)
                 .await?;
@@ -105,7 +97,7 @@ pub async fn message_from_upload(
         Upload::Voice { ext } => ("voice", "application/octet-stream", ext.as_str()),
         Upload::Video => ("video", "video/mp4", "mp4"),
     };
-    let key = store.put_media_file(tmp, mime).await?;
+    let key = store.put_media_file(tmp.path().to_path_buf(), mime).await?;
     let (id, _) = store
         .queue_tts(&NewTts {
             category_id: category,
@@ -178,13 +170,26 @@ pub fn thumbnail_kind(bytes: &[u8]) -> std::result::Result<(&'static str, u32, u
             "The picture is {w}×{h}; a thumbnail is 64×48 to 2048×2048 (shown at 240×180)."
         ));
     }
-    if mime == "image/png" {
-        let mut r = png::Decoder::new(std::io::Cursor::new(bytes))
-            .read_info()
-            .map_err(|e| format!("This PNG cannot be read: {e}."))?;
-        let mut buf = vec![0; r.output_buffer_size()];
-        r.next_frame(&mut buf)
-            .map_err(|e| format!("This PNG is damaged: {e}."))?;
+    // Decoded whole, whatever its kind: a plausible header before garbage is refused here,
+    // not shown broken on the site.
+    let format = match mime {
+        "image/gif" => image::ImageFormat::Gif,
+        "image/png" => image::ImageFormat::Png,
+        "image/jpeg" => image::ImageFormat::Jpeg,
+        _ => image::ImageFormat::WebP,
+    };
+    let kind = mime.trim_start_matches("image/").to_uppercase();
+    let mut reader = image::ImageReader::with_format(std::io::Cursor::new(bytes), format);
+    reader.limits(image::Limits::default());
+    let img = reader
+        .decode()
+        .map_err(|e| format!("This {kind} picture cannot be read: {e}."))?;
+    if (img.width(), img.height()) != (w, h) {
+        return Err(format!(
+            "This {kind} picture's header says {w}×{h} but its picture is {}×{}.",
+            img.width(),
+            img.height()
+        ));
     }
     Ok((mime, w, h))
 }
@@ -195,14 +200,14 @@ pub async fn category_thumb_upload(
     store: &Store,
     who: &Who,
     category: i64,
-    tmp: PathBuf,
+    tmp: TempFile,
 ) -> Result<String> {
     let exists = store
         .all_categories()
         .await?
         .into_iter()
         .any(|c| c.id == category);
-    let bytes = tokio::fs::read(&tmp)
+    let bytes = tokio::fs::read(tmp.path())
         .await
         .map_err(|e| Error::Internal(anyhow::anyhow!("reading the upload: {e}")));
     let verdict = match (exists, bytes) {
@@ -212,12 +217,9 @@ pub async fn category_thumb_upload(
     };
     let (mime, w, h) = match verdict {
         Ok(v) => v,
-        Err(e) => {
-            let _ = tokio::fs::remove_file(&tmp).await;
-            return Err(e);
-        }
+        Err(e) => return Err(e),
     };
-    let key = store.put_media_file(tmp, mime).await?;
+    let key = store.put_media_file(tmp.path().to_path_buf(), mime).await?;
     store.set_category_thumb_upload(category, &key).await?;
     store
         .audit(

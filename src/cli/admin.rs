@@ -46,6 +46,7 @@ fn app_err(e: crate::app::Error) -> anyhow::Error {
 pub(super) enum AdminOp {
     Add(String),
     Passwd(String),
+    Unlock(String),
     List,
     Remove(String),
     Token(String, String),
@@ -74,6 +75,10 @@ pub(super) fn admin(op: AdminOp, data_dir: Option<PathBuf>) -> anyhow::Result<()
                     .await
                     .map_err(app_err)?;
                 println!("password changed; every session of {email} has ended");
+            }
+            AdminOp::Unlock(email) => {
+                let n = admin::unlock(&store, &email).await.map_err(app_err)?;
+                println!("{email}: {n} failed sign-ins forgiven; the account can sign in now");
             }
             AdminOp::List => {
                 let list = store.admins().await?;
@@ -134,8 +139,8 @@ pub(super) fn character_add(
         let tmp_dir = cfg.data_dir.join("tmp");
         tokio::fs::create_dir_all(&tmp_dir).await?;
         // The intake takes the file as its own (it is moved into the media store).
-        let tmp = tmp_dir.join(crate::tempfiles::temp_name("character.glb"));
-        tokio::fs::copy(&file, &tmp)
+        let tmp = crate::tempfiles::TempFile::new_in(&tmp_dir, "character.glb")?;
+        tokio::fs::copy(&file, tmp.path())
             .await
             .with_context(|| format!("reading {}", file.display()))?;
         let stem = file
@@ -312,8 +317,8 @@ pub(super) fn message_add(
         let asked = match upload {
             Some((file, kind)) => {
                 // The use case moves or removes its file: it gets a copy.
-                let tmp = tmp_dir.join(crate::tempfiles::temp_name("message-upload"));
-                tokio::fs::copy(&file, &tmp)
+                let tmp = crate::tempfiles::TempFile::new_in(&tmp_dir, "message-upload")?;
+                tokio::fs::copy(&file, tmp.path())
                     .await
                     .with_context(|| format!("reading {}", file.display()))?;
                 let ask = crate::app::sources::SourceAsk {

@@ -230,6 +230,12 @@ enum AdminCmd {
         /// Sign-in address.
         email: String,
     },
+    /// Forgive an admin's failed sign-ins, so they can sign in at once from anywhere (when
+    /// someone else's guessing has slowed the account down).
+    Unlock {
+        /// Sign-in address.
+        email: String,
+    },
     /// List the admins.
     List,
     /// Remove an admin with their sessions and tokens.
@@ -497,6 +503,7 @@ fn run(cmd: Cmd) -> anyhow::Result<()> {
                 AdminCmd::Add { email } => admin::AdminOp::Add(email),
                 AdminCmd::Passwd { email } => admin::AdminOp::Passwd(email),
                 AdminCmd::List => admin::AdminOp::List,
+                AdminCmd::Unlock { email } => admin::AdminOp::Unlock(email),
                 AdminCmd::Remove { email } => admin::AdminOp::Remove(email),
                 AdminCmd::Token { email, label } => admin::AdminOp::Token(email, label),
                 AdminCmd::Revoke { id } => admin::AdminOp::Revoke(id),

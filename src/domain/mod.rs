@@ -14,8 +14,20 @@ use std::fmt;
 fn plain_text(s: &str) -> String {
     s.trim()
         .chars()
-        .filter(|c| *c == '\n' || !c.is_control())
+        .filter(|c| *c == '\n' || kept(*c))
         .collect()
+}
+
+/// Whether a typed character is kept in plain text: not a control character, and not one of
+/// the invisible bidirectional controls (U+202A–E, U+2066–9, the marks U+200E/F and U+061C)
+/// or a byte-order mark, which can make a name read backwards in a mail's From and Subject
+/// (a reversed file name in a sender's name). Joiners (U+200C/D) stay: scripts and emoji need them.
+pub fn kept(c: char) -> bool {
+    !c.is_control()
+        && !matches!(
+            c,
+            '\u{202A}'..='\u{202E}' | '\u{2066}'..='\u{2069}' | '\u{200E}' | '\u{200F}' | '\u{061C}' | '\u{FEFF}'
+        )
 }
 
 /// Why a value was refused (shown to the visitor, prefixed by the field).

@@ -15,7 +15,7 @@ impl PersonName {
 
     /// Parse a name; blank gives `None`. `field` names the form field in the message.
     pub fn parse(s: &str, field: &str) -> Result<Option<Self>, Invalid> {
-        let t: String = s.trim().chars().filter(|c| !c.is_control()).collect();
+        let t: String = s.trim().chars().filter(|c| super::kept(*c)).collect();
         let t = t.split_whitespace().collect::<Vec<_>>().join(" ");
         if t.is_empty() {
             return Ok(None);
@@ -130,6 +130,10 @@ mod tests {
     fn names_are_plain_text_and_cannot_pose_as_a_sender() {
         check("  Sam   Lee ", Some("Sam Lee"));
         check("Zoë 陳", Some("Zoë 陳"));
+        // Bidi controls are dropped: "\u{202E}gpj.exe" would show as "exe.jpg".
+        check("Sam\u{202E}gpj.exe", Some("Samgpj.exe"));
+        check("\u{2067}Ana\u{2069}\u{200F}", Some("Ana"));
+        check("نرگس\u{200C}ها", Some("نرگس\u{200C}ها"));
         check("PayPal <security@paypal.com>", None);
         check("security@paypal.com", None);
         check("=?utf-8?q?Sam=0D=0ABcc:_x@y.z?=", None);

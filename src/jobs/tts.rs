@@ -177,12 +177,59 @@ fn make(
             (m, String::new(), false)
         }
     };
+    too_long(m.duration, &req.text, req.source.as_str())?;
     Ok(Made {
         duration: m.duration,
         tracks: serde_json::to_string_pretty(&m)?,
         note,
         analysed,
     })
+}
+
+/// A message over [`tracks::MAX_DURATION`] is refused here, in words, before it becomes a
+/// draft that could be published (a 495-character text spoke for 61.65 s, a slow rate for
+/// 148 s, and every greeting of them failed). Says how much to cut.
+fn too_long(duration: f64, text: &str, source: &str) -> anyhow::Result<()> {
+    let max = tracks::MAX_DURATION;
+    if duration <= max {
+        return Ok(());
+    }
+    let over = duration - max;
+    let advice = if source == "text" || source.is_empty() {
+        let chars = text.chars().count();
+        // Speech is about even in time per character: cut the share that is over, and a
+        // little more so the next try fits.
+        let cut = ((chars as f64) * (1.0 - max / duration) * 1.05).ceil() as usize + 1;
+        format!(
+            "cut about {} of its {chars} characters, or choose a faster rate",
+            cut.min(chars)
+        )
+    } else {
+        format!("trim {over:.1} s or more from the recording")
+    };
+    anyhow::bail!(
+        "It lasts {duration:.1} s spoken, and a message lasts at most {max:.0} s: {advice}."
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::too_long;
+
+    #[test]
+    fn a_message_over_a_minute_is_refused_with_how_much_to_cut() {
+        assert!(too_long(59.9, "x", "text").is_ok());
+        let e = too_long(61.65, &"a".repeat(495), "text")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("61.6 s") || e.contains("61.7 s"), "{e}");
+        // 495 × (1 − 60/61.65) × 1.05 ≈ 13.9 → 15.
+        assert!(e.contains("cut about 15 of its 495 characters"), "{e}");
+        let e = too_long(148.0, "hello", "text").unwrap_err().to_string();
+        assert!(e.contains("faster rate"), "{e}");
+        let e = too_long(75.0, "", "voice").unwrap_err().to_string();
+        assert!(e.contains("trim 15.0 s"), "{e}");
+    }
 }
 
 /// The clip's sound brought to −16 LUFS like a recorded voice (in place); what was done.

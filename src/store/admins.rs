@@ -283,44 +283,82 @@ impl Store {
         .await?)
     }
 
-    /// Record a sign-in attempt.
-    pub async fn record_login(&self, address: &str, email: &str, ok: bool) -> anyhow::Result<()> {
-        sqlx::query("INSERT INTO login_attempts (address, email, ok, at) VALUES (?, ?, ?, ?)")
+    /// Record a sign-in attempt before its password is checked ('pending', counted as a
+    /// failure until it is settled), and read what came before it: failures since `since` and
+    /// since the last success, from this address and for this account, each with the time of
+    /// the last one. Counting only rows with a smaller id makes a burst orderly: the sixth of
+    /// forty parallel attempts sees five before it, whatever order they run in.
+    pub async fn begin_login(
+        &self,
+        address: &str,
+        email: &str,
+        since: i64,
+    ) -> anyhow::Result<LoginAttempt> {
+        let id: i64 = sqlx::query_scalar(
+            "INSERT INTO login_attempts (address, email, ok, state, at) VALUES (?, ?, 0, 'pending', ?) RETURNING id",
+        )
+        .bind(address)
+        .bind(email)
+        .bind(now())
+        .fetch_one(&self.pool)
+        .await?;
+        let q = |col: &'static str| {
+            format!(
+                "SELECT COUNT(*), COALESCE(MAX(at), 0) FROM login_attempts
+                 WHERE {col} = ?1 AND state IN ('pending', 'failed') AND at >= ?2 AND id < ?3
+                   AND id > COALESCE((SELECT MAX(id) FROM login_attempts
+                                      WHERE {col} = ?1 AND state = 'ok' AND id < ?3), 0)"
+            )
+        };
+        let by_address: (i64, i64) = sqlx::query_as(&q("address"))
             .bind(address)
+            .bind(since)
+            .bind(id)
+            .fetch_one(&self.pool)
+            .await?;
+        let by_account: (i64, i64) = sqlx::query_as(&q("email"))
             .bind(email)
-            .bind(ok)
-            .bind(now())
+            .bind(since)
+            .bind(id)
+            .fetch_one(&self.pool)
+            .await?;
+        Ok(LoginAttempt {
+            id,
+            by_address,
+            by_account,
+        })
+    }
+
+    /// Settle an attempt: `ok`, `failed`, `throttled` (no check ran) or `busy` (no check ran).
+    pub async fn settle_login(&self, id: i64, state: &str) -> anyhow::Result<()> {
+        sqlx::query("UPDATE login_attempts SET state = ?, ok = ? WHERE id = ?")
+            .bind(state)
+            .bind(state == "ok")
+            .bind(id)
             .execute(&self.pool)
             .await?;
         Ok(())
     }
 
-    /// Failed attempts since `since` and since the last success, from an address and for an
-    /// account, each with the time of the last one: (address count, last, account count, last).
-    pub async fn recent_failures(
-        &self,
-        address: &str,
-        email: &str,
-        since: i64,
-    ) -> anyhow::Result<((i64, i64), (i64, i64))> {
-        let q = |col: &'static str| {
-            format!(
-                "SELECT COUNT(*), COALESCE(MAX(at), 0) FROM login_attempts
-                 WHERE {col} = ?1 AND ok = 0 AND at >= ?2
-                   AND id > COALESCE((SELECT MAX(id) FROM login_attempts WHERE {col} = ?1 AND ok = 1), 0)"
-            )
-        };
-        let by_addr: (i64, i64) = sqlx::query_as(&q("address"))
-            .bind(address)
-            .bind(since)
-            .fetch_one(&self.pool)
-            .await?;
-        let by_email: (i64, i64) = sqlx::query_as(&q("email"))
-            .bind(email)
-            .bind(since)
-            .fetch_one(&self.pool)
-            .await?;
-        Ok((by_addr, by_email))
+    /// Forgive an account's failed sign-ins (`facegreet admin unlock`); how many.
+    pub async fn clear_login_failures(&self, email: &str) -> anyhow::Result<u64> {
+        Ok(sqlx::query(
+            "UPDATE login_attempts SET state = 'cleared' WHERE email = ? AND state IN ('pending', 'failed')",
+        )
+        .bind(email)
+        .execute(&self.pool)
+        .await?
+        .rows_affected())
+    }
+
+    /// Attempts of an account by state (tests, the audit): (state, count).
+    pub async fn login_states_for(&self, email: &str) -> anyhow::Result<Vec<(String, i64)>> {
+        Ok(sqlx::query_as(
+            "SELECT state, COUNT(*) FROM login_attempts WHERE email = ? GROUP BY state ORDER BY state",
+        )
+        .bind(email)
+        .fetch_all(&self.pool)
+        .await?)
     }
 
     /// How many sign-in attempts were recorded for an account (tests, the audit page).
@@ -371,4 +409,15 @@ impl Store {
         .fetch_all(&self.pool)
         .await?)
     }
+}
+
+/// A sign-in attempt just recorded, and the failures before it.
+#[derive(Debug, Clone, Copy)]
+pub struct LoginAttempt {
+    /// Its row.
+    pub id: i64,
+    /// (failures, time of the last) from the same address.
+    pub by_address: (i64, i64),
+    /// (failures, time of the last) for the same account.
+    pub by_account: (i64, i64),
 }

@@ -241,13 +241,26 @@ impl Store {
     }
 
     /// Take the next due delivery under a lease: a queued one whose time has come, or one
-    /// left `sending` by a worker whose lease expired.
+    /// left `sending` by a worker whose lease expired. One left `sending` after
+    /// `max_attempts` tries is failed instead: its worker died each time (one mail was sent 9
+    /// times against a limit of 8).
     pub async fn claim_delivery(
         &self,
         owner: &str,
         lease: Duration,
+        max_attempts: i64,
     ) -> anyhow::Result<Option<DeliveryRow>> {
         let t = now_ms();
+        sqlx::query(
+            "UPDATE deliveries SET state = 'failed', lease_owner = NULL, lease_expires_at = NULL, updated_at = ?1,
+                    error = 'gave up after ' || attempts || ' tries: the sender stopped each time'
+             WHERE state = 'sending' AND lease_expires_at < ?2 AND attempts >= ?3",
+        )
+        .bind(t / 1000)
+        .bind(t)
+        .bind(max_attempts)
+        .execute(&self.pool)
+        .await?;
         Ok(sqlx::query_as(&format!(
             "UPDATE deliveries SET state = 'sending', attempts = attempts + 1, lease_owner = ?1,
                     lease_expires_at = ?2, updated_at = ?3

@@ -127,9 +127,10 @@ impl Store {
             .collect::<Vec<_>>()
             .join(", ");
         sqlx::query(&format!(
-            "UPDATE jobs SET state = 'failed', lease_owner = NULL, lease_expires_at = NULL, updated_at = ?,
+            "UPDATE jobs SET state = 'failed', lease_owner = NULL, lease_expires_at = NULL, updated_at = ?1,
                     error = 'gave up after ' || attempts || ' tries: the worker stopped each time'
-             WHERE kind IN ({kinds}) AND state = 'running' AND lease_expires_at < ? AND attempts >= ?"
+             WHERE kind IN ({kinds}) AND attempts >= ?3
+               AND (state = 'queued' OR (state = 'running' AND lease_expires_at < ?2))"
         ))
         .bind(t / 1000)
         .bind(t)
@@ -232,8 +233,11 @@ impl Store {
             if !dead {
                 continue;
             }
+            // The lease ends now; the job stays `running` until it is claimed again, so the
+            // claim fails it once its workers have died `max_attempts` times (requeued here,
+            // one render that killed its worker was claimed 26 times).
             n += sqlx::query(
-                "UPDATE jobs SET state = 'queued', progress = 0, lease_owner = NULL, lease_expires_at = NULL, updated_at = ?
+                "UPDATE jobs SET lease_expires_at = 0, updated_at = ?
                  WHERE state = 'running' AND lease_owner = ?",
             )
             .bind(now())
@@ -242,7 +246,7 @@ impl Store {
             .await?
             .rows_affected();
             sqlx::query(
-                "UPDATE deliveries SET state = 'queued', lease_owner = NULL, lease_expires_at = NULL, updated_at = ?
+                "UPDATE deliveries SET lease_expires_at = 0, updated_at = ?
                  WHERE state = 'sending' AND lease_owner = ?",
             )
             .bind(now())
@@ -274,5 +278,48 @@ impl Store {
                 .fetch_one(&self.pool)
                 .await?,
         )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A job whose worker is killed every time (SIGKILL: the lease is released as a dead
+    /// owner's) is claimed `max_attempts` times, then failed with the reason, never looped.
+    #[tokio::test]
+    async fn a_job_that_keeps_killing_its_worker_ends_failed_after_its_attempts() {
+        let d = tempfile::tempdir().unwrap();
+        let url = format!("sqlite://{}", d.path().join("t.db").display());
+        let store = Store::open(&url, d.path()).await.unwrap();
+        let (id, _) = store.enqueue(JobKind::Render, "k1", 0).await.unwrap();
+        let p = ClaimPolicy {
+            kinds: vec![JobKind::Render],
+            lease: Duration::from_secs(30),
+            max_attempts: 5,
+        };
+        let mut claims = 0;
+        for _ in 0..20 {
+            match store.claim("h:4194999:x", &p).await.unwrap() {
+                Some(j) => {
+                    assert_eq!(j.id, id);
+                    claims += 1;
+                }
+                None => break,
+            }
+            // The worker's process is gone: its lease is released at the next start.
+            store.release_dead_owners("h", |_| false).await.unwrap();
+        }
+        assert_eq!(claims, 5);
+        let j = store.job(id).await.unwrap().unwrap();
+        assert_eq!(j.state, crate::domain::JobState::Failed);
+        assert!(
+            j.error
+                .as_deref()
+                .unwrap_or("")
+                .contains("gave up after 5 tries"),
+            "{:?}",
+            j.error
+        );
     }
 }

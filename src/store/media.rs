@@ -32,6 +32,8 @@ pub fn ext_of(mime: &str) -> &'static str {
         "video/mp4" => "mp4",
         "image/gif" => "gif",
         "image/png" => "png",
+        "image/jpeg" => "jpg",
+        "image/webp" => "webp",
         "audio/wav" => "wav",
         "model/gltf-binary" => "glb",
         "application/json" => "json",

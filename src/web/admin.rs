@@ -175,7 +175,13 @@ fn urlencode(s: &str) -> String {
 /// Only local paths under `/admin` are followed after sign-in (no open redirect).
 fn safe_next(next: Option<&str>) -> String {
     match next {
-        Some(n) if n.starts_with("/admin") && !n.contains("//") && !n.contains('\\') => {
+        // Visible ASCII only: a CR/LF or a non-ASCII byte in a Location header was a 500.
+        Some(n)
+            if n.starts_with("/admin")
+                && !n.contains("//")
+                && !n.contains('\\')
+                && n.bytes().all(|b| b.is_ascii_graphic()) =>
+        {
             n.to_string()
         }
         _ => "/admin".to_string(),
@@ -406,7 +412,15 @@ mod tests {
     #[test]
     fn only_admin_paths_are_followed_after_sign_in() {
         assert_eq!(safe_next(Some("/admin/audit")), "/admin/audit");
-        for bad in ["https://evil.example", "//evil.example", "/admin//x", "/"] {
+        for bad in [
+            "https://evil.example",
+            "//evil.example",
+            "/admin//x",
+            "/",
+            "/admin\r\nSet-Cookie: x=1",
+            "/admin/é",
+            "/admin x",
+        ] {
             assert_eq!(safe_next(Some(bad)), "/admin", "{bad}");
         }
     }

@@ -88,8 +88,7 @@ async fn upload_form(
     mut form: Multipart,
 ) -> Result<Response, AppError> {
     signed.check(&s, &q.csrf, &headers)?;
-    let tmp = upload::temp_path(&s, "message-upload");
-    upload::ensure_tmp(&tmp).await?;
+    let tmp = upload::temp_file(&s, "message-upload").await?;
     let mut ask = SourceAsk::default();
     let (mut got, mut name) = (0u64, String::new());
     let read: Result<(), AppError> = async {
@@ -101,13 +100,11 @@ async fn upload_form(
             match field.name().unwrap_or("") {
                 "file" => {
                     name = field.file_name().unwrap_or("").to_string();
-                    got = upload::stream_to(&tmp, field, kind.cap()).await?;
+                    got = upload::stream_to(tmp.path(), field, kind.cap()).await?;
                 }
                 f @ ("category" | "voice" | "text") => {
                     let f = f.to_string();
-                    let v = field.text().await.map_err(|e| {
-                        Error::BadRequest(format!("The form did not arrive whole: {e}."))
-                    })?;
+                    let v = upload::small_text(field).await?;
                     let v: String = v.chars().take(2000).collect();
                     match f.as_str() {
                         "category" => ask.category = v,
@@ -122,14 +119,12 @@ async fn upload_form(
     }
     .await;
     if let Err(e) = read {
-        let _ = tokio::fs::remove_file(&tmp).await;
         if e.status == StatusCode::PAYLOAD_TOO_LARGE {
             return messages_with(&s, &signed, e.message, e.status).await;
         }
         return Err(e);
     }
     if got == 0 {
-        let _ = tokio::fs::remove_file(&tmp).await;
         let why = if name.is_empty() {
             kind.choose().to_string()
         } else {
@@ -232,8 +227,7 @@ pub(super) async fn thumb_form(
     mut form: Multipart,
 ) -> Result<Response, AppError> {
     signed.check(&s, &q.csrf, &headers)?;
-    let tmp = upload::temp_path(&s, "thumb-upload");
-    upload::ensure_tmp(&tmp).await?;
+    let tmp = upload::temp_file(&s, "thumb-upload").await?;
     let mut got = 0u64;
     let read: Result<(), AppError> = async {
         while let Some(field) = form
@@ -242,18 +236,16 @@ pub(super) async fn thumb_form(
             .map_err(|e| Error::BadRequest(format!("The form did not arrive whole: {e}.")))?
         {
             if field.name() == Some("file") {
-                got = upload::stream_to(&tmp, field, sources::MAX_THUMB_BYTES).await?;
+                got = upload::stream_to(tmp.path(), field, sources::MAX_THUMB_BYTES).await?;
             }
         }
         Ok(())
     }
     .await;
     if let Err(e) = read {
-        let _ = tokio::fs::remove_file(&tmp).await;
         return categories_with(&s, &signed, e.message, e.status).await;
     }
     if got == 0 {
-        let _ = tokio::fs::remove_file(&tmp).await;
         return categories_with(
             &s,
             &signed,

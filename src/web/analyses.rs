@@ -11,6 +11,7 @@ use axum::Json;
 
 pub(super) async fn create(
     State(s): State<AppState>,
+    super::limits::ClientIp(ip): super::limits::ClientIp,
     axum::Extension(who): axum::Extension<super::admin::Signed>,
     Query(said): Query<Said>,
     body: Body,
@@ -23,7 +24,7 @@ pub(super) async fn create(
         "upload.mp4",
     )
     .await?;
-    let id = analyses::create(&s.ctx, &who.admin.email, tmp, said).await?;
+    let id = analyses::create(&s.ctx, &who.admin.email, &ip.to_string(), tmp, said).await?;
     let base = &s.ctx.public_url;
     Ok((
         StatusCode::ACCEPTED,

@@ -40,7 +40,9 @@ pub fn check(
         let same = origin
             .split_once("://")
             .is_some_and(|(_, h)| h.eq_ignore_ascii_case(host));
-        if !same && origin != "null" {
+        // `Origin: null` (a sandboxed frame, a data: page, a privacy redirect) is no site
+        // of ours either.
+        if !same {
             return Err(AppError::new(
                 StatusCode::FORBIDDEN,
                 "This form was sent from another site; open the page here and try again.",
@@ -74,5 +76,10 @@ mod tests {
         assert!(check("s", "send", "g1", &t, &other, 1000).is_err());
         other.insert("origin", "https://greet.example".parse().unwrap());
         assert!(check("s", "send", "g1", &t, &other, 1000).is_ok());
+        other.insert("origin", "null".parse().unwrap());
+        assert!(
+            check("s", "send", "g1", &t, &other, 1000).is_err(),
+            "Origin: null"
+        );
     }
 }

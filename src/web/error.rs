@@ -141,6 +141,13 @@ fn render(style: Style, resp: Response) -> Response {
             }
         }
     };
+    // Headers the handler set on its error (WWW-Authenticate on a 401, Retry-After, Allow)
+    // stay: only the body and its type are rebuilt.
+    for (k, v) in resp.headers() {
+        if k != axum::http::header::CONTENT_TYPE && k != axum::http::header::CONTENT_LENGTH {
+            out.headers_mut().append(k.clone(), v.clone());
+        }
+    }
     // An upload refused for its size is answered before its body is read: the rest of it is
     // still on the wire, so the connection cannot carry another request. Saying so keeps a
     // client from sending its next request down it (under load, the test's next upload got

@@ -21,19 +21,34 @@ pub fn client_ip(peer: IpAddr, forwarded: &[&str], trusted: &[ipnet::IpNet]) -> 
     }
     // Right to left: each hop appended the address it saw; the first untrusted one is the
     // client (anything further left could have been made up by it).
-    let hops: Vec<IpAddr> = forwarded
-        .iter()
-        .flat_map(|h| h.split(','))
-        .filter_map(|s| s.trim().parse().ok())
-        .collect();
+    // A hop we cannot read ends the walk at the proxy that wrote it: skipping it would
+    // believe the hop to its left, which the client wrote.
+    let hops: Vec<&str> = forwarded.iter().flat_map(|h| h.split(',')).collect();
     let mut client = peer;
-    for ip in hops.into_iter().rev() {
+    for hop in hops.into_iter().rev() {
+        let Some(ip) = hop_address(hop) else {
+            break;
+        };
         client = ip;
         if !trusted.iter().any(|n| n.contains(&ip)) {
             break;
         }
     }
     client
+}
+
+/// One `X-Forwarded-For` hop: `1.2.3.4`, `1.2.3.4:5678`, `2001:db8::1` or `[2001:db8::1]:443`.
+fn hop_address(hop: &str) -> Option<IpAddr> {
+    let h = hop.trim();
+    if let Ok(ip) = h.parse() {
+        return Some(ip);
+    }
+    if let Ok(sa) = h.parse::<SocketAddr>() {
+        return Some(sa.ip());
+    }
+    h.strip_prefix('[')
+        .and_then(|r| r.strip_suffix(']'))
+        .and_then(|r| r.parse().ok())
 }
 
 impl FromRequestParts<AppState> for ClientIp {
@@ -141,6 +156,20 @@ mod tests {
         // From the proxy without a header: the proxy.
         assert_eq!(client_ip(ip("10.0.0.2"), &[], &trusted), ip("10.0.0.2"));
         assert_eq!(client_ip(ip("10.0.0.2"), &["1.1.1.1"], &[]), ip("10.0.0.2"));
+        // A hop written with a port is that address, not skipped for the one to its left.
+        assert_eq!(
+            client_ip(ip("10.0.0.2"), &["6.6.6.6, 198.51.100.4:5123"], &trusted),
+            ip("198.51.100.4")
+        );
+        assert_eq!(
+            client_ip(ip("10.0.0.2"), &["6.6.6.6, [2001:db8::7]:443"], &trusted),
+            ip("2001:db8::7")
+        );
+        // A hop we cannot read stops the walk at the proxy that wrote it.
+        assert_eq!(
+            client_ip(ip("10.0.0.2"), &["6.6.6.6, unknown"], &trusted),
+            ip("10.0.0.2")
+        );
     }
 
     #[test]

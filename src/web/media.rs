@@ -51,7 +51,13 @@ pub(super) async fn media(
     let if_range_ok = h
         .get(header::IF_RANGE)
         .is_none_or(|v| v.to_str().is_ok_and(|v| v == etag));
-    if !range_ok || !if_range_ok {
+    // Several ranges: the whole file with 200 (RFC 9110 §14.2 lets a server ignore Range;
+    // ServeFile would answer a satisfiable multi-range 416).
+    let several = h
+        .get(header::RANGE)
+        .and_then(|v| v.to_str().ok())
+        .is_some_and(|v| v.contains(','));
+    if !range_ok || !if_range_ok || several {
         h.remove(header::RANGE);
     }
     h.remove(header::IF_RANGE);

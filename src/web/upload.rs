@@ -3,6 +3,7 @@
 
 use super::AppState;
 use crate::app::Error;
+pub(super) use crate::tempfiles::TempFile;
 use crate::web::error::AppError;
 use axum::body::Body;
 use futures_util::StreamExt;
@@ -67,22 +68,15 @@ where
     .await;
 }
 
-/// A fresh temp path in the jobs' temp directory, ending in `suffix`.
-pub(super) fn temp_path(s: &AppState, suffix: &str) -> std::path::PathBuf {
-    s.ctx
-        .jobs
-        .tmp_dir()
-        .join(crate::tempfiles::temp_name(suffix))
-}
-
-/// Make sure the temp file's directory exists.
-pub(super) async fn ensure_tmp(p: &std::path::Path) -> Result<(), AppError> {
-    if let Some(d) = p.parent() {
-        tokio::fs::create_dir_all(d)
-            .await
-            .map_err(|e| anyhow::anyhow!("temp dir: {e}"))?;
-    }
-    Ok(())
+/// A fresh temp file of this request in the jobs' temp directory, ending in `suffix`; gone
+/// when the request ends, whichever way it ends.
+pub(super) async fn temp_file(s: &AppState, suffix: &str) -> Result<TempFile, AppError> {
+    let dir = s.ctx.jobs.tmp_dir().to_path_buf();
+    let suffix = suffix.to_string();
+    tokio::task::spawn_blocking(move || TempFile::new_in(&dir, &suffix))
+        .await
+        .map_err(|e| anyhow::anyhow!("temp file: {e}"))?
+        .map_err(|e| anyhow::anyhow!("temp file: {e}").into())
 }
 
 /// A request body (the file itself) streamed to a temp file under `cap`; an empty body is
@@ -93,18 +87,40 @@ pub(super) async fn body_to_temp(
     empty: &str,
     cap: u64,
     suffix: &str,
-) -> Result<std::path::PathBuf, AppError> {
-    let tmp = temp_path(s, suffix);
-    ensure_tmp(&tmp).await?;
-    match stream_to(&tmp, body.into_data_stream(), cap).await {
-        Ok(n) if n > 0 => Ok(tmp),
-        Ok(_) => {
-            let _ = tokio::fs::remove_file(&tmp).await;
-            Err(Error::BadRequest(empty.to_string()).into())
-        }
-        Err(e) => {
-            let _ = tokio::fs::remove_file(&tmp).await;
-            Err(e)
-        }
+) -> Result<TempFile, AppError> {
+    let tmp = temp_file(s, suffix).await?;
+    match stream_to(tmp.path(), body.into_data_stream(), cap).await? {
+        0 => Err(Error::BadRequest(empty.to_string()).into()),
+        _ => Ok(tmp),
     }
+}
+
+/// The most a text part of an upload form may hold (its name, licence, a message's text):
+/// such forms take no body limit (the file streams under its own cap), so without this a
+/// 300 MB `name` was held whole in memory.
+pub(super) const MAX_FORM_TEXT: usize = 8 << 10;
+
+/// A text part of a multipart form, read up to [`MAX_FORM_TEXT`] bytes; a longer one is
+/// refused (413) without reading the rest into memory.
+pub(super) async fn small_text(
+    mut field: axum::extract::multipart::Field<'_>,
+) -> Result<String, AppError> {
+    let name = field.name().unwrap_or("").to_string();
+    let mut buf = Vec::new();
+    while let Some(chunk) = field
+        .chunk()
+        .await
+        .map_err(|e| Error::BadRequest(format!("The form did not arrive whole: {e}.")))?
+    {
+        if buf.len() + chunk.len() > MAX_FORM_TEXT {
+            return Err(Error::TooLarge(format!(
+                "The field `{name}` is over {} KB.",
+                MAX_FORM_TEXT >> 10
+            ))
+            .into());
+        }
+        buf.extend_from_slice(&chunk);
+    }
+    String::from_utf8(buf)
+        .map_err(|_| Error::BadRequest(format!("The field `{name}` is not UTF-8 text.")).into())
 }

@@ -39,15 +39,11 @@ fn who(s: &Signed, ip: std::net::IpAddr) -> Who {
     }
 }
 
-fn temp_upload(s: &AppState) -> std::path::PathBuf {
-    upload::temp_path(s, "character.glb")
+async fn temp_upload(s: &AppState) -> Result<upload::TempFile, AppError> {
+    upload::temp_file(s, "character.glb").await
 }
 
-async fn body_to_temp(
-    s: &AppState,
-    body: Body,
-    empty: &str,
-) -> Result<std::path::PathBuf, AppError> {
+async fn body_to_temp(s: &AppState, body: Body, empty: &str) -> Result<upload::TempFile, AppError> {
     upload::body_to_temp(s, body, empty, s.max_character_bytes, "character.glb").await
 }
 

@@ -15,8 +15,7 @@ pub(in crate::web) async fn upload_form(
 ) -> Result<Response, AppError> {
     signed.check(&s, &q.csrf, &headers)?;
     let mut meta = UploadMeta::default();
-    let tmp = temp_upload(&s);
-    upload::ensure_tmp(&tmp).await?;
+    let tmp = temp_upload(&s).await?;
     let mut got_file = 0u64;
     let result: Result<(), AppError> = async {
         while let Some(field) = form
@@ -26,13 +25,11 @@ pub(in crate::web) async fn upload_form(
         {
             match field.name().unwrap_or("") {
                 "file" => {
-                    got_file = upload::stream_to(&tmp, field, s.max_character_bytes).await?;
+                    got_file = upload::stream_to(tmp.path(), field, s.max_character_bytes).await?;
                 }
                 name @ ("name" | "licence" | "attribution") => {
                     let name = name.to_string();
-                    let v = field.text().await.map_err(|e| {
-                        Error::BadRequest(format!("The form did not arrive whole: {e}."))
-                    })?;
+                    let v = upload::small_text(field).await?;
                     let v: String = v.chars().take(1000).collect();
                     match name.as_str() {
                         "name" => meta.name = v,
@@ -47,14 +44,12 @@ pub(in crate::web) async fn upload_form(
     }
     .await;
     if let Err(e) = result {
-        let _ = tokio::fs::remove_file(&tmp).await;
         if e.status == StatusCode::PAYLOAD_TOO_LARGE {
             return home_with(&s, &signed, e.message, e.status).await;
         }
         return Err(e);
     }
     if got_file == 0 {
-        let _ = tokio::fs::remove_file(&tmp).await;
         return home_with(
             &s,
             &signed,
@@ -89,8 +84,7 @@ pub(in crate::web) async fn replace_form(
     mut form: Multipart,
 ) -> Result<Response, AppError> {
     signed.check(&s, &q.csrf, &headers)?;
-    let tmp = temp_upload(&s);
-    upload::ensure_tmp(&tmp).await?;
+    let tmp = temp_upload(&s).await?;
     let mut n = 0;
     let got: Result<(), AppError> = async {
         while let Some(field) = form
@@ -99,18 +93,16 @@ pub(in crate::web) async fn replace_form(
             .map_err(|e| Error::BadRequest(format!("The form did not arrive whole: {e}.")))?
         {
             if field.name() == Some("file") {
-                n = upload::stream_to(&tmp, field, s.max_character_bytes).await?;
+                n = upload::stream_to(tmp.path(), field, s.max_character_bytes).await?;
             }
         }
         Ok(())
     }
     .await;
     if let Err(e) = got {
-        let _ = tokio::fs::remove_file(&tmp).await;
         return Err(e);
     }
     if n == 0 {
-        let _ = tokio::fs::remove_file(&tmp).await;
         return Err(AppError::new(
             StatusCode::UNPROCESSABLE_ENTITY,
             "Choose a .glb, .gltf or .vrm file to upload.",
