@@ -47,6 +47,17 @@ pub struct Timeouts {
     pub idle: std::time::Duration,
     /// After the first signal, open connections get this long to finish.
     pub shutdown: std::time::Duration,
+    /// A request body must keep up with this many bytes a second after [`Self::body_grace`]
+    /// (`FACEGREET_MIN_BODY_RATE`): the per-chunk timeout alone let 1 byte every 5 s hold a
+    /// connection for ever.
+    pub min_body_rate: u64,
+    /// How long a body may take before the rate applies.
+    pub body_grace: std::time::Duration,
+    /// Open connections at most, in all (`FACEGREET_MAX_CONNECTIONS`).
+    pub max_connections: usize,
+    /// Open connections at most from one address (`FACEGREET_MAX_CONNECTIONS_PER_IP`); a
+    /// trusted proxy is counted in the total only.
+    pub max_connections_per_ip: usize,
 }
 
 impl Default for Timeouts {
@@ -57,6 +68,10 @@ impl Default for Timeouts {
             body: Duration::from_secs(30),
             idle: Duration::from_secs(60),
             shutdown: Duration::from_secs(5),
+            min_body_rate: 4096,
+            body_grace: Duration::from_secs(10),
+            max_connections: 1024,
+            max_connections_per_ip: 64,
         }
     }
 }
@@ -197,6 +212,27 @@ impl Config {
                 .parse()
                 .context("FACEGREET_SHUTDOWN_SECS is not a number")?;
             c.timeouts.shutdown = std::time::Duration::from_secs_f64(secs.clamp(0.1, 600.0));
+        }
+        for (name, slot) in [
+            ("FACEGREET_MAX_CONNECTIONS", &mut c.timeouts.max_connections),
+            (
+                "FACEGREET_MAX_CONNECTIONS_PER_IP",
+                &mut c.timeouts.max_connections_per_ip,
+            ),
+        ] {
+            if let Some(v) = env(name) {
+                *slot = v
+                    .trim()
+                    .parse::<usize>()
+                    .with_context(|| format!("{name} is not a number"))?
+                    .max(1);
+            }
+        }
+        if let Some(v) = env("FACEGREET_MIN_BODY_RATE") {
+            c.timeouts.min_body_rate = v
+                .trim()
+                .parse()
+                .context("FACEGREET_MIN_BODY_RATE is not a number (bytes a second)")?;
         }
         if let Some(v) = env("FACEGREET_DEMO") {
             c.demo = !matches!(v.as_str(), "0" | "false" | "no");

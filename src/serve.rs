@@ -3,6 +3,7 @@
 //! has a header timeout, an idle timeout, and a deadline at shutdown: a client that sends half
 //! a request and waits cannot hold the process.
 
+mod conns;
 mod idle;
 
 use crate::config::Config;
@@ -108,12 +109,13 @@ pub async fn start(cfg: Config) -> anyhow::Result<Running> {
     .await?;
     let app = web::router(state);
     let timeouts = cfg.timeouts;
+    let trusted = cfg.trusted_proxies.clone();
     let done = tokio::spawn(async move {
         let mut signal = stopped.clone();
         let first = async move {
             let _ = signal.wait_for(|s| *s).await;
         };
-        serve(listener, app, first, jobs.clone(), timeouts).await;
+        serve(listener, app, first, jobs.clone(), timeouts, trusted).await;
         // Workers were told to stop at the first signal; they hand their jobs back within a
         // heartbeat. Bounded all the same.
         let wait = async {
@@ -139,7 +141,13 @@ async fn serve(
     stop: impl std::future::Future<Output = ()>,
     jobs: Arc<Jobs>,
     timeouts: crate::config::Timeouts,
+    trusted: Vec<ipnet::IpNet>,
 ) {
+    let caps = conns::ConnCaps::new(
+        timeouts.max_connections,
+        timeouts.max_connections_per_ip,
+        trusted,
+    );
     let graceful = hyper_util::server::graceful::GracefulShutdown::new();
     let mut builder = hyper_util::server::conn::auto::Builder::new(TokioExecutor::new());
     builder
@@ -161,18 +169,31 @@ async fn serve(
             },
             _ = &mut stop => break,
         };
+        let Some(slot) = caps.admit(peer.ip()) else {
+            // Over the cap: say so and close, without reading a byte of it.
+            tokio::spawn(async move {
+                use tokio::io::AsyncWriteExt;
+                let mut stream = stream;
+                let _ = tokio::time::timeout(Duration::from_secs(1), stream.write_all(conns::BUSY))
+                    .await;
+            });
+            continue;
+        };
         let app = app.clone();
+        let (grace, rate) = (timeouts.body_grace, timeouts.min_body_rate);
         let svc =
             hyper::service::service_fn(move |mut req: hyper::Request<hyper::body::Incoming>| {
                 req.extensions_mut().insert(ConnectInfo(peer));
                 let mut app = app.clone();
-                async move { app.call(req.map(axum::body::Body::new)).await }
+                let req = req.map(|b| conns::MinRate::wrap(axum::body::Body::new(b), grace, rate));
+                async move { app.call(req).await }
             });
         let io = TokioIo::new(idle::IdleTimeout::new(stream, timeouts.idle));
         let conn = builder.serve_connection_with_upgrades(io, svc).into_owned();
         let conn = graceful.watch(conn);
         tokio::spawn(async move {
             let _ = conn.await;
+            drop(slot);
         });
     }
     jobs.stop();

@@ -407,7 +407,13 @@ pub async fn set_state(store: &Store, who: &Who, id: i64, to: MessageState) -> R
 }
 
 /// A preview movie of a message (any state) with a character: the render through the queue.
-pub async fn preview(store: &Store, jobs: &Jobs, id: i64, character: i64) -> Result<i64> {
+pub async fn preview(
+    store: &Store,
+    jobs: &Jobs,
+    who: &Who,
+    id: i64,
+    character: i64,
+) -> Result<i64> {
     let m = store
         .message(id)
         .await?
@@ -417,6 +423,15 @@ pub async fn preview(store: &Store, jobs: &Jobs, id: i64, character: i64) -> Res
         .await?
         .ok_or_else(|| Error::NotFound(format!("There is no character {character}.")))?;
     let r = store.ensure_render(&c, &m, RenderFormat::Mobile, 8).await?;
+    store
+        .audit(
+            &who.actor,
+            "message.preview",
+            &id.to_string(),
+            &format!("with character {character}: render {}", r.id),
+            &who.address,
+        )
+        .await?;
     jobs.kick();
     Ok(r.id)
 }

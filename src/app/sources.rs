@@ -217,6 +217,18 @@ pub async fn category_thumb_upload(
     };
     let (mime, w, h) = match verdict {
         Ok(v) => v,
+        Err(Error::Invalid(why)) => {
+            store
+                .audit(
+                    &who.actor,
+                    "category.thumb_refused",
+                    &category.to_string(),
+                    &why,
+                    &who.address,
+                )
+                .await?;
+            return Err(Error::Invalid(why));
+        }
         Err(e) => return Err(e),
     };
     let key = store.put_media_file(tmp.path().to_path_buf(), mime).await?;

@@ -248,14 +248,32 @@ pub(super) async fn login(
     form: Result<Form<LoginForm>, FormRejection>,
 ) -> Result<Response, AppError> {
     let Form(f) = form.map_err(|e| AppError::new(StatusCode::BAD_REQUEST, e.body_text()))?;
-    csrf::check(
+    if let Err(e) = csrf::check(
         &s.csrf_secret,
         "login",
         "",
         &f.csrf,
         &headers,
         crate::store::now(),
-    )?;
+    ) {
+        // A forged or stale form, or another site's: no password is checked, but the try is
+        // on record like every other sign-in.
+        let origin = headers
+            .get(header::ORIGIN)
+            .and_then(|v| v.to_str().ok())
+            .unwrap_or("-");
+        let detail: String = format!("{} (Origin {origin})", e.message)
+            .chars()
+            .filter(|c| crate::domain::kept(*c))
+            .take(300)
+            .collect();
+        let email: String = f.email.trim().to_lowercase().chars().take(200).collect();
+        s.ctx
+            .store
+            .audit(&email, "login.refused", "", &detail, &ip.to_string())
+            .await?;
+        return Err(e);
+    }
     let next = safe_next(f.next.as_deref());
     match admin::login(
         &s.ctx.store,

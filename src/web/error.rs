@@ -106,6 +106,47 @@ pub fn render_html(resp: Response) -> Response {
     render(Style::Html, resp)
 }
 
+/// An error axum answered itself (a query string or path that does not parse, a body over
+/// its limit) as plain text becomes an [`AppError`] with the same words, so the layer above
+/// renders it in its part's style: JSON for the API (it was `text/plain`), a page for pages.
+/// Answers that are not errors pass untouched, their bodies unread.
+pub async fn rejection_as_error(resp: Response) -> Response {
+    let plain = resp
+        .headers()
+        .get(axum::http::header::CONTENT_TYPE)
+        .and_then(|v| v.to_str().ok())
+        .is_some_and(|v| v.starts_with("text/plain"));
+    let status = resp.status();
+    if !(status.is_client_error() || status.is_server_error())
+        || !plain
+        || resp.extensions().get::<AppError>().is_some()
+    {
+        return resp;
+    }
+    let (parts, body) = resp.into_parts();
+    let text = match axum::body::to_bytes(body, 16 << 10).await {
+        Ok(b) => String::from_utf8_lossy(&b).trim().to_string(),
+        Err(_) => String::new(),
+    };
+    let message = if text.is_empty() {
+        status.canonical_reason().unwrap_or("Error").to_string()
+    } else {
+        text
+    };
+    let mut out = if status.is_server_error() {
+        AppError::internal(message)
+    } else {
+        AppError::new(status, message)
+    }
+    .into_response();
+    for (k, v) in &parts.headers {
+        if k != axum::http::header::CONTENT_TYPE && k != axum::http::header::CONTENT_LENGTH {
+            out.headers_mut().append(k.clone(), v.clone());
+        }
+    }
+    out
+}
+
 /// The JSON twin of [`render_html`].
 pub fn render_json(resp: Response) -> Response {
     render(Style::Json, resp)

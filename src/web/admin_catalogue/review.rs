@@ -226,6 +226,7 @@ pub(in crate::web) struct PreviewForm {
 
 pub(in crate::web) async fn preview_form(
     State(s): State<AppState>,
+    ClientIp(ip): ClientIp,
     Extension(signed): Extension<Signed>,
     Path(id): Path<i64>,
     headers: HeaderMap,
@@ -233,7 +234,14 @@ pub(in crate::web) async fn preview_form(
 ) -> Result<Response, AppError> {
     let f = form(f)?;
     signed.check(&s, &f.csrf, &headers)?;
-    let r = editorial::preview(&s.ctx.store, &s.ctx.jobs, id, f.character).await?;
+    let r = editorial::preview(
+        &s.ctx.store,
+        &s.ctx.jobs,
+        &who(&signed, ip),
+        id,
+        f.character,
+    )
+    .await?;
     Ok(Redirect::to(&format!("/admin/messages/{id}?render={r}#preview")).into_response())
 }
 
