@@ -9,7 +9,7 @@ use crate::store::admins::{AdminId, SessionTimes};
 use crate::store::{random_hex, sha256_hex, Store};
 use anyhow::Context;
 use argon2::password_hash::{rand_core::OsRng, PasswordHash, PasswordHasher, SaltString};
-use argon2::{Argon2, PasswordVerifier};
+use argon2::Argon2;
 
 /// Shortest password accepted.
 pub const MIN_PASSWORD: usize = 12;
@@ -67,13 +67,61 @@ pub async fn hash_password(pw: String) -> anyhow::Result<String> {
 }
 
 async fn verify_password(pw: String, hash: String) -> anyhow::Result<bool> {
-    tokio::task::spawn_blocking(move || {
-        let parsed = PasswordHash::new(&hash).map_err(|e| anyhow::anyhow!("stored hash: {e}"))?;
-        Ok(Argon2::default()
-            .verify_password(pw.as_bytes(), &parsed)
-            .is_ok())
-    })
-    .await?
+    tokio::task::spawn_blocking(move || verify_with_pool(pw.as_bytes(), &hash)).await?
+}
+
+/// argon2's working memory (19 MiB a check), kept and reused: allocated per check on whichever
+/// blocking thread ran it, each thread's malloc arena kept its own 19 MiB after the check, and
+/// five checks raised the server by 80 MB even two at a time (issue 32). At most
+/// [`CONCURRENT_CHECKS`] blocks are ever made.
+static MEMORY: std::sync::Mutex<Vec<Vec<argon2::Block>>> = std::sync::Mutex::new(Vec::new());
+
+/// Check `pw` against a PHC string, in a pooled block of memory.
+fn verify_with_pool(pw: &[u8], phc: &str) -> anyhow::Result<bool> {
+    let parsed = PasswordHash::new(phc).map_err(|e| anyhow::anyhow!("stored hash: {e}"))?;
+    let params =
+        argon2::Params::try_from(&parsed).map_err(|e| anyhow::anyhow!("stored hash: {e}"))?;
+    let algorithm = argon2::Algorithm::try_from(parsed.algorithm)
+        .map_err(|e| anyhow::anyhow!("stored hash: {e}"))?;
+    let version = parsed
+        .version
+        .map(argon2::Version::try_from)
+        .transpose()
+        .map_err(|e| anyhow::anyhow!("stored hash: {e}"))?
+        .unwrap_or_default();
+    let (Some(salt), Some(want)) = (parsed.salt, parsed.hash) else {
+        anyhow::bail!("stored hash: no salt or no hash");
+    };
+    let mut salt_buf = [0u8; 64];
+    let salt = salt
+        .decode_b64(&mut salt_buf)
+        .map_err(|e| anyhow::anyhow!("stored hash: {e}"))?;
+    let blocks = params.block_count();
+    let mut memory = {
+        let mut pool = MEMORY.lock().unwrap_or_else(|p| p.into_inner());
+        pool.iter()
+            .position(|m| m.len() == blocks)
+            .map(|i| pool.swap_remove(i))
+    }
+    .unwrap_or_else(|| vec![argon2::Block::default(); blocks]);
+    let mut out = vec![0u8; want.len()];
+    let res = Argon2::new(algorithm, version, params).hash_password_into_with_memory(
+        pw,
+        salt,
+        &mut out,
+        &mut memory[..],
+    );
+    {
+        let mut pool = MEMORY.lock().unwrap_or_else(|p| p.into_inner());
+        if pool.len() < CONCURRENT_CHECKS {
+            pool.push(memory);
+        }
+    }
+    res.map_err(|e| anyhow::anyhow!("checking the password: {e}"))?;
+    // `Output`'s equality is constant-time.
+    let got = argon2::password_hash::Output::new(&out)
+        .map_err(|e| anyhow::anyhow!("checking the password: {e}"))?;
+    Ok(got == want)
 }
 
 /// A hash of a password nobody has, checked when the account does not exist so that a wrong

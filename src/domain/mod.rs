@@ -222,7 +222,7 @@ pub fn valid_media_key(k: &str) -> bool {
             .all(|b| b.is_ascii_hexdigit() && !b.is_ascii_uppercase())
         && matches!(
             ext,
-            "mp4" | "gif" | "png" | "wav" | "glb" | "json" | "csv" | "bin"
+            "mp4" | "gif" | "png" | "jpg" | "webp" | "wav" | "glb" | "json" | "csv" | "bin"
         )
 }
 
