@@ -3,6 +3,10 @@ import hashlib, json, os, random, shutil, signal, socket, sqlite3, subprocess, s
 import urllib.request, urllib.error
 
 KILLS, SEED = int(sys.argv[1]), int(sys.argv[2])
+# Every MAIL_EVERY-th kill waits for a mail in flight: the sink stores each message and then
+# holds its 250 for SMTP_DELAY s, the window in which a sender that dies has delivered a mail
+# it has not recorded.
+MAIL_EVERY, SMTP_DELAY = 3, 1.0
 rng = random.Random(SEED)
 BIN = os.path.abspath("target/release/facegreet")
 
@@ -19,7 +23,7 @@ data = tempfile.mkdtemp(prefix="facegreet-chaos-")
 maildir = os.path.join(data, "maildir")
 port, smtp_port = free_port(), free_port()
 base = f"http://127.0.0.1:{port}"
-smtp = subprocess.Popen(["/usr/bin/python3" if os.path.exists("/usr/bin/python3") else sys.executable, "tests/smtp_server.py", str(smtp_port), maildir],
+smtp = subprocess.Popen(["/usr/bin/python3" if os.path.exists("/usr/bin/python3") else sys.executable, "tests/smtp_server.py", str(smtp_port), maildir, str(SMTP_DELAY)],
                         stdout=subprocess.PIPE, stderr=subprocess.DEVNULL)
 assert smtp.stdout.readline().strip() == b"ready"
 env = dict(os.environ, FACEGREET_WORKERS="1", FACEGREET_CREATE_PER_MINUTE="100000",
@@ -75,12 +79,51 @@ for i in range(10):
     assert s == 202, v
     sends.append(v["delivery_ids"][0])
 
-kills = 0
+def db_now(sql):
+    """A read of the server's database while it runs (WAL: readers never block it)."""
+    for _ in range(50):
+        try:
+            c = sqlite3.connect(f"file:{os.path.join(data, 'facegreet.db')}?mode=ro", uri=True, timeout=5)
+            try:
+                return c.execute(sql).fetchall()
+            finally:
+                c.close()
+        except sqlite3.OperationalError:
+            time.sleep(0.05)
+    return []
+
+
+def done_renders():
+    return db_now("SELECT COUNT(*) FROM jobs WHERE kind = 'render' AND state = 'done'")[0][0]
+
+
+# Kills spread over the whole run: each one waits until the work has moved on since the last
+# (a render finished, or a mail is in flight for the kills aimed at mail), then a random
+# moment more. Killed at random moments alone, all 25 hit the first render.
+kills, hit_jobs, hit_mail, hit_render, hit_idle = 0, set(), 0, 0, 0
+last_done = -1
 while kills < KILLS:
-    time.sleep(rng.uniform(0.05, 1.2))
+    aim_mail = kills % MAIL_EVERY == MAIL_EVERY - 1
+    t_wait = time.time()
+    while time.time() - t_wait < 5:
+        if aim_mail:
+            if db_now("SELECT COUNT(*) FROM deliveries WHERE state = 'sending'")[0][0] > 0:
+                time.sleep(rng.uniform(0.05, 0.6))
+                break
+        elif done_renders() > last_done:
+            time.sleep(rng.uniform(0.02, 0.8))
+            break
+        time.sleep(0.03)
+    running = db_now("SELECT id FROM jobs WHERE state = 'running'")
+    sending = db_now("SELECT COUNT(*) FROM deliveries WHERE state = 'sending'")[0][0]
     srv.send_signal(signal.SIGKILL)
     srv.wait()
     kills += 1
+    hit_jobs.update(r[0] for r in running)
+    hit_mail += sending > 0
+    hit_render += len(running) > 0
+    hit_idle += not running and not sending
+    last_done = done_renders()
     # Now and then a request arrives while it is down, and is retried by the client.
     srv = start()
 
@@ -108,6 +151,8 @@ for sub in ("new", "cur"):
         mid = next((l.split(b":", 1)[1].strip() for l in raw.splitlines() if l.lower().startswith(b"message-id:")), b"?")
         to = next((l.split(b":", 1)[1].strip() for l in raw.splitlines() if l.lower().startswith(b"to:")), b"?")
         received.setdefault(to, []).append(mid)
+# A duplicate must carry its original's Message-ID (at least once, never two different mails).
+dup_other_id = sum(len(set(v)) > 1 for v in received.values())
 bad_media = 0
 media = 0
 for root, _, files in os.walk(os.path.join(data, "media")):
@@ -126,10 +171,14 @@ summary = {
     "greetings": len(greetings), "renders_lost": lost, "renders_repeated_after_a_kill": rerenders,
     "mails": len(sends), "mails_failed": failed_mail, "mails_missing": missing_mail,
     "mails_duplicated": dup_mail, "media_files": media, "media_not_whole": bad_media,
-    "temp_files_left": temp_left,
+    "temp_files_left": temp_left, "kills_during_a_render": hit_render,
+    "kills_during_a_mail": hit_mail, "kills_idle": hit_idle, "jobs_hit": len(hit_jobs),
+    "renders_failed_by_attempt_cap": sum(1 for (_, st, _) in jobs if st == "failed"),
+    "duplicates_with_another_message_id": dup_other_id,
 }
 print(json.dumps(summary))
-ok = lost == 0 and failed_mail == 0 and missing_mail == 0 and bad_media == 0 and temp_left == 0
+ok = (lost == 0 and failed_mail == 0 and missing_mail == 0 and bad_media == 0 and temp_left == 0
+      and dup_other_id == 0)
 if ok:
     shutil.rmtree(data)
 else:

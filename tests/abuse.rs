@@ -605,7 +605,34 @@ async fn the_small_holes_are_closed() {
         assert_eq!(r.status(), 200);
         assert_eq!(r.bytes().await.unwrap().len(), good.len());
     }
+    // A sign-in with a forged form token, and an analysis refused: both on record, with the
+    // address they came from.
+    let r = c
+        .post(format!("{base}/admin/login"))
+        .form(&[
+            ("email", EMAIL),
+            ("password", "whatever it is"),
+            ("csrf", "1.forged"),
+        ])
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.status(), 403);
+    let r = api
+        .post(format!("{base}/api/v1/analyses?lang=en"))
+        .body(b"not an mp4 at all".to_vec())
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.status(), 422);
     let audit = store.audit_log(None, 200).await.unwrap();
+    for action in ["login.refused", "analysis.refused"] {
+        let a = audit
+            .iter()
+            .find(|a| a.action == action)
+            .unwrap_or_else(|| panic!("{action} is not in the audit log"));
+        assert_eq!(a.address, "127.0.0.1", "{action}");
+    }
     let refused = audit
         .iter()
         .filter(|a| a.action == "category.thumb_refused")

@@ -212,26 +212,6 @@ fn too_long(duration: f64, text: &str, source: &str) -> anyhow::Result<()> {
     )
 }
 
-#[cfg(test)]
-mod tests {
-    use super::too_long;
-
-    #[test]
-    fn a_message_over_a_minute_is_refused_with_how_much_to_cut() {
-        assert!(too_long(59.9, "x", "text").is_ok());
-        let e = too_long(61.65, &"a".repeat(495), "text")
-            .unwrap_err()
-            .to_string();
-        assert!(e.contains("61.6 s") || e.contains("61.7 s"), "{e}");
-        // 495 × (1 − 60/61.65) × 1.05 ≈ 13.9 → 15.
-        assert!(e.contains("cut about 15 of its 495 characters"), "{e}");
-        let e = too_long(148.0, "hello", "text").unwrap_err().to_string();
-        assert!(e.contains("faster rate"), "{e}");
-        let e = too_long(75.0, "", "voice").unwrap_err().to_string();
-        assert!(e.contains("trim 15.0 s"), "{e}");
-    }
-}
-
 /// The clip's sound brought to −16 LUFS like a recorded voice (in place); what was done.
 fn louder(wav: &Path) -> anyhow::Result<String> {
     let bytes = std::fs::read(wav)?;
@@ -260,4 +240,24 @@ fn espeak_name(code: &str, voice: &str) -> String {
         })
         .map(|v| v.name)
         .unwrap_or_else(|| code.to_string())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::too_long;
+
+    #[test]
+    fn a_message_over_a_minute_is_refused_with_how_much_to_cut() {
+        assert!(too_long(59.9, "x", "text").is_ok());
+        let e = too_long(61.65, &"a".repeat(495), "text")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("61.6 s") || e.contains("61.7 s"), "{e}");
+        // 495 × (1 − 60/61.65) × 1.05 ≈ 13.9 → 15.
+        assert!(e.contains("cut about 15 of its 495 characters"), "{e}");
+        let e = too_long(148.0, "hello", "text").unwrap_err().to_string();
+        assert!(e.contains("faster rate"), "{e}");
+        let e = too_long(75.0, "", "voice").unwrap_err().to_string();
+        assert!(e.contains("trim 15.0 s"), "{e}");
+    }
 }

@@ -99,9 +99,7 @@ pub(in crate::web) async fn replace_form(
         Ok(())
     }
     .await;
-    if let Err(e) = got {
-        return Err(e);
-    }
+    got?;
     if n == 0 {
         return Err(AppError::new(
             StatusCode::UNPROCESSABLE_ENTITY,
