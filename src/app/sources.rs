@@ -251,10 +251,20 @@ mod tests {
 
     #[test]
     fn thumbnails_are_known_by_their_header_and_sized() {
+        // A header alone is not a picture (issue 32: it was accepted and published).
         let mut gif = b"GIF89a".to_vec();
         gif.extend(240u16.to_le_bytes());
         gif.extend(180u16.to_le_bytes());
-        assert_eq!(thumbnail_kind(&gif), Ok(("image/gif", 240, 180)));
+        assert!(thumbnail_kind(&gif)
+            .unwrap_err()
+            .contains("GIF picture cannot be read"));
+        let img = image::RgbImage::from_fn(240, 180, |x, y| image::Rgb([x as u8, y as u8, 9]));
+        let mut real = std::io::Cursor::new(Vec::new());
+        img.write_to(&mut real, image::ImageFormat::Gif).unwrap();
+        assert_eq!(
+            thumbnail_kind(&real.into_inner()),
+            Ok(("image/gif", 240, 180))
+        );
         let mut tiny = b"GIF89a".to_vec();
         tiny.extend(8u16.to_le_bytes());
         tiny.extend(8u16.to_le_bytes());
