@@ -71,7 +71,7 @@ impl Default for Timeouts {
             min_body_rate: 4096,
             body_grace: Duration::from_secs(10),
             max_connections: 1024,
-            max_connections_per_ip: 64,
+            max_connections_per_ip: 128,
         }
     }
 }

@@ -15,6 +15,10 @@ use std::time::{Duration, Instant};
 use tokio::io::{AsyncReadExt, AsyncWriteExt};
 
 const EMAIL: &str = "ops@example.com";
+
+/// One test of this file at a time: the sign-in burst's argon2 checks would otherwise share
+/// the two cores with the test that times `/healthz`, and its figure would be theirs.
+static SERIAL: tokio::sync::Mutex<()> = tokio::sync::Mutex::const_new(());
 const PASSWORD: &str = "a long enough password";
 
 fn config(dir: &Path) -> Config {
@@ -115,6 +119,7 @@ fn assert_stored_whole(dir: &Path, key: &str, sent: &[u8]) {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn overlapping_uploads_are_each_stored_whole_or_refused_and_leave_no_temp_file() {
+    let _one = SERIAL.lock().await;
     let dir = tempfile::tempdir().unwrap();
     let cfg = config(dir.path());
     common::trace();
@@ -320,6 +325,7 @@ async fn sign_in_from(base: &str, from: Option<&str>, pw: &str) -> u16 {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_parallel_burst_of_wrong_passwords_is_slowed_and_never_locks_out_the_right_one() {
+    let _one = SERIAL.lock().await;
     let dir = tempfile::tempdir().unwrap();
     let cfg = Config {
         // Loopback is a trusted proxy, so a forwarded address stands for another visitor.
@@ -435,6 +441,7 @@ async fn a_parallel_burst_of_wrong_passwords_is_slowed_and_never_locks_out_the_r
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn fifty_slow_bodies_are_cut_off_while_the_site_keeps_answering() {
+    let _one = SERIAL.lock().await;
     let dir = tempfile::tempdir().unwrap();
     let mut cfg = config(dir.path());
     cfg.timeouts.body_grace = Duration::from_secs(2);
@@ -518,6 +525,7 @@ async fn fifty_slow_bodies_are_cut_off_while_the_site_keeps_answering() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn the_small_holes_are_closed() {
+    let _one = SERIAL.lock().await;
     let dir = tempfile::tempdir().unwrap();
     let cfg = config(dir.path());
     let srv = start(cfg.clone()).await.unwrap();
