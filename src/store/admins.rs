@@ -93,7 +93,7 @@ impl Store {
 
     /// A new password; every session of the admin ends. False when there is no such admin.
     pub async fn set_admin_password(&self, email: &str, hash: &str) -> anyhow::Result<bool> {
-        let mut tx = self.pool.begin().await?;
+        let mut tx = self.write_tx().await?;
         let id: Option<i64> = sqlx::query_scalar(
             "UPDATE admins SET password_hash = ?, password_changed_at = ? WHERE email = ? RETURNING id",
         )
@@ -115,7 +115,7 @@ impl Store {
 
     /// Remove an admin with their sessions and tokens; false when there is none.
     pub async fn remove_admin(&self, email: &str) -> anyhow::Result<bool> {
-        let mut tx = self.pool.begin().await?;
+        let mut tx = self.write_tx().await?;
         let id: Option<i64> = sqlx::query_scalar("SELECT id FROM admins WHERE email = ?")
             .bind(email)
             .fetch_optional(&mut *tx)

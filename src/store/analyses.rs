@@ -44,7 +44,7 @@ impl Store {
         markers: bool,
     ) -> anyhow::Result<String> {
         let id = random_hex(8);
-        let mut tx = self.pool.begin().await?;
+        let mut tx = self.write_tx().await?;
         let t = now();
         let job: i64 = sqlx::query_scalar(
             "INSERT INTO jobs (kind, content_key, state, priority, created_at, updated_at)
@@ -114,7 +114,7 @@ impl Store {
         owner: &str,
         result: &serde_json::Value,
     ) -> anyhow::Result<bool> {
-        let mut tx = self.pool.begin().await?;
+        let mut tx = self.write_tx().await?;
         if !super::jobs::complete_job(&mut tx, job, owner).await? {
             tx.rollback().await?;
             return Ok(false);

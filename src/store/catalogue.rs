@@ -143,7 +143,7 @@ impl Store {
     /// Insert a seed catalogue into an empty database, all or nothing. Returns false (and
     /// changes nothing) when the catalogue is not empty, e.g. another process loaded it first.
     pub async fn seed_catalogue(&self, seed: &Seed) -> anyhow::Result<bool> {
-        let mut tx = self.pool.begin().await?;
+        let mut tx = self.write_tx().await?;
         // A write first: it takes SQLite's write lock, so two processes starting on one
         // empty file cannot both see it empty.
         sqlx::query(
@@ -193,7 +193,7 @@ impl Store {
 
     /// Add a published message (its language too, if new).
     pub async fn add_message(&self, m: &NewMessage) -> anyhow::Result<i64> {
-        let mut tx = self.pool.begin().await?;
+        let mut tx = self.write_tx().await?;
         let id = insert_message(&mut tx, m).await?;
         tx.commit().await?;
         Ok(id)

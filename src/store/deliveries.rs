@@ -92,7 +92,7 @@ impl Store {
     pub async fn queue_send(&self, b: &SendBatch<'_>) -> anyhow::Result<SendOutcome> {
         let key = format!("{}:{}", b.greeting_id, b.key);
         let day = now() / 86_400;
-        let mut tx = self.pool.begin().await?;
+        let mut tx = self.write_tx().await?;
         // A write first: it takes the write lock, so two identical requests serialise here.
         sqlx::query("UPDATE send_requests SET created_at = created_at WHERE idempotency_key = ?")
             .bind(&key)

@@ -172,7 +172,7 @@ impl Store {
         title: &str,
         blurb: &str,
     ) -> anyhow::Result<Option<i64>> {
-        let mut tx = self.pool.begin().await?;
+        let mut tx = self.write_tx().await?;
         let taken: i64 = sqlx::query_scalar(
             "SELECT (SELECT COUNT(*) FROM categories WHERE slug = ?1) + (SELECT COUNT(*) FROM category_redirects WHERE old_slug = ?1)",
         )
@@ -204,7 +204,7 @@ impl Store {
         title: &str,
         blurb: &str,
     ) -> anyhow::Result<bool> {
-        let mut tx = self.pool.begin().await?;
+        let mut tx = self.write_tx().await?;
         let old: Option<String> = sqlx::query_scalar("SELECT slug FROM categories WHERE id = ?")
             .bind(id)
             .fetch_optional(&mut *tx)
@@ -296,7 +296,7 @@ impl Store {
 
     /// Swap a category with its neighbour (`up`: earlier).
     pub async fn move_category(&self, id: i64, up: bool) -> anyhow::Result<()> {
-        let mut tx = self.pool.begin().await?;
+        let mut tx = self.write_tx().await?;
         // Positions made distinct and dense first, so a swap is always one step.
         let ids: Vec<i64> = sqlx::query_scalar("SELECT id FROM categories ORDER BY position, id")
             .fetch_all(&mut *tx)
@@ -379,7 +379,7 @@ impl Store {
 
     /// Group a message with another as the same greeting in another language.
     pub async fn group_messages(&self, id: i64, with: i64) -> anyhow::Result<bool> {
-        let mut tx = self.pool.begin().await?;
+        let mut tx = self.write_tx().await?;
         let g: Option<Option<i64>> =
             sqlx::query_scalar("SELECT group_id FROM messages WHERE id = ?")
                 .bind(with)
@@ -422,7 +422,7 @@ impl Store {
             source,
             upload,
         } = *r;
-        let mut tx = self.pool.begin().await?;
+        let mut tx = self.write_tx().await?;
         let key = format!("tts:{}", super::random_hex(8));
         let (job, _) = super::jobs::enqueue_in(&mut tx, JobKind::Tts, &key, 5).await?;
         let id = sqlx::query_scalar(
@@ -474,7 +474,7 @@ impl Store {
         owner: &str,
         d: &TtsDone<'_>,
     ) -> anyhow::Result<Option<i64>> {
-        let mut tx = self.pool.begin().await?;
+        let mut tx = self.write_tx().await?;
         if !super::jobs::complete_job(&mut tx, job, owner).await? {
             tx.rollback().await?;
             return Ok(None);

@@ -94,7 +94,7 @@ impl Store {
         let key = Self::content_key(c, m, format);
         // The job and its render row in one transaction: a worker that claims the job at
         // once finds the row (it did not always: "job N has no render").
-        let mut tx = self.pool.begin().await?;
+        let mut tx = self.write_tx().await?;
         let (job, _) = super::jobs::enqueue_in(&mut tx, JobKind::Render, &key, priority).await?;
         sqlx::query(
             "INSERT OR IGNORE INTO renders (job_id, message_id, message_version, character_id, character_version, format, created_at)
@@ -143,7 +143,7 @@ impl Store {
         gif: Option<&str>,
         poster: Option<&str>,
     ) -> anyhow::Result<bool> {
-        let mut tx = self.pool.begin().await?;
+        let mut tx = self.write_tx().await?;
         if !super::jobs::complete_job(&mut tx, job, owner).await? {
             tx.rollback().await?;
             return Ok(false);

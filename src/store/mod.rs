@@ -138,6 +138,15 @@ impl Store {
     }
 
     /// Where a media file lives on this machine (served with `Range`).
+    /// A transaction that writes, begun `IMMEDIATE`: it takes the write lock at its start
+    /// and waits its turn under the busy timeout. A deferred one that reads first and then
+    /// writes fails at once with SQLITE_BUSY_SNAPSHOT (517, "database is locked") when another
+    /// connection wrote in between, which the busy timeout cannot help: a category rename
+    /// answered 500 while a render's heartbeat wrote (CI on a loaded 2-core machine).
+    pub(crate) async fn write_tx(&self) -> sqlx::Result<sqlx::Transaction<'static, sqlx::Sqlite>> {
+        self.pool.begin_with("BEGIN IMMEDIATE").await
+    }
+
     pub fn media_path(&self, key: &str) -> PathBuf {
         self.media.path(key)
     }

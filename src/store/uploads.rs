@@ -98,7 +98,7 @@ pub struct NewUpload<'a> {
 impl Store {
     /// Record an uploaded character (a draft); its id.
     pub async fn add_upload(&self, u: &NewUpload<'_>) -> anyhow::Result<i64> {
-        let mut tx = self.pool.begin().await?;
+        let mut tx = self.write_tx().await?;
         let n: i64 = sqlx::query_scalar("SELECT COALESCE(MAX(id), 0) + 1 FROM characters")
             .fetch_one(&mut *tx)
             .await?;
@@ -199,7 +199,7 @@ impl Store {
     /// Queue the fit of a character under `key` (a failed one again), the character pointed at
     /// it in the same transaction (a worker claiming it at once finds what it fits). The job.
     pub async fn queue_fit(&self, id: i64, key: &str) -> anyhow::Result<i64> {
-        let mut tx = self.pool.begin().await?;
+        let mut tx = self.write_tx().await?;
         let (job, _) =
             super::jobs::enqueue_in(&mut tx, crate::domain::JobKind::Fit, key, 5).await?;
         sqlx::query(
@@ -222,7 +222,7 @@ impl Store {
     /// Record a fit of `version` and finish its job, only while `owner` holds the lease; the
     /// character becomes ready unless its landmarks moved meanwhile (a newer version).
     pub async fn finish_fit(&self, job: i64, owner: &str, f: &FitDone<'_>) -> anyhow::Result<bool> {
-        let mut tx = self.pool.begin().await?;
+        let mut tx = self.write_tx().await?;
         if !super::jobs::complete_job(&mut tx, job, owner).await? {
             tx.rollback().await?;
             return Ok(false);
@@ -311,7 +311,7 @@ impl Store {
     /// Delete a character nobody made a greeting with (its renders first); false when it has
     /// greetings (retire it instead).
     pub async fn delete_character(&self, id: i64) -> anyhow::Result<bool> {
-        let mut tx = self.pool.begin().await?;
+        let mut tx = self.write_tx().await?;
         let used: i64 = sqlx::query_scalar(
             "SELECT COUNT(*) FROM greetings g JOIN renders r ON r.id = g.render_id WHERE r.character_id = ?",
         )
