@@ -374,3 +374,59 @@ async fn record_request(
     .await?;
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A mail whose sender dies in every try (SIGKILL between the mail server's 250 and our
+    /// record, again and again) is sent at most `max_attempts` times, then failed with the
+    /// reason (one was sent 9 times against a limit of 8).
+    #[tokio::test]
+    async fn a_mail_whose_sender_keeps_dying_ends_failed_after_its_attempts() {
+        let d = tempfile::tempdir().unwrap();
+        let url = format!("sqlite://{}", d.path().join("t.db").display());
+        let store = Store::open(&url, d.path()).await.unwrap();
+        {
+            // A delivery without its greeting: this test is about the queue alone.
+            let mut c = store.pool.acquire().await.unwrap();
+            sqlx::query("PRAGMA foreign_keys = OFF")
+                .execute(&mut *c)
+                .await
+                .unwrap();
+            sqlx::query(
+                "INSERT INTO deliveries (id, greeting_id, recipient, created_at, updated_at)
+                 VALUES ('d1', 'g1', 'a@b.test', 0, 0)",
+            )
+            .execute(&mut *c)
+            .await
+            .unwrap();
+        }
+        let mut claims = 0;
+        for _ in 0..20 {
+            match store
+                .claim_delivery("h:4194999:x", Duration::from_secs(30), 8)
+                .await
+                .unwrap()
+            {
+                Some(r) => {
+                    claims += 1;
+                    assert_eq!(r.attempts, claims, "the claim counts the try");
+                }
+                None => break,
+            }
+            store.release_dead_owners("h", |_| false).await.unwrap();
+        }
+        assert_eq!(claims, 8);
+        let r = store.delivery("d1").await.unwrap().unwrap();
+        assert_eq!(r.state, "failed");
+        assert!(
+            r.error
+                .as_deref()
+                .unwrap_or("")
+                .contains("gave up after 8 tries"),
+            "{:?}",
+            r.error
+        );
+    }
+}
