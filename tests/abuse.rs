@@ -263,6 +263,25 @@ async fn overlapping_uploads_are_each_stored_whole_or_refused_and_leave_no_temp_
         );
     }
 
+    // A text part of an upload form over 8 KB is refused (413) without being held: a 300 MB
+    // `name` once added 595 MB to the server.
+    let form = reqwest::multipart::Form::new()
+        .text("name", "n".repeat(64 << 10))
+        .part(
+            "file",
+            reqwest::multipart::Part::bytes(vec![0u8; 100]).file_name("x.glb"),
+        );
+    let r = client()
+        .post(format!("{base}/admin/characters?csrf={csrf}"))
+        .header("cookie", &cookie)
+        .multipart(form)
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.status(), 413);
+    let page = r.text().await.unwrap();
+    assert!(page.contains("over 8 KB"), "{page}");
+
     // 3. An upload cut off half-way, and one dropped while it is being checked.
     let mut cut = raw_conn(srv.addr).await;
     cut.write_all(head.as_bytes()).await.unwrap();
