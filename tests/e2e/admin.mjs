@@ -34,6 +34,32 @@ try {
   step("uploaded: " + url);
   await page.screenshot({ path: `${shots}/admin-landmarks.png`, fullPage: true });
 
+  // Every dot sits on its point of the picture: data-x/y are percentages of the picture.
+  const off = await page.evaluate(() => {
+    let worst = 0;
+    for (const fig of document.querySelectorAll("figure.view")) {
+      const r = fig.querySelector(".view-img").getBoundingClientRect();
+      for (const d of fig.querySelectorAll(".dot")) {
+        const b = d.getBoundingClientRect();
+        const x = r.left + (r.width * parseFloat(d.dataset.x)) / 100;
+        const y = r.top + (r.height * parseFloat(d.dataset.y)) / 100;
+        worst = Math.max(worst, Math.hypot(b.left + b.width / 2 - x, b.top + b.height / 2 - y));
+      }
+    }
+    return worst;
+  });
+  if (off > 1.5) await fail(`a landmark dot is drawn ${off.toFixed(1)} px from its point`);
+
+  // Where a dot's centre is on its picture, in CSS pixels (scrolling does not move it).
+  const onPicture = (name) =>
+    page.evaluate((name) => {
+      const fig = document.querySelector('figure[data-view="front"]');
+      const r = fig.querySelector(".view-img").getBoundingClientRect();
+      const b = fig.querySelector(`.dot[data-name="${name}"]`).getBoundingClientRect();
+      return { x: b.left + b.width / 2 - r.left, y: b.top + b.height / 2 - r.top };
+    }, name);
+  const before = await onPicture("nose_tip");
+
   // Drag the nose tip a little down on the front view.
   const dot = page.locator('figure[data-view="front"] .dot[data-name="nose_tip"]');
   const box = await dot.boundingBox();
@@ -54,6 +80,10 @@ try {
   if (!/version 2/.test(version)) await fail("no new version after the drag: " + version);
   const placed = await page.locator('figure[data-view="front"] .dot.placed[data-name="nose_tip"]').count();
   if (placed !== 1) await fail("the dragged dot is not marked as placed");
+  // It lands where it was dropped (it landed ~18 px below the pointer).
+  const after = await onPicture("nose_tip");
+  const miss = Math.hypot(after.x - before.x, after.y - (before.y + 6));
+  if (miss > 3) await fail(`the dragged dot landed ${miss.toFixed(1)} px from the pointer`);
 
   await page.click("#fit");
   await page.waitForURL(url);
