@@ -221,6 +221,36 @@ pub fn blank_sheet(width: usize, height: usize) -> Frame {
     sheet
 }
 
+/// "happiness corner+3.1 cheek+1.2 …": an expression's largest measured movements, as many as
+/// fit in `width` pixels of the sheet's small font.
+fn au_line(name: &str, m: &facerig::facs::Measure, width: usize) -> String {
+    let mut v = [
+        ("brow-in", m.inner_brow_raise),
+        ("brow-out", m.outer_brow_raise),
+        ("brow-gap", m.brow_gap),
+        ("lid", m.upper_lid_raise),
+        ("low-lid", m.lower_lid_raise),
+        ("cheek", m.cheek_raise),
+        ("corner", m.corner_raise),
+        ("widen", m.mouth_widen),
+        ("lip-up", m.upper_lip_raise),
+        ("lips", m.lip_height),
+        ("jaw", m.jaw_drop),
+        ("nose", m.alar_raise),
+        ("low-lip", m.lower_lip_raise),
+    ];
+    v.sort_by(|a, b| b.1.abs().total_cmp(&a.1.abs()));
+    let mut line = name.to_string();
+    for (label, x) in v.iter().take(3).filter(|(_, x)| x.abs() >= 0.001) {
+        let next = format!("{line} {label}{:+.1}", 100.0 * x);
+        if font::text_width(&next, 1) > width {
+            break;
+        }
+        line = next;
+    }
+    line
+}
+
 /// A labelled contact sheet: neutral and the six expressions (like the paper's Figure 8).
 pub fn contact_sheet(head: &Head, cell_w: usize, cell_h: usize) -> anyhow::Result<Frame> {
     let cols = 4;
@@ -260,27 +290,36 @@ pub fn contact_sheet(head: &Head, cell_w: usize, cell_h: usize) -> anyhow::Resul
         let tx = cx + (cell_w.saturating_sub(font::text_width(name, 2))) / 2;
         font::draw_text(&mut sheet, tx, cy + cell_h + 7, name, 2, [235, 235, 240]);
     }
-    // Last cell: the recognition check — each table classified as itself.
+    // Last cell: what each expression moves on this head, measured on its deformed mesh
+    // (facerig::facs, % of the face's height), the largest three. It used to classify the
+    // weight tables, which are the same for every head, so it printed the same 94-98 % for
+    // every character (issue 33): not a measurement of the face shown.
     let (cx, cy) = (3 * cell_w, title_h + cell_h + label_h);
     font::draw_text(
         &mut sheet,
-        cx + 12,
+        cx + 8,
         cy + 16,
-        "recognition (spec 6):",
+        "measured, % of face height:",
         1,
         [200, 200, 210],
     );
-    for (k, e) in Expression::ALL.iter().enumerate() {
-        let r = facerig::recognition::recognise(&e.table().weights);
-        let p = r
-            .scores
-            .iter()
-            .find(|s| s.expression == r.label)
-            .map_or(0.0, |s| s.probability);
-        let line = format!("{:<9} -> {} {:.0}%", e.name(), r.label.name(), p * 100.0);
+    let probe = facerig::facs::Probe::new(&head.mesh, &head.landmarks, &head.rig);
+    let (mut disp, mut rest, mut out) = (Vec::new(), Vec::new(), Vec::new());
+    head.rig.deform(&FacePose::default(), &mut disp, &mut rest);
+    for (k, e) in Expression::ALL[1..].iter().enumerate() {
+        let pose = FacePose::expression(ExpressionSpec {
+            expression: *e,
+            intensity: 1.0,
+        });
+        head.rig.deform(&pose, &mut disp, &mut out);
+        let line = au_line(
+            e.name(),
+            &probe.measure(&head.rig, &rest, &out),
+            cell_w - 12,
+        );
         font::draw_text(
             &mut sheet,
-            cx + 12,
+            cx + 8,
             cy + 34 + k * 14,
             &line,
             1,
