@@ -221,7 +221,7 @@ pub fn blank_sheet(width: usize, height: usize) -> Frame {
     sheet
 }
 
-/// "happiness corner+3.1 cheek+1.2 …": an expression's largest measured movements, as many as
+/// "happiness  corner +3.1  cheek +1.2 …": an expression's largest measured movements, as many as
 /// fit in `width` pixels of the sheet's small font.
 fn au_line(name: &str, m: &facerig::facs::Measure, width: usize) -> String {
     let mut v = [
@@ -242,7 +242,7 @@ fn au_line(name: &str, m: &facerig::facs::Measure, width: usize) -> String {
     v.sort_by(|a, b| b.1.abs().total_cmp(&a.1.abs()));
     let mut line = name.to_string();
     for (label, x) in v.iter().take(3).filter(|(_, x)| x.abs() >= 0.001) {
-        let next = format!("{line} {label}{:+.1}", 100.0 * x);
+        let next = format!("{line}  {label} {:+.1}", 100.0 * x);
         if font::text_width(&next, 1) > width {
             break;
         }
