@@ -69,18 +69,7 @@ fn png(w: u32, h: u32, seed: u64) -> Vec<u8> {
 
 /// Sign in through the form as a browser does; the cookie header value.
 async fn session(base: &str) -> String {
-    let c = client();
-    let page = common::text(&c, &format!("{base}/admin/login")).await;
-    let r = c
-        .post(format!("{base}/admin/login"))
-        .form(&[
-            ("email", EMAIL),
-            ("password", PASSWORD),
-            ("csrf", &csrf_of(&page)),
-        ])
-        .send()
-        .await
-        .unwrap();
+    let r = sign_in_request(base, None, PASSWORD).await;
     assert_eq!(r.status(), 303, "signed in");
     r.headers()["set-cookie"]
         .to_str()
@@ -243,14 +232,6 @@ async fn overlapping_uploads_are_each_stored_whole_or_refused_and_leave_no_temp_
         let (i, status, body) = t.await.unwrap();
         // The API answers 200; the form redirects to the category list.
         assert!(status == 200 || status == 303, "upload {i}: {status}");
-        let thumb = store
-            .all_categories()
-            .await
-            .unwrap()
-            .into_iter()
-            .find(|c| c.id == cat)
-            .unwrap();
-        let _ = thumb;
         let key = format!("{}.png", sha(&body));
         assert_stored_whole(dir.path(), &key, &body);
     }
@@ -318,7 +299,9 @@ fn rss_mb() -> f64 {
     kb / 1024.0
 }
 
-async fn sign_in_from(base: &str, from: Option<&str>, pw: &str) -> u16 {
+/// The sign-in form posted from `from` (an `X-Forwarded-For` address behind the trusted
+/// loopback proxy) with password `pw`.
+async fn sign_in_request(base: &str, from: Option<&str>, pw: &str) -> reqwest::Response {
     let mut h = reqwest::header::HeaderMap::new();
     if let Some(ip) = from {
         h.insert("x-forwarded-for", ip.parse().unwrap());
@@ -338,8 +321,10 @@ async fn sign_in_from(base: &str, from: Option<&str>, pw: &str) -> u16 {
         .send()
         .await
         .unwrap()
-        .status()
-        .as_u16()
+}
+
+async fn sign_in_from(base: &str, from: Option<&str>, pw: &str) -> u16 {
+    sign_in_request(base, from, pw).await.status().as_u16()
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]

@@ -179,9 +179,7 @@ pub fn thumbnail_kind(bytes: &[u8]) -> std::result::Result<(&'static str, u32, u
         _ => image::ImageFormat::WebP,
     };
     let kind = mime.trim_start_matches("image/").to_uppercase();
-    let mut reader = image::ImageReader::with_format(std::io::Cursor::new(bytes), format);
-    reader.limits(image::Limits::default());
-    let img = reader
+    let img = image::ImageReader::with_format(std::io::Cursor::new(bytes), format)
         .decode()
         .map_err(|e| format!("This {kind} picture cannot be read: {e}."))?;
     if (img.width(), img.height()) != (w, h) {

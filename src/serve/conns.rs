@@ -2,83 +2,52 @@
 //! address, and a request body that must keep up a minimum rate. Headers, then 1 byte every
 //! 5 s, once kept a connection past 100 s: the body timeout is reset by every chunk.
 
+use crate::web::limits::{Place, Places};
 use axum::body::{Body, Bytes};
 use http_body::{Body as HttpBody, Frame, SizeHint};
-use std::collections::HashMap;
 use std::future::Future;
 use std::net::IpAddr;
 use std::pin::Pin;
-use std::sync::{Arc, Mutex};
+use std::sync::Arc;
 use std::task::{Context, Poll};
 use std::time::Duration;
 use tokio::time::{Instant, Sleep};
 
-/// Open connections, counted in all and per address.
+/// Open connections, counted in all and per address ([`Places`] under two keys).
 pub(crate) struct ConnCaps {
     total: usize,
     per_ip: usize,
     trusted: Vec<ipnet::IpNet>,
-    open: Mutex<(usize, HashMap<IpAddr, usize>)>,
-}
-
-/// A place taken by one connection, given back when it is dropped.
-pub(crate) struct ConnSlot {
-    caps: Arc<ConnCaps>,
-    ip: Option<IpAddr>,
+    places: Arc<Places>,
 }
 
 impl ConnCaps {
-    pub(crate) fn new(total: usize, per_ip: usize, trusted: Vec<ipnet::IpNet>) -> Arc<Self> {
-        Arc::new(Self {
+    pub(crate) fn new(total: usize, per_ip: usize, trusted: Vec<ipnet::IpNet>) -> Self {
+        Self {
             total,
             per_ip,
             trusted,
-            open: Mutex::new((0, HashMap::new())),
-        })
+            places: Arc::new(Places::default()),
+        }
     }
 
     /// A place for a connection from `ip`, or `None` when the total or the address's share
     /// is taken. A trusted proxy carries many clients: only the total applies to it.
-    pub(crate) fn admit(self: &Arc<Self>, ip: IpAddr) -> Option<ConnSlot> {
-        let mut g = self.open.lock().unwrap_or_else(|p| p.into_inner());
-        if g.0 >= self.total {
-            return None;
+    pub(crate) fn admit(&self, ip: IpAddr) -> Option<Place> {
+        let mut wants = vec![("all".to_string(), self.total)];
+        if !self.trusted.iter().any(|n| n.contains(&ip)) {
+            wants.push((format!("ip:{ip}"), self.per_ip));
         }
-        let counted = (!self.trusted.iter().any(|n| n.contains(&ip))).then_some(ip);
-        if let Some(ip) = counted {
-            let n = g.1.entry(ip).or_insert(0);
-            if *n >= self.per_ip {
-                return None;
-            }
-            *n += 1;
-        }
-        g.0 += 1;
-        Some(ConnSlot {
-            caps: Arc::clone(self),
-            ip: counted,
-        })
+        self.places.take(&wants)
     }
 
     /// Open connections now (all, and from `ip`).
     #[cfg(test)]
     pub(crate) fn open(&self, ip: IpAddr) -> (usize, usize) {
-        let g = self.open.lock().unwrap_or_else(|p| p.into_inner());
-        (g.0, g.1.get(&ip).copied().unwrap_or(0))
-    }
-}
-
-impl Drop for ConnSlot {
-    fn drop(&mut self) {
-        let mut g = self.caps.open.lock().unwrap_or_else(|p| p.into_inner());
-        g.0 = g.0.saturating_sub(1);
-        if let Some(ip) = self.ip {
-            if let Some(n) = g.1.get_mut(&ip) {
-                *n -= 1;
-                if *n == 0 {
-                    g.1.remove(&ip);
-                }
-            }
-        }
+        (
+            self.places.held("all"),
+            self.places.held(&format!("ip:{ip}")),
+        )
     }
 }
 

@@ -139,12 +139,18 @@ pub async fn rejection_as_error(resp: Response) -> Response {
         AppError::new(status, message)
     }
     .into_response();
-    for (k, v) in &parts.headers {
+    keep_headers(&parts.headers, &mut out);
+    out
+}
+
+/// Headers a handler set on its error (WWW-Authenticate on a 401, Retry-After, Allow) stay on
+/// the rebuilt answer: only the body and its type are new.
+fn keep_headers(from: &axum::http::HeaderMap, out: &mut Response) {
+    for (k, v) in from {
         if k != axum::http::header::CONTENT_TYPE && k != axum::http::header::CONTENT_LENGTH {
             out.headers_mut().append(k.clone(), v.clone());
         }
     }
-    out
 }
 
 /// The JSON twin of [`render_html`].
@@ -182,13 +188,7 @@ fn render(style: Style, resp: Response) -> Response {
             }
         }
     };
-    // Headers the handler set on its error (WWW-Authenticate on a 401, Retry-After, Allow)
-    // stay: only the body and its type are rebuilt.
-    for (k, v) in resp.headers() {
-        if k != axum::http::header::CONTENT_TYPE && k != axum::http::header::CONTENT_LENGTH {
-            out.headers_mut().append(k.clone(), v.clone());
-        }
-    }
+    keep_headers(resp.headers(), &mut out);
     // An upload refused for its size is answered before its body is read: the rest of it is
     // still on the wire, so the connection cannot carry another request. Saying so keeps a
     // client from sending its next request down it (under load, the test's next upload got

@@ -70,61 +70,84 @@ impl FromRequestParts<AppState> for ClientIp {
     }
 }
 
-/// Open event streams per greeting and per client, capped.
+/// Places counted under keys, each key with its own cap: taken together or not at all, and
+/// given back when the [`Place`] is dropped. Event streams (per greeting, per client) and
+/// connections (in all, per address) are both counted this way.
 #[derive(Default)]
-pub struct StreamCaps {
+pub struct Places {
     open: Mutex<HashMap<String, usize>>,
 }
+
+/// Places held under some keys; dropping it frees them.
+pub struct Place {
+    places: Arc<Places>,
+    keys: Vec<String>,
+}
+
+impl Places {
+    /// One place under each `(key, cap)`, or `None` if any key is at its cap.
+    pub fn take(self: &Arc<Self>, wants: &[(String, usize)]) -> Option<Place> {
+        let mut m = self.open.lock().unwrap_or_else(|p| p.into_inner());
+        if wants
+            .iter()
+            .any(|(k, cap)| m.get(k).copied().unwrap_or(0) >= *cap)
+        {
+            return None;
+        }
+        for (k, _) in wants {
+            *m.entry(k.clone()).or_insert(0) += 1;
+        }
+        Some(Place {
+            places: Arc::clone(self),
+            keys: wants.iter().map(|(k, _)| k.clone()).collect(),
+        })
+    }
+
+    /// How many places are held under `key`.
+    #[cfg(test)]
+    pub fn held(&self, key: &str) -> usize {
+        let m = self.open.lock().unwrap_or_else(|p| p.into_inner());
+        m.get(key).copied().unwrap_or(0)
+    }
+}
+
+impl Drop for Place {
+    fn drop(&mut self) {
+        let mut m = self.places.open.lock().unwrap_or_else(|p| p.into_inner());
+        for k in &self.keys {
+            if let Some(n) = m.get_mut(k) {
+                *n = n.saturating_sub(1);
+                if *n == 0 {
+                    m.remove(k);
+                }
+            }
+        }
+    }
+}
+
+/// Open event streams per greeting and per client, capped.
+pub type StreamCaps = Places;
+/// One open stream; closing it (drop) frees its places.
+pub type StreamSlot = Place;
 
 /// Streams one greeting may have open.
 pub const STREAMS_PER_GREETING: usize = 16;
 /// Streams one client may have open.
 pub const STREAMS_PER_CLIENT: usize = 8;
 
-/// One open stream; closing it (drop) frees its places.
-pub struct StreamSlot {
-    caps: Arc<StreamCaps>,
-    keys: [String; 2],
-}
-
-impl StreamCaps {
+impl Places {
     /// A place for a stream of `greeting` from `ip`, or 429.
     pub fn open(self: &Arc<Self>, greeting: &str, ip: IpAddr) -> Result<StreamSlot, AppError> {
-        let keys = [format!("g:{greeting}"), format!("ip:{ip}")];
-        let mut m = self
-            .open
-            .lock()
-            .map_err(|_| anyhow::anyhow!("stream caps poisoned"))?;
-        let g = m.get(&keys[0]).copied().unwrap_or(0);
-        let c = m.get(&keys[1]).copied().unwrap_or(0);
-        if g >= STREAMS_PER_GREETING || c >= STREAMS_PER_CLIENT {
-            return Err(AppError::new(
+        self.take(&[
+            (format!("g:{greeting}"), STREAMS_PER_GREETING),
+            (format!("ip:{ip}"), STREAMS_PER_CLIENT),
+        ])
+        .ok_or_else(|| {
+            AppError::new(
                 StatusCode::TOO_MANY_REQUESTS,
                 "Too many progress streams open; close some tabs or poll the JSON API instead.",
-            ));
-        }
-        for k in &keys {
-            *m.entry(k.clone()).or_insert(0) += 1;
-        }
-        Ok(StreamSlot {
-            caps: Arc::clone(self),
-            keys,
+            )
         })
-    }
-}
-
-impl Drop for StreamSlot {
-    fn drop(&mut self) {
-        if let Ok(mut m) = self.caps.open.lock() {
-            for k in &self.keys {
-                if let Some(n) = m.get_mut(k) {
-                    *n = n.saturating_sub(1);
-                    if *n == 0 {
-                        m.remove(k);
-                    }
-                }
-            }
-        }
     }
 }
 
