@@ -100,33 +100,31 @@ struct ErrorPage<'a> {
 }
 
 /// Render an error response in the style of its part of the router (a plain `map_response`:
-/// no boxing, no body reads, so it costs nothing on the answers that are not errors). Every
-/// handler turns axum's rejections into `AppError`, so every error carries one.
+/// no boxing, no body reads, so it costs nothing on the answers that are not errors). An error
+/// without an `AppError` (a rejection axum answered itself) is given one first.
 pub fn render_html(resp: Response) -> Response {
     render(Style::Html, resp)
 }
 
 /// An error axum answered itself (a query string or path that does not parse, a body over
-/// its limit) as plain text becomes an [`AppError`] with the same words, so the layer above
-/// renders it in its part's style: JSON for the API (it was `text/plain`), a page for pages.
-/// Answers that are not errors pass untouched, their bodies unread.
-pub async fn rejection_as_error(resp: Response) -> Response {
+/// its limit) as plain text, made an [`AppError`] with the same words, so that it is rendered
+/// in its part's style: JSON for the API (it was `text/plain`), a page for pages. Its body is
+/// whole already, so it is read without waiting; only error answers get here.
+fn rejection_as_error(resp: Response) -> Response {
+    use futures_util::FutureExt;
     let plain = resp
         .headers()
         .get(axum::http::header::CONTENT_TYPE)
         .and_then(|v| v.to_str().ok())
         .is_some_and(|v| v.starts_with("text/plain"));
-    let status = resp.status();
-    if !(status.is_client_error() || status.is_server_error())
-        || !plain
-        || resp.extensions().get::<AppError>().is_some()
-    {
+    if !plain {
         return resp;
     }
+    let status = resp.status();
     let (parts, body) = resp.into_parts();
-    let text = match axum::body::to_bytes(body, 16 << 10).await {
-        Ok(b) => String::from_utf8_lossy(&b).trim().to_string(),
-        Err(_) => String::new(),
+    let text = match axum::body::to_bytes(body, 16 << 10).now_or_never() {
+        Some(Ok(b)) => String::from_utf8_lossy(&b).trim().to_string(),
+        _ => String::new(),
     };
     let message = if text.is_empty() {
         status.canonical_reason().unwrap_or("Error").to_string()
@@ -159,6 +157,14 @@ pub fn render_json(resp: Response) -> Response {
 }
 
 fn render(style: Style, resp: Response) -> Response {
+    let status = resp.status();
+    let resp = if (status.is_client_error() || status.is_server_error())
+        && resp.extensions().get::<AppError>().is_none()
+    {
+        rejection_as_error(resp)
+    } else {
+        resp
+    };
     let Some(err) = resp.extensions().get::<AppError>().cloned() else {
         return resp;
     };

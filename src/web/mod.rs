@@ -121,7 +121,6 @@ pub fn router(state: AppState) -> Router {
         .route("/static/{file}", get(media::static_file))
         .fallback(not_found)
         .layer(DefaultBodyLimit::max(FORM_LIMIT))
-        .layer(axum::middleware::map_response(error::rejection_as_error))
         .layer(MapResponseLayer::new(error::render_html));
     let api = Router::new()
         .route("/healthz", get(api::healthz))
@@ -135,7 +134,6 @@ pub fn router(state: AppState) -> Router {
         .route("/api/v1/deliveries/{id}", get(api::delivery))
         .route("/api/{*rest}", axum::routing::any(not_found))
         .layer(DefaultBodyLimit::max(FORM_LIMIT))
-        .layer(axum::middleware::map_response(error::rejection_as_error))
         .layer(MapResponseLayer::new(error::render_json));
     // The admin area: sign-in outside, everything else behind one middleware.
     let admin_pages = Router::new()
@@ -214,7 +212,6 @@ pub fn router(state: AppState) -> Router {
         ))
         .route("/admin/login", get(admin::login_page).post(admin::login))
         .layer(DefaultBodyLimit::max(FORM_LIMIT))
-        .layer(axum::middleware::map_response(error::rejection_as_error))
         .layer(MapResponseLayer::new(error::render_html));
     let admin_api = Router::new()
         .route("/api/v1/admin/audit", get(admin::audit_json))
@@ -263,7 +260,6 @@ pub fn router(state: AppState) -> Router {
             admin::require_token,
         ))
         .layer(DefaultBodyLimit::max(FORM_LIMIT))
-        .layer(axum::middleware::map_response(error::rejection_as_error))
         .layer(MapResponseLayer::new(error::render_json));
     // Uploads stream their body themselves under their own cap (no body extractor, so the
     // form limit above does not apply).
@@ -311,7 +307,6 @@ pub fn router(state: AppState) -> Router {
             )),
         )
         .layer(DefaultBodyLimit::disable())
-        .layer(axum::middleware::map_response(error::rejection_as_error))
         .layer(MapResponseLayer::new(error::render_json));
     let upload_page = Router::new()
         .route(
@@ -350,7 +345,6 @@ pub fn router(state: AppState) -> Router {
             )),
         )
         .layer(DefaultBodyLimit::disable())
-        .layer(axum::middleware::map_response(error::rejection_as_error))
         .layer(MapResponseLayer::new(error::render_html));
     uploads
         .merge(upload_page)
